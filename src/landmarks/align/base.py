@@ -1,0 +1,46 @@
+"""The common aligner signature.
+
+Every aligner is a callable object configured in its constructor (its parameters come from ``conf/aligner/``):
+
+    aligner(map_img, query_img, map_det, query_det) -> Alignment
+
+Images are H x W x 3 uint8 RGB at the evaluation resolution; ``map_det``/``query_det`` are
+``landmarks.detect.detections.Detections`` of those images, or None for aligners that use no detections (the SIFT
+baseline). The returned shift follows the project's sign: ``x(query) - x(map)`` in pixels at the images' width.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from landmarks.detect.detections import Detections
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """shift_px: estimated x(query) - x(map). votes: support (matches, votes or detections used).
+    ok: False when the aligner could not decide; then shift_px is the documented fallback, 0.0."""
+
+    shift_px: float
+    votes: int
+    ok: bool
+
+    @classmethod
+    def undecided(cls) -> "Alignment":
+        """The fallback every aligner returns when it has nothing to go on: no shift, flagged."""
+        return cls(0.0, 0, False)
+
+
+class Aligner(Protocol):
+    uses_detections: bool
+
+    def __call__(
+        self,
+        map_img: np.ndarray,
+        query_img: np.ndarray,
+        map_det: Detections | None,
+        query_det: Detections | None,
+    ) -> Alignment: ...

@@ -1,0 +1,93 @@
+"""The data contract shared by every stage: image records, evaluation pairs and a dataset that holds both.
+
+Sign convention for every horizontal shift in this project: ``gt = x(query) - x(map)``. A scene point at
+column ``u`` of the map image appears near column ``u + gt`` of the query image.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+
+class DataError(ValueError):
+    """Bad input data. The message is one line that names the offending file (or item) and the problem."""
+
+
+@dataclass(frozen=True)
+class ImageRecord:
+    """One image of a teach-and-repeat dataset.
+
+    image_id: unique, filesystem-safe identifier (also the rectified file's stem).
+    place: index of the place along the route (0-based, in path order).
+    traversal: index of the traversal (visit), 0-based, in time order.
+    time: UNIX seconds of the capture (or a time assigned by a documented rule when a source has only an order).
+    """
+
+    image_id: str
+    place: int
+    traversal: int
+    time: float
+
+
+@dataclass(frozen=True)
+class Pair:
+    """An evaluation pair: the map (teach) image, the query (repeat) image, and ``gt_px = x(query) - x(map)``
+    in pixels at the width of the images the pair refers to."""
+
+    pair_id: int
+    map_id: str
+    query_id: str
+    gt_px: float
+
+
+@dataclass
+class Dataset:
+    """Images of places x traversals, the evaluation pairs, and a function that reads an image by id.
+
+    ``width``/``height`` are the size of the images ``read_image`` returns; ``gt_px`` of every pair is in pixels
+    at that width. ``read_labels`` (optional) returns an int32 label image for datasets with ground-truth
+    object masks (the synthetic world); see ``landmarks.data.synthetic`` for its label encoding.
+    """
+
+    name: str
+    records: tuple[ImageRecord, ...]
+    pairs: tuple[Pair, ...]
+    width: int
+    height: int
+    read_image: Callable[[str], np.ndarray]
+    read_labels: Callable[[str], np.ndarray] | None = None
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        ids = [r.image_id for r in self.records]
+        if len(set(ids)) != len(ids):
+            dup = next(i for i in ids if ids.count(i) > 1)
+            raise DataError(f"{self.name}: duplicate image id {dup!r}")
+        known = set(ids)
+        for p in self.pairs:
+            for side in (p.map_id, p.query_id):
+                if side not in known:
+                    raise DataError(f"{self.name}: pair {p.pair_id} refers to unknown image {side!r}")
+            if not np.isfinite(p.gt_px):
+                raise DataError(f"{self.name}: pair {p.pair_id} has a non-finite ground-truth shift")
+
+    def record(self, image_id: str) -> ImageRecord:
+        return self._by_id()[image_id]
+
+    def _by_id(self) -> dict[str, ImageRecord]:
+        cache = self.__dict__.get("_id_cache")
+        if cache is None:
+            cache = {r.image_id: r for r in self.records}
+            self.__dict__["_id_cache"] = cache
+        return cache
+
+    @property
+    def places(self) -> list[int]:
+        return sorted({r.place for r in self.records})
+
+    @property
+    def traversals(self) -> list[int]:
+        return sorted({r.traversal for r in self.records})
