@@ -1,1 +1,85 @@
-"""evaluate."""
+"""Statistics, tables and figures of the score and report stages.
+
+Pure functions: arrays, DataFrames and dataclasses in, the same (or matplotlib Figures) out; no file I/O.
+
+- :mod:`~landmarks.evaluate.errors`: absolute errors, empirical CDF, failure rate, timing, :class:`Scores`.
+- :mod:`~landmarks.evaluate.stats`: representatives, meaningfulness (OLS + Šidák), Kruskal-Wallis.
+- :mod:`~landmarks.evaluate.tables`: Tables 1-3, all combinations, cross-dataset summary, markdown.
+- :mod:`~landmarks.evaluate.figures`: CDF grid (Figure 18), error distributions (Figure 19), one CDF plot.
+"""
+
+from landmarks.evaluate.errors import (
+    BASELINE,
+    FAILURE_THRESHOLD_PX,
+    REFERENCE_WIDTH_PX,
+    Scores,
+    absolute_errors,
+    area_under_cdf,
+    cdf_grid,
+    cdf_on_grid,
+    clipped_mean_error,
+    ecdf,
+    errors_by_combination,
+    failure_rate,
+    mean_error_excluding_failures,
+    scale_px,
+    score,
+    score_frame,
+    seconds_per_pair,
+    split_combination,
+)
+from landmarks.evaluate.stats import (
+    DifferenceTest,
+    Meaningfulness,
+    difference_test,
+    meaningfulness_test,
+    meaningfulness_tests,
+    rank_aligners,
+    select_representatives,
+    sidak_level,
+)
+from landmarks.evaluate.tables import (
+    cross_dataset_table,
+    error_table,
+    meaningfulness_table,
+    scores_table,
+    timing_table,
+    to_markdown,
+)
+
+# Figures are not imported here: importing matplotlib costs time the score stage does not need.
+
+__all__ = [
+    "BASELINE",
+    "FAILURE_THRESHOLD_PX",
+    "REFERENCE_WIDTH_PX",
+    "DifferenceTest",
+    "Meaningfulness",
+    "Scores",
+    "absolute_errors",
+    "area_under_cdf",
+    "cdf_grid",
+    "cdf_on_grid",
+    "clipped_mean_error",
+    "cross_dataset_table",
+    "difference_test",
+    "ecdf",
+    "error_table",
+    "errors_by_combination",
+    "failure_rate",
+    "meaningfulness_table",
+    "meaningfulness_test",
+    "meaningfulness_tests",
+    "mean_error_excluding_failures",
+    "rank_aligners",
+    "scale_px",
+    "score",
+    "score_frame",
+    "scores_table",
+    "seconds_per_pair",
+    "select_representatives",
+    "sidak_level",
+    "split_combination",
+    "timing_table",
+    "to_markdown",
+]

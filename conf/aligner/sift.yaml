@@ -1,0 +1,21 @@
+# The SIFT baseline (whole image, no detections): the strongest honest baseline, tuned by benchmarks/tune_sift.py.
+name: sift
+label: SIFT
+impl:
+  _target_: landmarks.align.sift.SiftAligner
+  matcher: mutual
+  ratio: 0.8
+  max_dy_px: 30.0
+  vertical: guided
+  bin_px: 1.0
+  window_px: 5.0
+  min_votes: 1
+  reference_width: ${rectify.reference_width}
+  n_features: 0
+  contrast_threshold: 0.0
+  edge_threshold: 10.0
+  sigma: 1.6
+  n_octave_layers: 3
+  upsample: 1.0
+  clahe_clip: 0.0
+  root_sift: false

@@ -1,0 +1,32 @@
+# The composed configuration of every stage (`python -m stages.<name> [overrides]`).
+# Parameter values live once, in the group files below; dvc.yaml tracks those files as params (per file and key),
+# and reads the sweep and the results layout from pipeline.yaml, so there is nothing to keep in sync by hand.
+# Choose a mask method and an aligner with `+method=...` / `+aligner=...` (they are not in the defaults list:
+# a stage run without them covers every method/aligner of pipeline.yaml).
+defaults:
+  - pipeline
+  - dataset: synthetic
+  - rectify
+  - model: mobilenet
+  - train
+  - infer
+  - score
+  - override hydra/launcher: joblib
+  - _self_
+
+seed: 0
+# Parallel workers for per-place work inside a stage (mask generation, rendering); 1 = serial.
+n_jobs: 2
+
+hydra:
+  # No timestamped output folders: stages write only under pipeline.results, the layout DVC caches.
+  output_subdir: null
+  run:
+    dir: .
+  sweep:
+    dir: multirun
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false
+  launcher:
+    n_jobs: 2

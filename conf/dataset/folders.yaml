@@ -1,0 +1,15 @@
+# A user's own recordings (layout in README.md): `python -m stages.rectify dataset=folders dataset.loader.root=/data/run`.
+name: folders
+loader:
+  _target_: landmarks.data.loaders.load_folders
+  root: ???
+  name: folders
+  times_file: times.csv
+  ground_truth_file: ground_truth.csv
+  map_traversal: null
+split:
+  _target_: landmarks.data.split.TemporalCut
+  n_eval_traversals: 1
+# Optional pinhole calibration at the source resolution:
+#   calibration: {camera_matrix: [[fx,0,cx],[0,fy,cy],[0,0,1]], distortion: [k1,k2,p1,p2,k3]}
+calibration: null

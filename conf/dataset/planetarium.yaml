@@ -1,0 +1,15 @@
+# GRIEF planetarium: 5 places x 12 monthly visits, every pair of visits of a place is an evaluation pair (330).
+name: planetarium
+loader:
+  _target_: landmarks.data.loaders.load_visits_table
+  root: ../shared/data/planetarium   # relative paths are taken from the project root
+  name: planetarium
+  image_pattern: "images/{visit:02d}{place:02d}.png"
+  shifts_file: ground_truth/angles.txt
+  start_time: 1252368000.0   # 2009-09-08; the source stores only the visit order
+  interval_s: 2592000.0      # visits one month (30 days) apart
+# Every visit is also a query, so training uses the other places: two contiguous folds of places.
+split:
+  _target_: landmarks.data.split.PlaceFolds
+  n_folds: 2
+calibration: null

@@ -1,0 +1,15 @@
+# GRIEF stromovka: 101 places x summer/winter; map = summer (season_00), query = winter (season_01).
+name: stromovka
+loader:
+  _target_: landmarks.data.loaders.load_seasons
+  root: ../shared/data/stromovka   # relative paths are taken from the project root
+  name: stromovka
+  season_glob: "season_*"
+  displacements_file: displacements.txt
+  reference_season: 0
+  start_time: 1404172800.0   # 2014-07-01; the source stores only the season order
+  interval_s: 15724800.0     # seasons half a year (182 days) apart
+split:
+  _target_: landmarks.data.split.PlaceFolds
+  n_folds: 2
+calibration: null

@@ -1,0 +1,16 @@
+# The project's own procedural teach-and-repeat world (embedded default: no downloads).
+name: synthetic
+loader:
+  _target_: landmarks.data.synthetic.synthetic_dataset
+  name: synthetic
+  seed: 0
+  n_places: 60
+  n_traversals: 24
+  start_time: 1651291200.0   # 2022-04-30 04:00 UTC, night, as the study's map run
+  interval_s: 7200.0         # a traversal every two hours over two days
+  width: 640
+  height: 320
+split:
+  _target_: landmarks.data.split.TemporalCut
+  n_eval_traversals: 3
+calibration: null

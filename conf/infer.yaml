@@ -1,0 +1,5 @@
+# @package infer
+# Filters as in the study: keep detections with score >= min_score, drop those covering > max_area_fraction.
+min_score: 0.5
+max_area_fraction: 0.3333333333
+mask_threshold: 0.5

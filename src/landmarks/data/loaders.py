@@ -1,0 +1,256 @@
+"""Loaders for the published teach-and-repeat formats and for a user's own recordings.
+
+Each loader reads a folder and returns a :class:`~landmarks.data.records.Dataset` whose images are read lazily.
+Ground-truth shifts follow the project's sign, ``gt = x(query) - x(map)``, in pixels at the source width.
+Sources that store only a visit order get times by the documented rule ``time = start_time + index * interval_s``.
+
+- :func:`load_visits_table`: places x visits with a table of per-visit shifts (the GRIEF "planetarium" format).
+- :func:`load_seasons`: one folder per season with ``displacements.txt`` (the GRIEF "stromovka" format).
+- :func:`load_folders`: one folder per traversal, images named by place, a times file (a user's own robot).
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+from itertools import combinations
+from pathlib import Path
+
+import numpy as np
+
+from landmarks.data.imageio import read_rgb
+from landmarks.data.records import DataError, Dataset, ImageRecord, Pair
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".ppm", ".tif", ".tiff")
+
+
+def _file_reader(paths: dict[str, Path], size: tuple[int, int] | None):
+    """A read_image function over ``paths`` that checks every image has the dataset's size (width, height)."""
+
+    def read(image_id: str) -> np.ndarray:
+        img = read_rgb(paths[image_id])
+        if size is not None and (img.shape[1], img.shape[0]) != size:
+            raise DataError(
+                f"{paths[image_id]}: image is {img.shape[1]}x{img.shape[0]}, the dataset's images are {size[0]}x{size[1]}"
+            )
+        return img
+
+    return read
+
+
+def _probe_size(path: Path) -> tuple[int, int]:
+    img = read_rgb(path)
+    return img.shape[1], img.shape[0]
+
+
+def _read_number_rows(path: Path, expected_cols: int | None = None) -> list[list[float]]:
+    """Whitespace/tab/comma separated numbers, one row a line; blank lines skipped; errors name file and line."""
+    if not path.is_file():
+        raise DataError(f"{path}: ground-truth file is missing")
+    rows = []
+    for lineno, line in enumerate(path.read_text().splitlines(), start=1):
+        fields = [f for f in re.split(r"[\s,;]+", line.strip()) if f]
+        if not fields:
+            continue
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            raise DataError(f"{path}:{lineno}: non-numeric ground truth {line.strip()!r}") from None
+        if not all(np.isfinite(values)):
+            raise DataError(f"{path}:{lineno}: non-finite ground truth {line.strip()!r}")
+        if expected_cols is not None and len(values) < expected_cols:
+            raise DataError(f"{path}:{lineno}: expected {expected_cols} values, found {len(values)}")
+        rows.append(values)
+    return rows
+
+
+def load_visits_table(
+    root: str | Path,
+    name: str = "planetarium",
+    image_pattern: str = "images/{visit:02d}{place:02d}.png",
+    shifts_file: str = "ground_truth/angles.txt",
+    start_time: float = 1252368000.0,
+    interval_s: float = 30 * 86400.0,
+) -> Dataset:
+    """Places x visits with one row of per-visit shifts per place.
+
+    ``shifts_file`` holds one row per place (1-based places in file order) and one column per visit (1-based):
+    the horizontal shift of that visit's image relative to visit 1 of the place. Every pair of visits i < j of a
+    place is an evaluation pair with map = visit i, query = visit j and ``gt = shift[j] - shift[i]``.
+    Visit v gets ``time = start_time + (v - 1) * interval_s`` (the source stores only the order).
+    """
+    root = Path(root)
+    table = _read_number_rows(root / shifts_file)
+    if not table:
+        raise DataError(f"{root / shifts_file}: no ground-truth rows")
+    n_visits = len(table[0])
+    for i, row in enumerate(table, start=1):
+        if len(row) != n_visits:
+            raise DataError(f"{root / shifts_file}:{i}: {len(row)} visits, the first row has {n_visits}")
+    records, paths, pairs = [], {}, []
+    for place, row in enumerate(table):
+        ids = []
+        for visit in range(n_visits):
+            path = root / image_pattern.format(visit=visit + 1, place=place + 1)
+            if not path.is_file():
+                raise DataError(f"{path}: image of place {place + 1}, visit {visit + 1} is missing")
+            image_id = f"p{place:03d}_t{visit:03d}"
+            records.append(ImageRecord(image_id, place, visit, start_time + visit * interval_s))
+            paths[image_id] = path
+            ids.append(image_id)
+        for i, j in combinations(range(n_visits), 2):
+            pairs.append(Pair(len(pairs), ids[i], ids[j], row[j] - row[i]))
+    size = _probe_size(next(iter(paths.values())))
+    return Dataset(name, tuple(records), tuple(pairs), size[0], size[1], _file_reader(paths, size),
+                   meta={"source": str(root), "format": "visits_table"})
+
+
+def load_seasons(
+    root: str | Path,
+    name: str = "stromovka",
+    season_glob: str = "season_*",
+    displacements_file: str = "displacements.txt",
+    reference_season: int = 0,
+    start_time: float = 1404172800.0,
+    interval_s: float = 182 * 86400.0,
+) -> Dataset:
+    """One folder per season (traversal) with images in path order and ``displacements.txt`` ("dx dy" per image,
+    the shift of that image relative to the same place in the reference season).
+
+    Pairs: for each other season s and place i, map = reference image i, query = season s image i,
+    ``gt = dx_s[i] - dx_ref[i]``. Season k gets ``time = start_time + k * interval_s``.
+    """
+    root = Path(root)
+    seasons = sorted(p for p in root.glob(season_glob) if p.is_dir())
+    if len(seasons) < 2:
+        raise DataError(f"{root}: expected at least two season folders matching {season_glob!r}, found {len(seasons)}")
+    records, paths, dx = [], {}, []
+    n_places = None
+    for k, folder in enumerate(seasons):
+        images = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+        if not images:
+            raise DataError(f"{folder}: season folder holds no images")
+        rows = _read_number_rows(folder / displacements_file, expected_cols=1)
+        if len(rows) != len(images):
+            raise DataError(f"{folder / displacements_file}: {len(rows)} lines for {len(images)} images")
+        if n_places is None:
+            n_places = len(images)
+        elif len(images) != n_places:
+            raise DataError(f"{folder}: {len(images)} images, {seasons[0]} has {n_places}")
+        dx.append([r[0] for r in rows])
+        for place, path in enumerate(images):
+            image_id = f"p{place:03d}_t{k:03d}"
+            records.append(ImageRecord(image_id, place, k, start_time + k * interval_s))
+            paths[image_id] = path
+    pairs = []
+    for k in range(len(seasons)):
+        if k == reference_season:
+            continue
+        for place in range(n_places):
+            pairs.append(Pair(len(pairs), f"p{place:03d}_t{reference_season:03d}", f"p{place:03d}_t{k:03d}",
+                              dx[k][place] - dx[reference_season][place]))
+    size = _probe_size(paths[records[0].image_id])
+    return Dataset(name, tuple(records), tuple(pairs), size[0], size[1], _file_reader(paths, size),
+                   meta={"source": str(root), "format": "seasons"})
+
+
+def _place_key(stem: str) -> float:
+    try:
+        return float(stem)
+    except ValueError:
+        raise DataError(f"image name {stem!r} is not a place number (e.g. distance along the path)") from None
+
+
+def load_folders(
+    root: str | Path,
+    name: str = "folders",
+    times_file: str = "times.csv",
+    ground_truth_file: str = "ground_truth.csv",
+    map_traversal: str | None = None,
+) -> Dataset:
+    """A user's own recordings (layout documented in README.md)::
+
+        root/times.csv          traversal,time         (folder name, UNIX seconds of the traversal)
+        root/<traversal>/<place>.png                    place = a number, e.g. metres along the path
+        root/ground_truth.csv   traversal,place,shift_px   (optional) shift relative to the map traversal
+
+    Places are matched across traversals by their number. Traversals are ordered by time; duplicate times are an
+    error. Without ground truth the dataset has no evaluation pairs (masks and training still work). With it, each
+    listed image of a non-map traversal is paired with the map traversal's image of the same place, with
+    ``gt = shift(query) - shift(map)`` (the map's own shift is 0 when it is not listed).
+    """
+    root = Path(root)
+    times_path = root / times_file
+    if not times_path.is_file():
+        raise DataError(f"{times_path}: times file is missing (columns: traversal,time)")
+    with times_path.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    times = {}
+    for lineno, row in enumerate(rows, start=2):
+        try:
+            trav, t = row["traversal"].strip(), float(row["time"])
+        except (KeyError, AttributeError, ValueError, TypeError):
+            raise DataError(f"{times_path}:{lineno}: expected 'traversal,time' with a numeric time") from None
+        if trav in times:
+            raise DataError(f"{times_path}:{lineno}: traversal {trav!r} listed twice")
+        times[trav] = t
+    if len(set(times.values())) != len(times):
+        raise DataError(f"{times_path}: two traversals share the same time")
+    order = sorted(times, key=times.get)
+    place_keys: set[float] = set()
+    per_trav: dict[str, dict[float, Path]] = {}
+    for trav in order:
+        folder = root / trav
+        if not folder.is_dir():
+            raise DataError(f"{folder}: traversal folder listed in {times_file} is missing")
+        images = {_place_key_in(p): p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES}
+        if not images:
+            raise DataError(f"{folder}: traversal folder holds no images")
+        per_trav[trav] = images
+        place_keys |= set(images)
+    places = sorted(place_keys)
+    place_index = {k: i for i, k in enumerate(places)}
+    records, paths, ids = [], {}, {}
+    for t_idx, trav in enumerate(order):
+        for key, path in sorted(per_trav[trav].items()):
+            image_id = f"p{place_index[key]:03d}_t{t_idx:03d}"
+            records.append(ImageRecord(image_id, place_index[key], t_idx, times[trav]))
+            paths[image_id] = path
+            ids[(trav, key)] = image_id
+    pairs = _folder_pairs(root / ground_truth_file, ids, order, map_traversal or order[0])
+    size = _probe_size(paths[records[0].image_id])
+    return Dataset(name, tuple(records), tuple(pairs), size[0], size[1], _file_reader(paths, size),
+                   meta={"source": str(root), "format": "folders", "places": places, "traversals": order})
+
+
+def _place_key_in(path: Path) -> float:
+    try:
+        return _place_key(path.stem)
+    except DataError as exc:
+        raise DataError(f"{path}: {exc}") from None
+
+
+def _folder_pairs(gt_path: Path, ids: dict, order: list[str], map_trav: str) -> list[Pair]:
+    if not gt_path.is_file():
+        return []
+    if map_trav not in order:
+        raise DataError(f"{gt_path}: map traversal {map_trav!r} is not in the times file")
+    shifts = {}
+    with gt_path.open(newline="") as fh:
+        for lineno, row in enumerate(csv.DictReader(fh), start=2):
+            try:
+                key = (row["traversal"].strip(), _place_key(row["place"].strip()))
+                shift = float(row["shift_px"])
+            except (KeyError, AttributeError, ValueError, TypeError, DataError):
+                raise DataError(f"{gt_path}:{lineno}: expected 'traversal,place,shift_px' with numbers") from None
+            if not np.isfinite(shift):
+                raise DataError(f"{gt_path}:{lineno}: non-finite shift")
+            if key not in ids:
+                raise DataError(f"{gt_path}:{lineno}: no image for traversal {key[0]!r} at place {row['place']}")
+            shifts[key] = shift
+    pairs = []
+    for (trav, place), shift in sorted(shifts.items(), key=lambda kv: (order.index(kv[0][0]), kv[0][1])):
+        if trav == map_trav or (map_trav, place) not in ids:
+            continue
+        pairs.append(Pair(len(pairs), ids[(map_trav, place)], ids[(trav, place)], shift - shifts.get((map_trav, place), 0.0)))
+    return pairs

@@ -1,0 +1,275 @@
+"""The report's figures: CDFs of absolute errors (the study's Figure 18) and their distributions (Figure 19).
+
+Every function returns a :class:`matplotlib.figure.Figure` on an Agg canvas, built without ``pyplot``, so no
+global figure registry holds on to it and nothing needs a display; save it with ``fig.savefig(path)``.
+Pixel lengths taken as parameters are at ``reference_width`` and scaled to ``width``, as in
+:mod:`landmarks.evaluate.errors`; the errors are in pixels at ``width``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+import scipy.stats
+from matplotlib import colormaps
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from landmarks.evaluate.errors import (
+    BASELINE,
+    FAILURE_THRESHOLD_PX,
+    REFERENCE_WIDTH_PX,
+    errors_by_combination,
+    scale_px,
+    split_combination,
+)
+from landmarks.evaluate.stats import select_representatives
+
+#: The ``gid`` of the vertical line marking the failure threshold (lets callers and tests tell it from data).
+THRESHOLD_GID = "failure-threshold"
+_BASELINE_STYLE = dict(color="black", linestyle="--", linewidth=1.4)
+
+
+def _new_figure(figsize: tuple[float, float]) -> Figure:
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _palette(names: Iterable[str]) -> dict[str, tuple]:
+    """A fixed colour per name, so an aligner keeps its colour across panels."""
+    names = list(dict.fromkeys(names))
+    cmap = colormaps["tab10" if len(names) <= 10 else "tab20"]
+    return {n: cmap(i % cmap.N) for i, n in enumerate(names)}
+
+
+def _draw_ecdf(ax: Axes, errors: np.ndarray, t_max: float, **style) -> Line2D | None:
+    """The exact empirical CDF as a step line from t = 0 to ``t_max`` (beyond the largest error if need be)."""
+    if errors.size == 0:
+        return None
+    cdf = scipy.stats.ecdf(errors).cdf
+    x, p = cdf.quantiles, cdf.probabilities
+    xs = np.r_[0.0, x, max(t_max, x[-1])]
+    ys = np.r_[0.0, p, p[-1]]
+    (line,) = ax.plot(xs, ys, drawstyle="steps-post", **style)
+    return line
+
+
+def _finish_cdf_axes(ax: Axes, threshold: float, t_max: float, width: float, title: str | None) -> None:
+    label = f"failure threshold ({threshold:g} px)"
+    ax.axvline(threshold, color="0.45", linestyle=":", linewidth=1.2, gid=THRESHOLD_GID, label=label)
+    ax.set_xlim(0, t_max)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel(f"absolute error t [px at {width:g} px width]")
+    ax.set_ylabel("F(t) = P(error ≤ t)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize="small")
+    if title:
+        ax.set_title(title)
+
+
+def plot_cdf(
+    errors,
+    *,
+    ax: Axes | None = None,
+    dashed: Iterable[str] = (BASELINE,),
+    threshold_px: float = FAILURE_THRESHOLD_PX,
+    max_t_px: float | None = None,
+    width: float = REFERENCE_WIDTH_PX,
+    reference_width: float = REFERENCE_WIDTH_PX,
+    title: str | None = None,
+    colors: Mapping[str, object] | None = None,
+    linewidths: Mapping[str, float] | None = None,
+) -> Figure:
+    """Empirical CDFs of absolute errors, one line per series, with the failure threshold marked.
+
+    Parameters
+    ----------
+    errors : mapping of str to array_like, or DataFrame
+        Absolute errors per series (label); see :func:`~landmarks.evaluate.errors.errors_by_combination`.
+        Series without errors are skipped.
+    ax : Axes, optional
+        Draw into this axes; default a new figure.
+    dashed : iterable of str
+        Series drawn black and dashed (the SIFT baseline).
+    threshold_px : float
+        Failure threshold at ``reference_width``, drawn as a dotted vertical line with ``gid`` THRESHOLD_GID.
+    max_t_px : float, optional
+        Right end of the t axis at ``reference_width``; default twice the threshold.
+    width, reference_width : float
+        Evaluation and reference widths in pixels.
+    title : str, optional
+    colors, linewidths : mapping of str, optional
+        Per-series colour and line width (defaults: a tab10 colour, 1.6).
+
+    Returns
+    -------
+    Figure
+        The figure of ``ax`` (or the new one). Its axes hold one line per non-empty series plus the threshold.
+    """
+    errs = errors_by_combination(errors)
+    dashed = set(dashed)
+    threshold = scale_px(threshold_px, width, reference_width)
+    t_max = scale_px(2 * threshold_px if max_t_px is None else max_t_px, width, reference_width)
+    if ax is None:
+        ax = _new_figure((6.0, 4.0)).add_subplot()
+    colors = {**_palette(n for n in errs if n not in dashed), **(colors or {})}
+    linewidths = linewidths or {}
+    for name, e in errs.items():
+        style = dict(_BASELINE_STYLE) if name in dashed else dict(color=colors[name], linewidth=1.6)
+        if name in linewidths:
+            style["linewidth"] = linewidths[name]
+        _draw_ecdf(ax, e, t_max, label=name, **style)
+    _finish_cdf_axes(ax, threshold, t_max, width, title)
+    return ax.figure
+
+
+def plot_cdf_grid(
+    errors,
+    representatives: Iterable[str] | None = None,
+    *,
+    baseline: str = BASELINE,
+    threshold_px: float = FAILURE_THRESHOLD_PX,
+    max_t_px: float | None = None,
+    width: float = REFERENCE_WIDTH_PX,
+    reference_width: float = REFERENCE_WIDTH_PX,
+    ncols: int = 3,
+    panel_size: tuple[float, float] = (4.6, 3.4),
+    title: str | None = None,
+) -> Figure:
+    """The study's Figure 18: one CDF panel per mask method, then one comparing the representatives.
+
+    A mask method's panel shows all its aligners (legend: the aligner; its representative drawn thicker and
+    marked "(rep.)") and the ``baseline`` dashed. A method whose only combination is the baseline gets no
+    panel of its own. The last panel shows the representatives (legend: the combination), baseline dashed.
+
+    Parameters
+    ----------
+    errors : mapping of str to array_like, or DataFrame
+        Absolute errors per combination ``"<method>-<aligner>"``.
+    representatives : iterable of str, optional
+        Default: :func:`~landmarks.evaluate.stats.select_representatives` at the same threshold.
+    baseline : str
+        Drawn dashed in every panel when present.
+    threshold_px, max_t_px, width, reference_width : float
+        As in :func:`plot_cdf`.
+    ncols : int
+        Panels per row; unused grid cells are removed.
+    panel_size : (float, float)
+        Inches per panel.
+    title : str, optional
+        Figure title (e.g. the dataset).
+
+    Returns
+    -------
+    Figure
+        With ``n_methods + 1`` axes, in order of the methods' first appearance.
+    """
+    errs = errors_by_combination(errors)
+    scaling = dict(threshold_px=threshold_px, width=width, reference_width=reference_width)
+    kw = dict(scaling, max_t_px=max_t_px)
+    if representatives is None:
+        reps = select_representatives(errs, baseline=baseline, **scaling)
+    else:
+        reps = list(representatives)
+    by_method: dict[str, list[str]] = {}
+    for name in errs:
+        by_method.setdefault(split_combination(name)[0], []).append(name)
+    panels = {m: names for m, names in by_method.items() if [n for n in names if n != baseline]}
+
+    n_axes = len(panels) + 1
+    ncols = max(1, min(ncols, n_axes))
+    nrows = -(-n_axes // ncols)
+    fig = _new_figure((panel_size[0] * ncols, panel_size[1] * nrows))
+    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+    for ax in axes[n_axes:]:
+        fig.delaxes(ax)
+
+    aligner_colors = _palette(split_combination(n)[1] for n in errs if n != baseline)
+    base = {baseline: errs[baseline]} if baseline in errs else {}
+    for ax, (method, names) in zip(axes, panels.items()):
+        series, colors, widths = {}, {}, {}
+        for n in names:
+            if n == baseline:
+                continue
+            label = split_combination(n)[1] + (" (rep.)" if n in reps else "")
+            series[label], colors[label] = errs[n], aligner_colors[split_combination(n)[1]]
+            widths[label] = 2.6 if n in reps else 1.4
+        panel = f"mask: {method}"
+        plot_cdf({**series, **base}, ax=ax, dashed=base, title=panel, colors=colors, linewidths=widths, **kw)
+    ax = axes[len(panels)]
+    plot_cdf({n: errs[n] for n in reps if n in errs}, ax=ax, dashed=[baseline], title="representatives", **kw)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_error_distribution(
+    errors,
+    *,
+    order: Iterable[str] | None = None,
+    kind: str = "box",
+    threshold_px: float | None = FAILURE_THRESHOLD_PX,
+    width: float = REFERENCE_WIDTH_PX,
+    reference_width: float = REFERENCE_WIDTH_PX,
+    log: bool = False,
+    title: str | None = "Absolute error per representative",
+) -> Figure:
+    """The study's Figure 19: box (or violin) plots of the absolute errors, one per combination.
+
+    Parameters
+    ----------
+    errors : mapping of str to array_like, or DataFrame
+        Absolute errors per combination (typically the representatives); series without errors are skipped.
+    order : iterable of str, optional
+        Which series, left to right; default the input order.
+    kind : {"box", "violin"}
+        Box plots show median, quartiles, 1.5 IQR whiskers, outliers, and the mean as a triangle; violins show
+        the density with median and extremes.
+    threshold_px : float or None
+        Failure threshold at ``reference_width``, drawn as a dotted horizontal line; None for none.
+    width, reference_width : float
+        Evaluation and reference widths in pixels.
+    log : bool
+        Symmetric-log error axis (linear below 1 px), for heavy tails; errors may be 0.
+    title : str or None
+
+    Returns
+    -------
+    Figure
+        With one axes.
+    """
+    errs = errors_by_combination(errors)
+    names = [n for n in (errs if order is None else order) if errs[n].size]
+    data = [errs[n] for n in names]
+    fig = _new_figure((max(4.0, 0.9 * len(names) + 2.0), 4.2))
+    ax = fig.add_subplot()
+    positions = np.arange(1, len(names) + 1)
+    if kind == "box":
+        ax.boxplot(data, positions=positions, tick_labels=names, showmeans=True)
+    elif kind == "violin":
+        if data:
+            ax.violinplot(data, positions=positions, showmedians=True)
+        ax.set_xticks(positions, names)
+    else:
+        raise ValueError(f"kind must be 'box' or 'violin', got {kind!r}")
+    if threshold_px is not None:
+        t = scale_px(threshold_px, width, reference_width)
+        label = f"failure threshold ({t:g} px)"
+        ax.axhline(t, color="0.45", linestyle=":", linewidth=1.2, gid=THRESHOLD_GID, label=label)
+        ax.legend(loc="upper left", fontsize="small")
+    if log:
+        ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_ylim(bottom=0)  # errors are non-negative; also crops violins' density tails below 0
+    ax.set_ylabel(f"absolute error [px at {width:g} px width]")
+    ax.set_xlabel("combination (mask method-aligner)")
+    ax.tick_params(axis="x", labelrotation=30)
+    for lbl in ax.get_xticklabels():
+        lbl.set_horizontalalignment("right")
+    ax.grid(axis="y", alpha=0.3)
+    if title:
+        ax.set_title(title)
+    return fig

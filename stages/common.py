@@ -1,0 +1,148 @@
+"""What every stage shares: the Hydra entry point, the results layout, atomic writes, the one-line error policy."""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import json
+import os
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from landmarks.data.records import DataError
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+CONFIG_DIR = str(PROJECT_ROOT / "conf")
+
+# Groups chosen per run rather than by the defaults list; `method=x` is accepted as shorthand for `+method=x`.
+SELECTION_GROUPS = ("method", "aligner")
+
+
+class StageError(RuntimeError):
+    """A stage cannot run (missing upstream artifact, bad configuration). One-line message, exit code 2."""
+
+
+def _normalise_selection_overrides(argv: list[str]) -> list[str]:
+    out = []
+    for arg in argv:
+        key = arg.split("=", 1)[0]
+        out.append("+" + arg if "=" in arg and key in SELECTION_GROUPS else arg)
+    return out
+
+
+def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
+    """Wrap ``fn(cfg)`` as a Hydra app over ``conf/config.yaml``; bad input ends with one line on stderr."""
+
+    @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
+    def _hydra_entry(cfg: DictConfig) -> None:
+        try:
+            fn(cfg)
+        except (DataError, StageError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            sys.exit(2)
+
+    @functools.wraps(fn)
+    def entry() -> None:
+        sys.argv[1:] = _normalise_selection_overrides(sys.argv[1:])
+        _hydra_entry()
+
+    return entry
+
+
+def resolve_path(path: str | os.PathLike) -> Path:
+    """Relative paths in the configuration are taken from the project root, wherever a stage is started."""
+    path = Path(os.path.expanduser(str(path)))
+    return path if path.is_absolute() else PROJECT_ROOT / path
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The results layout of one dataset, from ``pipeline.results`` and ``pipeline.layout`` (also read by dvc.yaml)."""
+
+    root: Path
+    names: dict
+
+    @classmethod
+    def of(cls, cfg: DictConfig, dataset: str | None = None) -> "Layout":
+        dataset = dataset or cfg.dataset.name
+        root = resolve_path(cfg.pipeline.results) / dataset
+        return cls(root, OmegaConf.to_container(cfg.pipeline.layout, resolve=True))
+
+    def __getattr__(self, key: str) -> Path:
+        try:
+            return self.root / self.names[key]
+        except KeyError:
+            raise AttributeError(key) from None
+
+    def masks_of(self, method: str) -> Path:
+        return self.masks / method
+
+    def model_of(self, method: str) -> Path:
+        return self.models / method
+
+    def detections_of(self, method: str) -> Path:
+        return self.detections / method
+
+    def alignment_csv(self, method: str, aligner: str) -> Path:
+        return self.alignment / f"{method}-{aligner}.csv"
+
+
+def require(path: Path, produced_by: str) -> Path:
+    if not path.exists():
+        raise StageError(f"{path}: missing; run `{produced_by}` first (or `dvc repro`)")
+    return path
+
+
+def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
+    """Write to a temporary file beside ``path``, fsync, then rename: nobody ever sees a partial file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> None:
+    write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def write_json_atomic(path: str | os.PathLike, obj) -> None:
+    write_text_atomic(path, json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
+
+
+def write_csv_atomic(path: str | os.PathLike, frame) -> None:
+    write_text_atomic(path, frame.to_csv(index=False, float_format="%.6g", lineterminator="\n"))
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
+    """Build a directory output in a temporary sibling and swap it in only when the block succeeds."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
+    try:
+        yield tmp
+        if path.exists():
+            old = path.with_name(f".{path.name}.old")
+            shutil.rmtree(old, ignore_errors=True)
+            os.replace(path, old)
+            os.replace(tmp, path)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, path)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
