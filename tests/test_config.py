@@ -1,0 +1,72 @@
+"""Every config composes, every component instantiates, and dvc.yaml's outputs are the stages' own paths."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.utils import get_class, get_method
+
+from stages.combos import all_combinations
+from stages.common import CONFIG_DIR, PROJECT_ROOT, Layout
+
+GROUPS = {g: sorted(p.stem for p in (Path(CONFIG_DIR) / g).glob("*.yaml")) for g in ("dataset", "method", "aligner", "model")}
+
+
+@pytest.fixture(scope="module")
+def hydra_ctx():
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        yield
+
+
+def test_default_config_composes(hydra_ctx):
+    cfg = compose(config_name="config")
+    assert cfg.dataset.name == "synthetic" and "method" not in cfg and "aligner" not in cfg
+    assert len([c for c in all_combinations(cfg, extras=False)]) == 29
+
+
+@pytest.mark.parametrize("dataset", GROUPS["dataset"])
+def test_every_dataset_composes(hydra_ctx, dataset):
+    cfg = compose(config_name="config", overrides=[f"dataset={dataset}"])
+    assert cfg.dataset.name == dataset
+    get_method(cfg.dataset.loader._target_)
+    get_class(cfg.dataset.split._target_)
+
+
+@pytest.mark.parametrize("group", ["method", "aligner"])
+def test_every_method_and_aligner_composes_and_names_itself(hydra_ctx, group):
+    for name in GROUPS[group]:
+        cfg = compose(config_name="config", overrides=[f"+{group}={name}"])
+        node = cfg[group]
+        assert node.name == name, f"conf/{group}/{name}.yaml must say name: {name}"
+        if node.impl is not None:
+            get_class(node.impl._target_)
+
+
+def test_pipeline_lists_only_existing_components(hydra_ctx):
+    cfg = compose(config_name="config")
+    for combo in all_combinations(cfg):
+        assert combo.method in GROUPS["method"] and combo.aligner in GROUPS["aligner"]
+    for d in cfg.pipeline.datasets:
+        assert d in GROUPS["dataset"]
+
+
+def test_dvc_outputs_are_the_layouts_paths(hydra_ctx):
+    from dvc.repo import Repo
+
+    cfg = compose(config_name="config")
+    outs = {}
+    with Repo(str(PROJECT_ROOT)) as repo:
+        for stage in repo.index.stages:
+            outs[stage.addressing] = {str(Path(o.fs_path).relative_to(PROJECT_ROOT)) for o in stage.outs}
+    for dataset in cfg.pipeline.datasets:
+        layout = Layout.of(cfg, dataset)
+        rel = lambda p: str(p.relative_to(PROJECT_ROOT))  # noqa: E731
+        assert rel(layout.rectified) in outs[f"rectify@{dataset}"]
+        baseline = cfg.pipeline.baseline
+        produced = set().union(*outs.values())
+        for combo in all_combinations(cfg):
+            assert rel(layout.alignment_csv(combo.method, combo.aligner)) in produced or combo.method != baseline.method
+        assert rel(layout.alignment_csv(baseline.method, baseline.aligner)) in produced
+        assert rel(layout.scores) in produced and rel(layout.report) in produced
