@@ -17,6 +17,8 @@ defaults:
 seed: 0
 # Parallel workers for per-place work inside a stage (mask generation, rendering); 1 = serial.
 n_jobs: 2
+# Where `python -m stages.fetch_weights` puts the ImageNet MobileNetV2 weights (conf/model/mobilenet.yaml reads it).
+weights_file: weights/mobilenet_v2-b0353104.pth
 
 hydra:
   # No timestamped output folders: stages write only under pipeline.results, the layout DVC caches.

@@ -3,3 +3,5 @@
 min_score: 0.5
 max_area_fraction: 0.3333333333
 mask_threshold: 0.5
+# CPU threads for the network (the robot's computer: 2 cores).
+threads: 2

@@ -27,7 +27,7 @@ COLUMNS = ["pair_id", "fold", "map_image", "query_image", "gt_px", "estimate_px"
 
 
 def align_pairs(rect: Rectified, aligner, detections=None, desc: str = "align") -> pd.DataFrame:
-    """Run ``aligner`` on every evaluation pair; ``detections`` maps image id -> (Detections, seconds) or None."""
+    """Run ``aligner`` on every evaluation pair; ``detections`` maps fold -> image id -> (Detections, seconds)."""
     fold_of = rect.fold_of_pair()
     rows = []
     for pair in tqdm(rect.eval_pairs, desc=desc, unit="pair", leave=False):
@@ -35,8 +35,9 @@ def align_pairs(rect: Rectified, aligner, detections=None, desc: str = "align") 
         map_det = query_det = None
         detect_s = 0.0
         if detections is not None:
-            map_det, _ = detections[pair.map_id]
-            query_det, detect_s = detections[pair.query_id]
+            fold = detections[fold_of[pair.pair_id]]
+            map_det, _ = fold[pair.map_id]
+            query_det, detect_s = fold[pair.query_id]
         t0 = time.perf_counter()
         result = aligner(map_img, query_img, map_det, query_det)
         match_s = time.perf_counter() - t0

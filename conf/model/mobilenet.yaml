@@ -7,4 +7,4 @@ builder:
   min_size: 160
   max_size: 320
 # Optional local weights (ImageNet MobileNetV2 from `python -m stages.fetch_weights`); null trains from scratch.
-weights: weights/mobilenet_v2-b0353104.pth
+weights: ${weights_file}

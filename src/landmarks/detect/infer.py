@@ -1,0 +1,109 @@
+"""Running the detector: images in, ``Detections`` out, filtered as in the study.
+
+Images are H x W x 3 uint8 RGB at the evaluation resolution, i.e. already one level down the Gaussian pyramid
+(``preprocess.pyramid_down``), the same resolution the detector was trained on; the detections are in those
+images' pixels. ``detect(..., downsample=True)`` takes original-resolution images and applies ``pyramid_down``
+itself; the detections are then still at the half-size evaluation resolution.
+
+The study's filters (``filter_detections``): keep detections scoring at least 0.5, and drop those whose mask
+covers more than a third of the image (the area of the thresholded mask, not of the box). A pixel belongs to
+a mask where the predicted mask probability is at least 0.5.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from torchvision.models.detection import MaskRCNN
+
+from landmarks.detect.detections import Detections
+from landmarks.detect.preprocess import pyramid_down
+
+
+def to_tensor(image: np.ndarray) -> torch.Tensor:
+    """H x W x 3 uint8 -> 3 x H x W float32 in [0, 1], the input torchvision's detection models expect."""
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+        raise ValueError(f"expected an H x W x 3 uint8 image, got {image.dtype} of shape {image.shape}")
+    return torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).float().div_(255.0)
+
+
+def _to_detections(output: dict[str, torch.Tensor], shape: tuple[int, int], mask_threshold: float) -> Detections:
+    masks = output["masks"]  # (N, 1, H, W) probabilities, pasted at the input image's size
+    if len(masks) == 0:
+        return Detections.empty(*shape)
+    return Detections(
+        output["scores"].cpu().numpy(),
+        output["boxes"].cpu().numpy(),
+        (masks[:, 0] >= mask_threshold).cpu().numpy(),
+    )
+
+
+@torch.inference_mode()
+def predict(
+    model: MaskRCNN,
+    images: Sequence[np.ndarray],
+    *,
+    batch_size: int = 4,
+    mask_threshold: float = 0.5,
+    min_score: float | None = None,
+) -> list[Detections]:
+    """The model's raw detections for each image (unfiltered, except by ``min_score`` when given).
+
+    Runs in eval mode on the model's device and restores the model's training/eval mode afterwards.
+    min_score: when given, detections scoring below it never reach the mask head; this saves most of the
+        inference time and gives the same detections at or above min_score (NMS only lets a box suppress
+        lower-scoring ones). Without it the model's own ``box_score_thresh`` (0.05 by default) applies.
+    """
+    device = next(model.parameters()).device
+    was_training = model.training
+    saved_thresh = model.roi_heads.score_thresh
+    model.eval()
+    try:
+        if min_score is not None:
+            # torchvision keeps scores strictly above its threshold; we keep scores >= min_score.
+            model.roi_heads.score_thresh = max(saved_thresh, math.nextafter(min_score, -math.inf))
+        results = []
+        for start in range(0, len(images), batch_size):
+            batch = images[start : start + batch_size]
+            outputs = model([to_tensor(image).to(device) for image in batch])
+            results.extend(_to_detections(o, image.shape[:2], mask_threshold) for o, image in zip(outputs, batch))
+        return results
+    finally:
+        model.roi_heads.score_thresh = saved_thresh
+        model.train(was_training)
+
+
+def filter_detections(
+    detections: Detections, *, min_score: float = 0.5, max_area_fraction: float = 1 / 3
+) -> Detections:
+    """Keep detections with ``score >= min_score`` whose mask covers at most ``max_area_fraction`` of the image
+    and at least one pixel (an empty mask gives an aligner nothing to work with)."""
+    h, w = detections.image_shape
+    area = detections.masks.sum(axis=(1, 2))
+    keep = (detections.scores >= min_score) & (area <= max_area_fraction * h * w) & (area > 0)
+    return Detections(detections.scores[keep], detections.boxes[keep], detections.masks[keep])
+
+
+def detect(
+    model: MaskRCNN,
+    images: Sequence[np.ndarray],
+    *,
+    min_score: float = 0.5,
+    max_area_fraction: float = 1 / 3,
+    mask_threshold: float = 0.5,
+    batch_size: int = 4,
+    downsample: bool = False,
+) -> list[Detections]:
+    """Filtered detections for each image (see the module docstring for resolutions and filters).
+
+    downsample: False: ``images`` are at the evaluation resolution. True: they are originals, and
+        ``pyramid_down`` is applied first.
+    """
+    if downsample:
+        images = [pyramid_down(image) for image in images]
+    raw = predict(model, images, batch_size=batch_size, mask_threshold=mask_threshold, min_score=min_score)
+    return [filter_detections(d, min_score=min_score, max_area_fraction=max_area_fraction) for d in raw]
