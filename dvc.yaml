@@ -27,9 +27,7 @@ stages:
       cmd: python -m stages.align dataset=${item} +method=${baseline.method} +aligner=${baseline.aligner}
       deps:
         - ${results}/${item}/${layout.rectified}
-        - src/landmarks/align/base.py
-        - src/landmarks/align/voting.py
-        - src/landmarks/align/${baseline.aligner}.py
+        - src/landmarks/align
         - stages/align.py
       params:
         - conf/aligner/${baseline.aligner}.yaml:
@@ -37,6 +35,115 @@ stages:
             - reference_width
       outs:
         - ${results}/${item}/${layout.alignment}/${baseline.method}-${baseline.aligner}.csv
+
+  fetch_weights:
+    cmd: python -m stages.fetch_weights
+    deps:
+      - src/landmarks/detect/weights.py
+    params:
+      - conf/config.yaml:
+          - weights_file
+    outs:
+      - weights/mobilenet_v2-b0353104.pth
+
+  generate_masks:
+    matrix:
+      dataset: ${datasets}
+      method: ${methods}
+    cmd: python -m stages.generate_masks dataset=${item.dataset} +method=${item.method}
+    deps:
+      - ${results}/${item.dataset}/${layout.rectified}
+      - src/landmarks/masks
+      - stages/generate_masks.py
+    params:
+      - conf/method/${item.method}.yaml:
+      - conf/dataset/${item.dataset}.yaml:
+          - method_overrides
+          - max_train_images
+      - conf/config.yaml:
+          - seed
+    outs:
+      - ${results}/${item.dataset}/${layout.masks}/${item.method}
+
+  train:
+    matrix:
+      dataset: ${datasets}
+      method: ${methods}
+    cmd: python -m stages.train dataset=${item.dataset} +method=${item.method}
+    deps:
+      - ${results}/${item.dataset}/${layout.rectified}
+      - ${results}/${item.dataset}/${layout.masks}/${item.method}
+      - weights/mobilenet_v2-b0353104.pth
+      - src/landmarks/detect
+      - stages/train.py
+    params:
+      - conf/train.yaml:
+      - conf/model/mobilenet.yaml:
+      - conf/model/resnet50.yaml:
+      - conf/config.yaml:
+          - seed
+          - defaults
+    outs:
+      - ${results}/${item.dataset}/${layout.models}/${item.method}
+    plots:
+      - ${results}/${item.dataset}/training/${item.method}:
+          cache: false
+          x: step
+
+  infer:
+    matrix:
+      dataset: ${datasets}
+      method: ${methods}
+    cmd: python -m stages.infer dataset=${item.dataset} +method=${item.method}
+    deps:
+      - ${results}/${item.dataset}/${layout.rectified}
+      - ${results}/${item.dataset}/${layout.models}/${item.method}
+      - src/landmarks/detect
+      - stages/infer.py
+    params:
+      - conf/infer.yaml:
+      - conf/model/mobilenet.yaml:
+      - conf/model/resnet50.yaml:
+      - conf/config.yaml:
+          - defaults
+    outs:
+      - ${results}/${item.dataset}/${layout.detections}/${item.method}
+
+  align:
+    matrix:
+      dataset: ${datasets}
+      method: ${methods}
+      aligner: ${aligners}
+    cmd: python -m stages.align dataset=${item.dataset} +method=${item.method} +aligner=${item.aligner}
+    deps:
+      - ${results}/${item.dataset}/${layout.rectified}
+      - ${results}/${item.dataset}/${layout.detections}/${item.method}
+      - src/landmarks/align
+      - stages/align.py
+    params:
+      - conf/aligner/${item.aligner}.yaml:
+      - conf/rectify.yaml:
+          - reference_width
+    outs:
+      - ${results}/${item.dataset}/${layout.alignment}/${item.method}-${item.aligner}.csv
+
+  align_extra:
+    matrix:
+      dataset: ${datasets}
+      method: ${methods}
+      aligner: ${extra_aligners}
+    cmd: python -m stages.align dataset=${item.dataset} +method=${item.method} +aligner=${item.aligner}
+    deps:
+      - ${results}/${item.dataset}/${layout.rectified}
+      - ${results}/${item.dataset}/${layout.detections}/${item.method}
+      - src/landmarks/align
+      - stages/align.py
+    params:
+      - conf/aligner/${item.aligner}.yaml:
+      - conf/rectify.yaml:
+          - reference_width
+    outs:
+      - ${results}/${item.dataset}/${layout.alignment}/${item.method}-${item.aligner}.csv
 
   score:
     foreach: ${datasets}

@@ -19,7 +19,8 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from landmarks.evaluate.gallery import label, overlay_masks, tile
-from landmarks.masks.base import unplanned
+from landmarks.data.split import spread_subset
+from landmarks.masks.base import restrict_targets, unplanned
 from landmarks.masks.coco import to_coco
 from landmarks.masks.quality import mask_quality, quality_ratios
 from landmarks.masks.refine import combine_results
@@ -49,12 +50,14 @@ def _run_job(method, job, rect: Rectified):
     return result, time.perf_counter() - t0
 
 
-def generate(method, rect: Rectified, train_ids: tuple[str, ...], n_jobs: int, desc: str):
-    """Masks for ``train_ids`` (image id -> (N, H, W) bool; an image no job covered gets none), the joined
-    tables, and seconds per target image."""
+def generate(method, rect: Rectified, train_ids: tuple[str, ...], max_images: int | None, n_jobs: int, desc: str):
+    """Masks for up to ``max_images`` of ``train_ids`` (image id -> (N, H, W) bool), the joined tables, seconds
+    per target image and the targets no job could cover. Every training image may serve as context (a partner
+    visit, the next frame, a visibility series); masks are drawn on the chosen subset only."""
     records = [rect.record_by_id[i] for i in train_ids]
-    jobs = method.plan(records)
-    skipped = unplanned(records, jobs)
+    chosen = set(spread_subset(records, max_images))
+    jobs = restrict_targets(method.plan(records), chosen)
+    skipped = unplanned([r for r in records if r.image_id in chosen], jobs)
     results, seconds = [], {}
     work = (delayed(_run_job)(method, job, rect) for job in jobs)
     for job, (result, dt) in zip(jobs, tqdm(Parallel(n_jobs=n_jobs, return_as="generator")(work), total=len(jobs),
@@ -109,7 +112,8 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
     all_masks, all_seconds, all_skipped = {}, {}, []
     with atomic_dir(layout.masks_of(name)) as out:
         for fold in rect.folds:
-            masks, table, seconds, skipped = generate(method, rect, fold.train_ids, cfg.n_jobs, f"{name} fold {fold.index}")
+            masks, table, seconds, skipped = generate(method, rect, fold.train_ids, cfg.dataset.get("max_train_images"),
+                                                      cfg.n_jobs, f"{name} fold {fold.index}")
             for image_id in skipped:
                 masks.setdefault(image_id, np.zeros((0, *rect.image(image_id).shape[:2]), bool))
             files = {i: f"{IMAGES_DIR}/{i}.png" for i in masks}

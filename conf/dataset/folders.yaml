@@ -13,3 +13,5 @@ split:
 # Optional pinhole calibration at the source resolution:
 #   calibration: {camera_matrix: [[fx,0,cx],[0,fy,cy],[0,0,1]], distortion: [k1,k2,p1,p2,k3]}
 calibration: null
+# Masks and training use at most this many training images per fold (null: all).
+max_train_images: null

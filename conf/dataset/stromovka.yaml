@@ -13,3 +13,5 @@ split:
   _target_: landmarks.data.split.PlaceFolds
   n_folds: 2
 calibration: null
+# Masks and training use at most this many training images per fold (null: all).
+max_train_images: null

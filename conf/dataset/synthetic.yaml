@@ -14,3 +14,6 @@ split:
   _target_: landmarks.data.split.TemporalCut
   n_eval_traversals: 3
 calibration: null
+# Masks are drawn (and the detector trained) on at most this many training images per fold, spread over places and
+# traversals; every training image still serves as context (partner visits, next frames, visibility series).
+max_train_images: 160

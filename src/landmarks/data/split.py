@@ -86,3 +86,18 @@ def check_folds(dataset: Dataset, folds: list[Fold]) -> None:
             seen.add(pid)
             if by_id[pid].query_id in train:
                 raise DataError(f"{dataset.name}: fold {fold.index} trains on evaluation query {by_id[pid].query_id}")
+
+
+def spread_subset(records, max_images: int | None) -> list[str]:
+    """At most ``max_images`` image ids of ``records``, spread evenly over places and traversals (deterministic).
+
+    Records are ordered by (traversal, place) and every k-th is taken, so each place and each traversal keeps a
+    share. ``None`` (or a limit at least the number of records) keeps them all.
+    """
+    ordered = sorted(records, key=lambda r: (r.traversal, r.place))
+    if max_images is None or max_images >= len(ordered):
+        return [r.image_id for r in ordered]
+    if max_images < 1:
+        raise ValueError("max_images must be at least 1")
+    picks = np.linspace(0, len(ordered) - 1, max_images).round().astype(int)
+    return [ordered[i].image_id for i in picks]

@@ -135,3 +135,15 @@ def unplanned(records: Sequence[ImageRecord], jobs: Sequence[MaskJob]) -> list[s
     """Ids of the records no job targets (the items a method skipped), in record order."""
     targeted = {i for job in jobs for i in job.targets}
     return [r.image_id for r in records if r.image_id not in targeted]
+
+
+def restrict_targets(jobs: Sequence[MaskJob], targets: set[str]) -> list[MaskJob]:
+    """Jobs that produce masks only for ``targets``: other targets become context (still read, e.g. by Temporal's
+    visibility series), and jobs left without a target are dropped."""
+    out = []
+    for job in jobs:
+        kept = tuple(t for t in job.targets if t in targets)
+        if kept:
+            moved = tuple(t for t in job.targets if t not in targets)
+            out.append(MaskJob(kept, moved + tuple(c for c in job.context if c not in moved)))
+    return out

@@ -166,7 +166,10 @@ class TemporalMasks:
     def run(
         self, job: MaskJob, images: Mapping[str, np.ndarray], records: Mapping[str, ImageRecord]
     ) -> MaskResult:
-        """Masks of every image of the place, and the place's FreMEn table.
+        """Masks of the job's targets, and the place's FreMEn table.
+
+        The visibility series use every image of the job (targets and context: all traversals of the place), so
+        a caller may draw masks on a subset of a place's images while the models still see all of them.
 
         The table has one row per feature that passed the visibility filter: ``place``, ``reference_id`` (the
         image whose features are tracked), ``feature_id`` (index among its keypoints), ``x``, ``y`` (position
@@ -174,10 +177,10 @@ class TemporalMasks:
         ``kept`` (passed the period window, i.e. drawn into the masks).
         """
         imgs, h, w = job_images(job, images)
-        missing = [i for i in job.targets if i not in records]
+        missing = [i for i in job.image_ids if i not in records]
         if missing:
             raise DataError(f"TemporalMasks: no record (capture time) for images {missing}")
-        recs = [records[i] for i in job.targets]
+        recs = [records[i] for i in job.image_ids]
         times = np.array([r.time for r in recs], dtype=np.float64)
         ref = self._reference_index(recs)
 
@@ -190,14 +193,16 @@ class TemporalMasks:
         kept = np.flatnonzero(frequent)[periodic]
         side = scale_length(self.square, w)
         masks = {}
-        for t, (image_id, img) in enumerate(zip(job.targets, imgs)):
+        for t, (image_id, img) in enumerate(zip(job.image_ids, imgs)):
+            if image_id not in job.targets:
+                continue
             rough = draw_squares((h, w), where[kept[seen[kept, t]], t], side)
             masks[image_id] = self.refinement(img, rough)
 
         table = fremen.parameter_table(model)
         ids = np.flatnonzero(frequent)
         table.insert(0, "place", recs[ref].place)
-        table.insert(1, "reference_id", job.targets[ref])
+        table.insert(1, "reference_id", job.image_ids[ref])
         table.insert(2, "feature_id", ids)
         table.insert(3, "x", where[ids, ref, 0])
         table.insert(4, "y", where[ids, ref, 1])
