@@ -6,8 +6,6 @@ object labels, synthetic world only), records.csv, pairs.csv (gt_px at the evalu
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pandas as pd
 from hydra.utils import instantiate
@@ -93,7 +91,8 @@ def run(cfg: DictConfig) -> None:
             "has_labels": dataset.read_labels is not None,
             # The configured root, not the resolved absolute path: outputs must not depend on the clone's location.
             "source": cfg.dataset.loader.get("root"),
-            "source_meta": json.loads(json.dumps({k: v for k, v in dataset.meta.items() if k != "source"}, default=str)),
+            # Scalars only: a loader's meta may hold objects (the synthetic world) and absolute paths.
+            "source_meta": {k: v for k, v in dataset.meta.items() if k != "source" and isinstance(v, (int, float, str, bool))},
         })
     print(f"rectified {len(dataset.records)} images of {dataset.name} to {size[0]}x{size[1]} -> {layout.rectified}")
 

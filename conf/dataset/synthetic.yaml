@@ -10,6 +10,12 @@ loader:
   interval_s: 7200.0         # a traversal every two hours over two days
   width: 640
   height: 320
+  hfov_deg: 70.0
+  heading_std_deg: 5.0      # per-image camera heading offsets: the ground-truth shifts
+  lateral_std_m: 0.25       # a repeat is never exactly on the taught pose: parallax
+  along_std_m: 0.15
+  closed: true              # a closed loop, so the navigation stage can drive laps through the same world
+  map_traversal: 0          # the teach run; every other traversal is paired with it
 split:
   _target_: landmarks.data.split.TemporalCut
   n_eval_traversals: 3
