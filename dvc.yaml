@@ -122,6 +122,9 @@ stages:
       - stages/align.py
     params:
       - conf/aligner/${item.aligner}.yaml:
+      # sift_masked inherits the baseline's SIFT settings (conf/aligner/sift_masked.yaml); DVC cannot make a
+      # dependency conditional on the matrix item, so every align stage tracks them.
+      - conf/aligner/${baseline.aligner}.yaml:
       - conf/rectify.yaml:
           - reference_width
     outs:
@@ -138,6 +141,8 @@ stages:
       - ${results}/${item.dataset}/${layout.detections}/${item.method}
       - src/landmarks/align
       - stages/align.py
+      # fused composes other aligners' files (its coarse aligner, the SIFT baseline): track them all.
+      - conf/aligner
     params:
       - conf/aligner/${item.aligner}.yaml:
       - conf/rectify.yaml:

@@ -11,6 +11,7 @@ defaults:
   - train
   - infer
   - score
+  - navigate
   - override hydra/launcher: joblib
   - _self_
 
