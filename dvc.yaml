@@ -15,6 +15,10 @@ stages:
         - stages/common.py
       params:
         - conf/dataset/${item}.yaml:
+            - name
+            - loader
+            - split
+            - calibration
         - conf/rectify.yaml:
         - conf/config.yaml:
             - n_jobs
@@ -178,8 +182,14 @@ stages:
       deps:
         - ${results}/${item}/${layout.scores}
         - ${results}/${item}/${layout.alignment}
+        - ${results}/${item}/${layout.masks}
+        - ${results}/${item}/${layout.models}
+        - ${results}/${item}/${layout.detections}
         - src/landmarks/evaluate
         - stages/report.py
+        - stages/report_masks.py
+        - stages/report_sections.py
+        - stages/summary.py
       params:
         - conf/score.yaml:
       outs:
@@ -187,3 +197,34 @@ stages:
         - ${results}/${item}/report.html
         - ${results}/${item}/stats.json
         - ${results}/${item}/${layout.figures}
+
+  # Teach and repeat in simulation: only the synthetic dataset has a world to drive in. The combinations come from
+  # the report's stats.json and scores.json (representatives, best-fused), so the report cannot depend on this
+  # stage in turn: its navigation section shows the last navigate run.
+  navigate:
+    cmd: python -m stages.navigate dataset=synthetic
+    deps:
+      - ${results}/synthetic/${layout.models}
+      - ${results}/synthetic/stats.json
+      - ${results}/synthetic/${layout.scores}
+      - src/landmarks/data/synthetic
+      - src/landmarks/navigation
+      - src/landmarks/align
+      - src/landmarks/detect
+      - stages/navigate.py
+      # the representatives' aligners are known only at run time (and fused composes others): track them all
+      - conf/aligner
+    params:
+      - conf/navigate.yaml:
+      - conf/aligner/${baseline.aligner}.yaml:
+      - conf/dataset/synthetic.yaml:
+          - loader
+      - conf/infer.yaml:
+      - conf/model/mobilenet.yaml:
+      - conf/rectify.yaml:
+          - pyramid_levels
+          - reference_width
+      - conf/config.yaml:
+          - seed
+    outs:
+      - ${results}/synthetic/navigation

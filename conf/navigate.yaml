@@ -1,3 +1,45 @@
 # @package navigate
-# Closed-loop teach-and-repeat simulation (stages/navigate.py); filled in by the navigation work.
-{}
+# Teach and repeat in simulation (stages/navigate.py): does a robot get home with these landmarks?
+# Teach once in the synthetic dataset's own world, then repeat under other conditions with odometry error, each
+# combination correcting its heading from its own shift measurements (BearNav). Times are UTC (the world's
+# solar time is UTC + utc_offset_h, 0 by default).
+teach_time: "2022-04-30T10:00:00Z"
+speed_mps: 1.0              # teach and repeat speed (the repeat replays the taught commands)
+map_spacing_m: 1.0          # a map image every metre, as the dataset's places
+path:
+  start_m: 0.0
+  length_m: null            # null: the whole closed loop, driven `laps` times; e.g. 40: an open path (1 lap)
+# Repeats. Budget: the image-based runs cost about (frames x per-frame cost) of wall time, frames =
+# laps x 60 m x camera_hz / speed_mps; see stages/navigate.py for the cost model behind these defaults.
+conditions:
+  - {name: afternoon, time: "2022-04-30T14:00:00Z", laps: 3}     # 4 h after the teach: convergence over laps
+  - {name: night, time: "2022-04-30T22:00:00Z", laps: 1}         # street lamps and lit windows only
+  # - {name: dawn, time: "2022-05-01T06:00:00Z", laps: 1}        # the next day: ~+70 s per landmark method
+repeat:
+  dt_s: 0.05                # control step (the pose integrates exact arcs, so this only quantises timing)
+  camera_hz: 0.5            # most measurements per second (a view every 2 m at 1 m/s)
+  gain: 0.5                 # 1/s: omega -= gain * shift_px / px_per_rad (stable to ~1.5 s latency at 0.5-5 Hz)
+  latency_s: null           # null: each measurement's measured compute time; a number: that for all; scores:
+                            # each combination's seconds per pair from scores.json (both reproducible)
+  along_search: 0           # >0: also compare with this many map images each side, correct the distance
+  along_gain: 0.5
+  abort_m: 3.0              # a run more than this far off the path is lost and stops
+odometry:
+  gyro_bias_rad_s: 0.005    # 0.29 deg/s: uncorrected, 0.3 rad of heading error per minute
+  slip_std: 0.05            # multiplicative error on v and omega (Gauss-Markov, correlation time slip_tau_s)
+  slip_tau_s: 2.0
+  slip_bias_v: 0.0          # systematic slip on v (e.g. -0.02: 2 % less ground than the wheels count)
+  lateral_offset_m: 0.5     # the repeat starts 0.5 m left of the path's start
+  heading_offset_deg: 5.0   # and turned 5 degrees left
+corridor_m: 1.0
+# The perfect sensor's landmark depth: the median effective depth of SIFT's parallax in this world (a 0.5 m
+# lateral offset shifts SIFT's estimate by about 0.5 / 13 rad). .inf: heading-only ground truth (no return to the path).
+perfect_depth_m: 13.0
+# pyramid: render at the dataset's size and pyrDown to the evaluation size, as the pipeline does; direct: render
+# at the evaluation size (4x cheaper to render; SIFT's estimates agree to about 0.5 px, detectors untested).
+render: pyramid
+fold: 0                     # whose detector: results/<dataset>/models/<method>/fold<fold>.pt
+# perfect, none, <method>-<aligner> (e.g. none-sift, optflow-template), and two names expanded from the report:
+# representatives (stats.json: one per mask method, plus the baseline) and best-fused (<best mask method>-fused,
+# the best by scores.json auc_at_threshold; skipped when there is no mask method).
+combinations: [perfect, none, none-sift, representatives, best-fused]

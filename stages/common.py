@@ -19,7 +19,8 @@ from omegaconf import DictConfig, OmegaConf
 from landmarks.data.records import DataError
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
-CONFIG_DIR = str(PROJECT_ROOT / "conf")
+CONFIG_PATH = PROJECT_ROOT / "conf"
+CONFIG_DIR = str(CONFIG_PATH)  # Hydra wants a string
 
 # Groups chosen per run rather than by the defaults list; `method=x` is accepted as shorthand for `+method=x`.
 SELECTION_GROUPS = ("method", "aligner")
@@ -100,10 +101,20 @@ def require(path: Path, produced_by: str) -> Path:
     return path
 
 
+def _remove_stale_temporaries(path: Path) -> None:
+    """Temporaries a killed writer of ``path`` left behind (SIGKILL skips every cleanup): never valid output."""
+    for stale in path.parent.glob(f".{path.name}.*.tmp"):
+        if stale.is_dir():
+            shutil.rmtree(stale, ignore_errors=True)
+        else:
+            stale.unlink(missing_ok=True)
+
+
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
     """Write to a temporary file beside ``path``, fsync, then rename: nobody ever sees a partial file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_temporaries(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -133,6 +144,7 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
     """Build a directory output in a temporary sibling and swap it in only when the block succeeds."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_temporaries(path)
     tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
     try:
         yield tmp

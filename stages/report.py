@@ -30,6 +30,8 @@ from stages.common import PROJECT_ROOT, Layout, StageError, require, stage_main,
 from stages.rectified import Rectified
 from stages.score import load_alignments
 from stages import report_sections
+from stages.report_masks import mask_sections
+from stages.summary import write_summary
 
 
 def params_hash(cfg: DictConfig) -> str:
@@ -154,6 +156,7 @@ def run(cfg: DictConfig) -> None:
                                           "auc_at_threshold", "total_s"]]),
         "",
     ]
+    lines += mask_sections(cfg, layout, figures)
     lines += report_sections.extra_sections(cfg, layout, figures)
     md = "\n".join(lines)
     write_text_atomic(layout.report, md)
@@ -163,6 +166,7 @@ def run(cfg: DictConfig) -> None:
         "meaningfulness": {k: m.to_dict() for k, m in meaning.items()},
         "kruskal_wallis": kruskal.to_dict(),
     })
+    write_summary(cfg)
     print(f"report -> {layout.report} (+ .html); representatives: {', '.join(reps)}")
 
 

@@ -203,7 +203,11 @@ def test_structures_are_never_on_the_path(world):
 
 
 def test_dataset_records_are_complete_unique_and_time_ordered(ds):
-    assert isinstance(ds, Dataset) and ds.pairs == ()
+    assert isinstance(ds, Dataset)
+    # map pairs: traversal 0 (the teach run) with each other traversal, per place, gt from the poses
+    assert len(ds.pairs) == 6 * 3 and {ds.record(p.map_id).traversal for p in ds.pairs} == {0}
+    assert all(ds.record(p.map_id).place == ds.record(p.query_id).place for p in ds.pairs)
+    assert all(p.gt_px == gt_shift_px(ds, p.map_id, p.query_id) for p in ds.pairs)
     assert (ds.width, ds.height) == (160, 80)
     assert len(ds.records) == 6 * 4
     assert {(r.place, r.traversal) for r in ds.records} == {(p, t) for p in range(6) for t in range(4)}

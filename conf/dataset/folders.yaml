@@ -15,3 +15,5 @@ split:
 calibration: null
 # Masks and training use at most this many training images per fold (null: all).
 max_train_images: null
+# Per-dataset overrides of mask-method parameters (merged into conf/method/<name>.yaml impl).
+method_overrides: {}

@@ -15,3 +15,13 @@ split:
 calibration: null
 # Masks and training use at most this many training images per fold (null: all).
 max_train_images: null
+# Per-dataset overrides of mask-method parameters (merged into conf/method/<name>.yaml impl).
+method_overrides:
+  # Visits are a month apart over a year: FreMEn resolves periods from 2 months (twice the sampling interval) to
+  # the 360-day span; keep features whose longest period is 2-6 months (slow, non-yearly appearance change),
+  # the monthly analogue of the study's 3.5-12 h band for hourly data.
+  temporal:
+    longest_period: 31104000   # 360 days
+    shortest_period: 5184000   # 60 days
+    period_min: 5184000        # 60 days
+    period_max: 15552000       # 180 days

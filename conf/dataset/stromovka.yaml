@@ -15,3 +15,13 @@ split:
 calibration: null
 # Masks and training use at most this many training images per fold (null: all).
 max_train_images: null
+# Per-dataset overrides of mask-method parameters (merged into conf/method/<name>.yaml impl).
+method_overrides:
+  # Two visits (summer, winter) give a visibility series of two samples: no period can be told apart, so the
+  # band admits every period and Temporal keeps the features re-identified in both seasons (visibility > 0.5).
+  temporal:
+    min_visibility: 0.5
+    longest_period: 31449600   # 364 days: two half-year samples
+    shortest_period: 15724800  # 182 days
+    period_min: 0
+    period_max: 1.0e12

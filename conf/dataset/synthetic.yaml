@@ -23,3 +23,5 @@ calibration: null
 # Masks are drawn (and the detector trained) on at most this many training images per fold, spread over places and
 # traversals; every training image still serves as context (partner visits, next frames, visibility series).
 max_train_images: 160
+# Per-dataset overrides of mask-method parameters (merged into conf/method/<name>.yaml impl).
+method_overrides: {}

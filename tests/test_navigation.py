@@ -1,0 +1,348 @@
+"""Teach and repeat in simulation: steering sign, dead reckoning, convergence, latency, sensors, the stage."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from landmarks.align.base import Alignment
+from landmarks.data.synthetic import Camera, Pose, Route, make_route, make_world, render
+from landmarks.detect.detections import Detections
+from landmarks.navigation import (AlignerSensor, DelayQueue, Frame, NoCorrection, OdometryError, PerfectSensor,
+                                  RepeatSettings, TaughtPath, correction_rate, next_start, repeat, run_metrics,
+                                  step_errors, teach)
+
+PPR = 300.0  # px per rad of an imaginary camera, for the sensors that need no images
+
+
+def straight(length: float = 30.0) -> TaughtPath:
+    return TaughtPath.from_route(Route(np.array([[0.0, 0.0], [length, 0.0]])))
+
+
+@pytest.fixture(scope="module")
+def loop() -> TaughtPath:
+    return TaughtPath.from_route(make_route(0, 60.0, closed=True))
+
+
+def run(path, sensor, odometry=OdometryError(), **settings):
+    taught = teach(path, 1.0, 1.0, 0.0)
+    sensor.teach(taught.maps)
+    settings = {"latency_s": 0.0, "abort_m": 100.0, **settings}
+    return repeat(taught, sensor, odometry, RepeatSettings(**settings), 0.0, PPR)
+
+
+# ---- geometry and teach -------------------------------------------------------------------------------------------
+
+
+def test_replaying_the_taught_commands_without_error_stays_on_the_loop(loop):
+    traj = run(loop, NoCorrection(), laps=2)
+    err = step_errors(traj, loop)
+    assert np.max(np.abs(err.lateral)) < 0.03 and np.max(np.abs(err.heading)) < 0.01
+    assert traj.s_odo[-1] == pytest.approx(2 * loop.length, abs=0.06)
+    assert set(err.lap) == {0, 1}
+
+
+def test_teach_spaces_map_images_and_indexes_them_by_distance(loop):
+    taught = teach(loop, 1.0, 1.0, 100.0, render=lambda pose, t, k: np.full((4, 8, 3), k, np.uint8))
+    assert len(taught.maps) == 60 and taught.maps[10].s == 10.0 and taught.maps[10].time == 110.0
+    assert taught.maps[7].image[0, 0, 0] == 7
+    assert taught.map_index(10.4) == 10 and taught.map_index(59.7) == 0 and taught.map_index(0.2, -1) == 59
+    open_taught = teach(straight(10.0), 1.0, 1.0, 0.0)
+    assert len(open_taught.maps) == 11 and open_taught.map_index(12.0) == 10 and open_taught.map_index(0.0, -2) == 0
+
+
+def test_signed_errors_against_the_path():
+    path = straight()
+    lateral, heading, s = path.errors([(5.0, 0.3), (7.0, -0.2)], [0.1, -0.05])
+    np.testing.assert_allclose(lateral, [0.3, -0.2], atol=1e-9)
+    np.testing.assert_allclose(heading, [0.1, -0.05], atol=1e-9)
+    np.testing.assert_allclose(s, [5.0, 7.0], atol=0.03)
+
+
+# ---- the steering sign ------------------------------------------------------------------------------------------
+
+
+def test_a_robot_turned_left_of_the_map_is_steered_right():
+    sensor = PerfectSensor(PPR)
+    sensor.teach(teach(straight(), 1.0, 1.0, 0.0).maps)
+    m = sensor.measure(3, Frame((3.0, 0.0, 0.1), 0.0))
+    assert m.shift_px == pytest.approx(0.1 * PPR)  # the dataset's gt: wrap(h_now - h_map) * px_per_rad
+    assert correction_rate(m.shift_px, PPR, gain=0.5) == pytest.approx(-0.05)  # negative: turn right
+    # Parallax: a robot left of the path sees the landmark ahead to its right, and is steered back right.
+    near = PerfectSensor(PPR, depth_m=10.0)
+    near.teach(teach(straight(), 1.0, 1.0, 0.0).maps)
+    assert near.measure(3, Frame((3.0, 0.5, 0.0), 0.0)).shift_px > 0
+
+
+def test_the_renderer_agrees_with_the_sensor_sign():
+    """Turning left moves the rendered scene right, which is what a positive shift means to the controller."""
+    world = make_world(0, length_m=30.0)
+    cam = Camera(160, 80)
+    x, y, h = (float(v) for v in world.route.pose(10.0))
+    from landmarks.align.sift import SiftAligner
+
+    base = render(world, Pose(x, y, h), 0.0, cam)[0]
+    left = render(world, Pose(x, y, h + 0.05), 0.0, cam)[0]
+    shift = SiftAligner()(base, left).shift_px
+    assert shift == pytest.approx(0.05 * cam.px_per_rad, abs=1.5)
+    assert correction_rate(shift, cam.px_per_rad, 0.5) < 0
+
+
+def test_a_heading_offset_is_corrected_on_a_straight_path():
+    traj = run(straight(), PerfectSensor(PPR), OdometryError(heading_offset_deg=5.0), camera_hz=5.0)
+    err = step_errors(traj, straight())
+    assert err.heading[0] == pytest.approx(math.radians(5.0))
+    assert abs(err.heading[-1]) < math.radians(0.1)
+
+
+# ---- odometry only: dead reckoning ------------------------------------------------------------------------------
+
+
+def test_no_correction_drifts_exactly_as_dead_reckoning_with_a_gyro_bias():
+    bias, length = 0.01, 30.0
+    traj = run(straight(length), NoCorrection(), OdometryError(gyro_bias_rad_s=bias))
+    t = traj.t[-1]
+    assert t == pytest.approx(length, abs=0.06)
+    # Constant bias on a straight line: an arc of radius v / bias from the start.
+    assert traj.x[-1] == pytest.approx(math.sin(bias * t) / bias, abs=1e-6)
+    assert traj.y[-1] == pytest.approx((1 - math.cos(bias * t)) / bias, abs=1e-6)
+    assert traj.heading[-1] == pytest.approx(bias * t, abs=1e-9)
+    lateral = step_errors(traj, straight(length)).lateral
+    assert lateral[-1] == pytest.approx(0.5 * bias * t**2, rel=0.03)  # the small-angle drift, 4.5 m
+
+
+# ---- convergence -------------------------------------------------------------------------------------------------
+
+
+DRIFT = OdometryError(gyro_bias_rad_s=0.005, slip_std=0.05, slip_tau_s=2.0, lateral_offset_m=0.8,
+                      heading_offset_deg=5.0, seed=3)
+
+
+def test_perfect_correction_converges_on_the_loop_despite_drift_and_offset(loop):
+    traj = run(loop, PerfectSensor(PPR, depth_m=13.0), DRIFT, laps=3, camera_hz=1.0, latency_s=0.3)
+    m = run_metrics(traj, loop, corridor_m=1.0)
+    lap1, lap2, lap3 = m.lateral_rms_per_lap
+    assert lap1 > lap2 and lap3 < 0.3  # the initial 0.8 m decays and the error stays small
+    assert m.within_corridor and not m.lost and m.final_error_m < 0.6
+    # Without vision the same robot leaves the corridor.
+    none = run_metrics(run(loop, NoCorrection(), DRIFT, laps=3), loop)
+    assert not none.within_corridor and none.lateral_rms_per_lap[-1] > 3 * lap3
+
+
+def test_heading_only_truth_keeps_the_heading_but_not_the_offset(loop):
+    """No parallax, no return: the repeat stays parallel to the path, so an initial offset persists."""
+    traj = run(loop, PerfectSensor(PPR), OdometryError(lateral_offset_m=0.5), laps=1, camera_hz=2.0)
+    err = step_errors(traj, loop)
+    assert np.max(np.abs(err.lateral)) < 1.0 and np.sqrt(np.mean(err.lateral[-200:] ** 2)) > 0.2
+
+
+def test_along_path_correction_recovers_systematic_slip():
+    path = straight(40.0)
+    slip = OdometryError(slip_bias_v=-0.05)  # the robot covers 5 % less ground than its wheels count
+    plain = run_metrics(run(path, PerfectSensor(PPR), slip, camera_hz=1.0), path)
+    along = run_metrics(run(path, PerfectSensor(PPR), slip, camera_hz=1.0, along_search=2), path)
+    assert plain.final_error_m > 1.5  # 2 m short
+    assert along.final_error_m < 0.7
+
+
+def test_runs_are_deterministic_for_a_seed_and_fixed_latency(loop):
+    a = run(loop, PerfectSensor(PPR, 13.0), DRIFT, camera_hz=1.0, latency_s=0.2)
+    b = run(loop, PerfectSensor(PPR, 13.0), DRIFT, camera_hz=1.0, latency_s=0.2)
+    np.testing.assert_array_equal(a.x, b.x)
+    c = run(loop, PerfectSensor(PPR, 13.0), OdometryError(**{**DRIFT.__dict__, "seed": 4}), camera_hz=1.0,
+            latency_s=0.2)
+    assert not np.array_equal(a.x, c.x)
+
+
+# ---- latency -----------------------------------------------------------------------------------------------------
+
+
+def test_delay_queue_hands_out_items_once_at_their_ready_time():
+    q = DelayQueue()
+    q.push(1.3, "late")
+    q.push(1.1, "early")
+    q.push(1.1, "early too")
+    assert q.pop_ready(1.0) == []
+    assert q.pop_ready(1.1) == ["early", "early too"]
+    assert q.pop_ready(1.2) == []
+    assert q.pop_ready(5.0) == ["late"] and len(q) == 0
+
+
+def test_next_measurement_waits_for_the_previous_and_the_camera():
+    assert next_start(2.0, 0.05, camera_hz=5.0) == pytest.approx(2.2)  # camera-bound
+    assert next_start(2.0, 0.5, camera_hz=5.0) == pytest.approx(2.5)  # compute-bound
+
+
+def test_a_correction_applies_only_after_its_latency():
+    traj = run(straight(), PerfectSensor(PPR), OdometryError(heading_offset_deg=5.0), camera_hz=1.0,
+               latency_s=0.5, dt_s=0.05)
+    nonzero = traj.t[traj.correction != 0.0]
+    # The correction of the view at t = 0 holds during the step from 0.5 to 0.55 s, recorded at its end.
+    assert nonzero[0] == pytest.approx(0.55)
+    assert np.all(traj.correction[traj.t <= 0.5] == 0.0)
+    assert traj.correction[np.argmin(np.abs(traj.t - 0.55))] == pytest.approx(-0.5 * math.radians(5.0))
+    np.testing.assert_allclose(traj.measurements["t"][:3], [0.0, 1.0, 2.0], atol=1e-9)
+    slow = run(straight(), PerfectSensor(PPR), camera_hz=1.0, latency_s=1.5)
+    np.testing.assert_allclose(slow.measurements["t"][:3], [0.0, 1.5, 3.0], atol=1e-9)
+
+
+def test_measured_latency_comes_from_the_sensor_seconds():
+    class Slow(PerfectSensor):
+        def measure(self, map_index, frame):
+            m = super().measure(map_index, frame)
+            return type(m)(m.shift_px, m.ok, 0.7, m.score)
+
+    traj = run(straight(10.0), Slow(PPR), camera_hz=5.0, latency_s=None)
+    np.testing.assert_allclose(traj.measurements["ready_t"] - traj.measurements["t"], 0.7)
+    np.testing.assert_allclose(np.diff(traj.measurements["t"]), 0.7, atol=1e-9)
+
+
+# ---- sensors -----------------------------------------------------------------------------------------------------
+
+
+class StubLandmarkAligner:
+    """Stands in for a landmark aligner: checks it got detections and reports a fixed shift."""
+
+    uses_detections = True
+
+    def __init__(self, shift: float) -> None:
+        self.shift = shift
+
+    def __call__(self, map_img, query_img, map_det, query_det):
+        assert isinstance(map_det, Detections) and isinstance(query_det, Detections)
+        return Alignment(self.shift, 7, True)
+
+
+def test_landmark_sensor_detects_each_map_image_once_and_each_view_once():
+    calls = []
+
+    def detector(image):
+        calls.append(int(image[0, 0, 0]))
+        return Detections.empty(*image.shape[:2])
+
+    taught = teach(straight(10.0), 1.0, 1.0, 0.0, render=lambda pose, t, k: np.full((8, 16, 3), k, np.uint8))
+    sensor = AlignerSensor(StubLandmarkAligner(4.0), detector, name="stub")
+    sensor.teach(taught.maps)
+    frame = Frame((2.0, 0.0, 0.0), 0.0, np.full((8, 16, 3), 200, np.uint8))
+    results = [sensor.measure(i, frame) for i in (1, 2, 3)]  # an along-path search around map image 2
+    assert [m.shift_px for m in results] == [4.0, 4.0, 4.0] and all(m.ok and m.score == 7 for m in results)
+    assert calls == [1, 200, 2, 3]  # the view once; each map image once, on first use
+    sensor.measure(2, Frame((2.0, 0.0, 0.0), 1.0, np.full((8, 16, 3), 201, np.uint8)))
+    assert calls == [1, 200, 2, 3, 201]
+    with pytest.raises(ValueError, match="needs a detector"):
+        AlignerSensor(StubLandmarkAligner(0.0))
+
+
+def test_landmark_sensor_drives_a_repeat_with_a_stub_detector():
+    """The landmark code path end to end: images rendered per measurement, detections, measured seconds."""
+    taught = teach(straight(8.0), 1.0, 1.0, 0.0, render=lambda pose, t, k: np.zeros((8, 16, 3), np.uint8))
+    sensor = AlignerSensor(StubLandmarkAligner(0.0), lambda img: Detections.empty(*img.shape[:2]), name="stub")
+    sensor.teach(taught.maps)
+    frames = []
+
+    def render_fn(pose, t, key):
+        frames.append(key)
+        return np.zeros((8, 16, 3), np.uint8)
+
+    traj = repeat(taught, sensor, OdometryError(), RepeatSettings(camera_hz=2.0), 0.0, PPR, render=render_fn)
+    m = traj.measurements
+    assert frames == list(range(len(m["t"]))) and len(frames) == 16
+    assert np.all(m["seconds"] > 0) and np.all(m["ready_t"] - m["t"] == m["seconds"])
+
+
+def test_sift_sensor_holds_a_drifting_robot_on_a_short_rendered_path():
+    world = make_world(0, route=make_route(0, 60.0, closed=True))
+    path = TaughtPath.from_route(world.route, 0.0, 12.0)
+    cam = Camera(160, 80)
+
+    def render_fn(pose, t, key):
+        return render(world, Pose(*pose), t, cam, key)[0]
+
+    from landmarks.align.sift import SiftAligner
+
+    taught = teach(path, 1.0, 1.0, 0.0, render=lambda pose, t, k: render_fn(pose, t, 1000 + k))
+    odo = OdometryError(gyro_bias_rad_s=0.03, heading_offset_deg=3.0)
+    settings = RepeatSettings(camera_hz=1.0, latency_s=0.1)
+    sift = AlignerSensor(SiftAligner(), name="sift")
+    sift.teach(taught.maps)
+    with_sift = run_metrics(repeat(taught, sift, odo, settings, 3600.0, cam.px_per_rad, render=render_fn), path)
+    none = NoCorrection()
+    none.teach(taught.maps)
+    without = run_metrics(repeat(taught, none, odo, settings, 3600.0, cam.px_per_rad), path)
+    assert with_sift.undecided < 0.3 and with_sift.shift_error_median_px < 4.0
+    assert with_sift.lateral_max < 0.6 and without.lateral_max > 4 * with_sift.lateral_max
+
+
+# ---- the stage and its report section -----------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def hydra_cfg():
+    from hydra import compose, initialize_config_dir
+
+    from stages.common import CONFIG_DIR
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        yield lambda overrides=(): compose(config_name="config", overrides=list(overrides))
+
+
+def layout_at(root):
+    from stages.common import Layout
+
+    return Layout(root, {"scores": "scores.json", "models": "models"})
+
+
+def test_combinations_expand_from_the_report_and_missing_artifacts_stop_in_one_line(hydra_cfg, tmp_path):
+    from stages.common import StageError
+    from stages.navigate import SensorBuilder, resolve_combinations
+
+    cfg = hydra_cfg(["navigate.combinations=[perfect,none,none-sift,representatives,best-fused]"])
+    layout = layout_at(tmp_path)
+    with pytest.raises(StageError, match="stats.json: missing"):
+        resolve_combinations(cfg, layout)
+    reps = ["none-sift", "optflow-template", "temporal-conv"]
+    (tmp_path / "stats.json").write_text(json.dumps({"representatives": reps}))
+    scores = {"optflow-template": {"auc_at_threshold": 0.8, "f_at_threshold": 0.9},
+              "temporal-conv": {"auc_at_threshold": 0.7, "f_at_threshold": 0.95}}
+    (tmp_path / "scores.json").write_text(json.dumps(scores))
+    assert resolve_combinations(cfg, layout) == ["perfect", "none", "none-sift", "optflow-template", "temporal-conv",
+                                                 "optflow-fused"]
+    builder = SensorBuilder(cfg, layout, PPR)
+    with pytest.raises(StageError, match=r"models/optflow/fold0.pt: missing"):
+        builder.build("optflow-template")
+    with pytest.raises(StageError, match="cannot build aligner 'nosuch'"):
+        builder.build("none-nosuch")
+    with pytest.raises(StageError, match="needs detections"):
+        builder.build("none-template")
+
+
+def test_stage_writes_its_outputs_and_the_report_embeds_them(hydra_cfg, tmp_path):
+    from stages.navigate import navigation_dir, run as run_stage
+    from stages.report_sections import extra_sections, navigation_section
+
+    cfg = hydra_cfg([f"pipeline.results={tmp_path}", "dataset.loader.width=160", "dataset.loader.height=80",
+                     "navigate.path.length_m=5", "navigate.combinations=[perfect,none,none-sift]",
+                     "navigate.repeat.latency_s=0.1", "navigate.repeat.camera_hz=1.0",
+                     "navigate.conditions=[{name:day,time:'2022-04-30T14:00:00Z',laps:2}]"])
+    from stages.common import Layout
+
+    layout = Layout.of(cfg)
+    assert navigation_section(layout) == []
+    run_stage(cfg)
+    out = navigation_dir(layout)
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["run"] for r in summary["runs"]] == ["day/perfect", "day/none", "day/none-sift"]
+    assert summary["runs"][0]["laps"] == 1 and summary["settings"]["closed"] is False  # an open path: one lap
+    import pandas as pd
+
+    steps = pd.read_csv(out / "trajectories.csv")
+    assert {"run", "t", "x", "y", "heading", "lateral_error", "shift_px"} <= set(steps.columns)
+    assert (out / "trajectories.png").stat().st_size > 0 and (out / "convergence.png").stat().st_size > 0
+    figures = {}
+    lines = extra_sections(cfg, layout, figures)
+    assert lines[0].startswith("## Navigation") and any("day/none-sift" in line for line in lines)
+    assert "![navigation trajectories](navigation/trajectories.png)" in lines
+    assert set(figures) == {"navigation/trajectories.png", "navigation/convergence.png"}
