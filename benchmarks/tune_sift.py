@@ -31,22 +31,29 @@ WIDTH = 320
 SOURCE_WIDTH = 1024
 FAIL_PX = 70.0
 
-# name -> constructor keyword arguments of SiftAligner. Each line changes one thing against its neighbours, so the
-# table reads as an ablation: matching rule, vertical limit before/after matching, voting window, extraction.
+# name -> constructor keyword arguments of SiftAligner. PLAIN is OpenCV's SIFT at contrast threshold 0 (the study's
+# extraction); each line changes one thing against a neighbour, so the table reads as an ablation: matching rule,
+# vertical limit after vs. during matching, voting window, then extraction (RootSIFT, octave layers, CLAHE,
+# upsampling) and the same ablations around the chosen default (SiftAligner()'s own defaults).
+PLAIN = dict(n_octave_layers=3, root_sift=False)
 VARIANTS: dict[str, dict] = {
-    "study-ratio": dict(matcher="ratio", vertical="filter", window_px=5),
-    "study-crosscheck": dict(matcher="mutual", vertical="filter", window_px=5),
-    "nn-filter-w5": dict(matcher="nn", vertical="filter", window_px=5),
-    "nn-guided-w5": dict(matcher="nn", vertical="guided", window_px=5),
-    "nn-guided-w12": dict(matcher="nn", vertical="guided", window_px=12),
-    "mutual-guided-w12": dict(matcher="mutual", vertical="guided", window_px=12),
-    "nn-guided-w12-root": dict(matcher="nn", vertical="guided", window_px=12, root_sift=True),
-    "nn-guided-w12-clahe": dict(matcher="nn", vertical="guided", window_px=12, clahe_clip=2.0),
-    "nn-guided-w12-layers5": dict(matcher="nn", vertical="guided", window_px=12, n_octave_layers=5),
-    "nn-guided-w12-up2": dict(matcher="nn", vertical="guided", window_px=12, upsample=2.0),
-    "default": dict(),  # SiftAligner()'s own defaults: the chosen baseline
+    "study-ratio": dict(PLAIN, matcher="ratio", vertical="filter", window_px=5),
+    "study-crosscheck": dict(PLAIN, matcher="mutual", vertical="filter", window_px=5),
+    "nn-filter-w5": dict(PLAIN, matcher="nn", vertical="filter", window_px=5),
+    "nn-guided-w5": dict(PLAIN, matcher="nn", vertical="guided", window_px=5),
+    "nn-guided-w12": dict(PLAIN, matcher="nn", vertical="guided", window_px=12),
+    "mutual-guided-w12": dict(PLAIN, matcher="mutual", vertical="guided", window_px=12),
+    "mutual-guided-w12-root": dict(PLAIN, matcher="mutual", vertical="guided", window_px=12, root_sift=True),
+    "mutual-guided-w12-layers5": dict(PLAIN, matcher="mutual", vertical="guided", window_px=12, n_octave_layers=5),
+    "default": dict(),  # = mutual-guided-w12 + RootSIFT + 5 octave layers
+    "default-nn": dict(matcher="nn"),
     "default-ratio": dict(matcher="ratio"),
-    "default-mutual": dict(matcher="mutual"),
+    "default-filter": dict(vertical="filter"),
+    "default-w5": dict(window_px=5),
+    "default-w20": dict(window_px=20),
+    "default-dy15": dict(max_dy_px=15),
+    "default-clahe2": dict(clahe_clip=2.0),
+    "default-up2": dict(upsample=2.0),
 }
 
 
@@ -145,14 +152,14 @@ def main() -> None:
         data[name] = (images, pairs[: args.limit] if args.limit else pairs)
         print(f"{name}: {len(data[name][1])} pairs, images {next(iter(images.values())).shape}")
 
-    print(f"\n{'variant':24s} {'dataset':12s} {'mean':>7s} {'median':>7s} {'fail%':>6s} {'undec':>5s} {'s/pair':>7s}")
+    print(f"\n{'variant':26s} {'dataset':12s} {'mean':>7s} {'median':>7s} {'fail%':>6s} {'undec':>5s} {'s/pair':>7s}")
     results = {}
     for variant in args.variants.split(","):
         aligner = SiftAligner(**VARIANTS[variant])
         for name, (images, pairs) in data.items():
             r = evaluate(aligner, images, pairs)
             results[variant, name] = r
-            print(f"{variant:24s} {name:12s} {r['err'].mean():7.2f} {np.median(r['err']):7.2f} "
+            print(f"{variant:26s} {name:12s} {r['err'].mean():7.2f} {np.median(r['err']):7.2f} "
                   f"{100 * np.mean(r['err'] > FAIL_PX):6.1f} {r['undecided']:5d} {r['s_per_pair']:7.3f}", flush=True)
 
     variants = args.variants.split(",")

@@ -13,6 +13,8 @@ defaults:
   - score
   - navigate
   - override hydra/launcher: joblib
+  # Log to the terminal only: no log files in the project root.
+  - override hydra/job_logging: stdout
   - _self_
 
 seed: 0

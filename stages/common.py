@@ -136,7 +136,8 @@ def write_json_atomic(path: str | os.PathLike, obj) -> None:
 
 
 def write_csv_atomic(path: str | os.PathLike, frame) -> None:
-    write_text_atomic(path, frame.to_csv(index=False, float_format="%.6g", lineterminator="\n"))
+    # Full float precision: results must round-trip exactly (errors recomputed from estimates match to the bit).
+    write_text_atomic(path, frame.to_csv(index=False, lineterminator="\n"))
 
 
 @contextlib.contextmanager

@@ -41,7 +41,7 @@ class Detections:
     def from_masks(cls, masks: np.ndarray, scores: np.ndarray | None = None) -> "Detections":
         """Build detections from instance masks; boxes are the masks' bounding boxes (empty masks dropped)."""
         masks = np.asarray(masks, dtype=bool)
-        keep = masks.reshape(len(masks), -1).any(axis=1) if len(masks) else np.zeros(0, bool)
+        keep = masks.any(axis=(1, 2))
         masks = masks[keep]
         scores = np.ones(len(masks), np.float32) if scores is None else np.asarray(scores, np.float32)[keep]
         boxes = np.zeros((len(masks), 4), np.float32)

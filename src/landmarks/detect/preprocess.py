@@ -58,5 +58,5 @@ def preprocess_sample(image: np.ndarray, masks: np.ndarray) -> tuple[np.ndarray,
         raise ValueError(f"masks of shape {masks.shape} do not match an image of shape {np.shape(image)}")
     small = pyramid_down(image)
     small_masks = downsample_masks(masks, small.shape[:2])
-    keep = small_masks.reshape(len(small_masks), -1).any(axis=1)
+    keep = small_masks.any(axis=(1, 2))
     return small, small_masks[keep]

@@ -1,0 +1,220 @@
+"""The SIFT baseline (BearNav-style): SIFT keypoints, descriptor matching, a vertical limit, histogram voting.
+
+The pieces are public functions so that the masked variant (``sift_masked``) and the fused aligner (``fused``)
+run exactly the same extraction, matching and voting:
+
+    sift_features(img, mask)               -> SiftFeatures (keypoint positions, descriptors)
+    match_features(map_f, query_f, ...)    -> dx of the accepted matches, x(query) - x(map)
+    histogram_vote(dx, ...)                -> shift, votes                     (landmarks.align.voting)
+
+Matchers (``matcher=``, see ``landmarks.align.matching``): ``"nn"`` plain nearest neighbour, ``"mutual"``
+cross-check (OpenCV's ``crossCheck``), ``"ratio"`` Lowe's ratio test.
+
+The vertical limit ``max_dy_px`` (the robot drives on locally planar ground, so a true match moves mostly
+sideways) is applied either after matching (``vertical="filter"``: drop matches with a larger vertical difference,
+the study's rule) or during it (``vertical="guided"``: a query descriptor is only compared with map descriptors
+within the limit, so a true match is not lost to a look-alike elsewhere in the image, and the ratio/mutual tests
+only compete among plausible candidates).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from landmarks.align.base import Alignment
+from landmarks.align.matching import check_matcher, euclidean_distances, match_positions
+from landmarks.align.regions import gray, scale
+from landmarks.align.voting import histogram_vote
+from landmarks.detect.detections import Detections
+
+VERTICAL_MODES = ("filter", "guided")
+
+
+@dataclass(frozen=True)
+class SiftParams:
+    """How keypoints are extracted. Defaults: the study's contrast threshold 0, OpenCV's other SIFT defaults.
+
+    n_features: keep at most this many keypoints, strongest first (0: all).
+    contrast_threshold, edge_threshold, sigma, n_octave_layers: ``cv2.SIFT_create`` arguments.
+    upsample: scale the image by this factor before extraction (keypoint positions are scaled back).
+    clahe_clip: CLAHE clip limit applied to the grayscale image before extraction (0: off); evens out
+        illumination between visits.
+    root_sift: RootSIFT descriptors (L1-normalise, square root), whose Euclidean distance is the Hellinger
+        kernel and is less dominated by a few large gradient bins.
+    """
+
+    n_features: int = 0
+    contrast_threshold: float = 0.0
+    edge_threshold: float = 10.0
+    sigma: float = 1.6
+    n_octave_layers: int = 3
+    upsample: float = 1.0
+    clahe_clip: float = 0.0
+    root_sift: bool = False
+
+
+@dataclass(frozen=True)
+class SiftFeatures:
+    """xy: (N, 2) float32 keypoint positions (x, y) in pixels of the input image. desc: (N, 128) float32."""
+
+    xy: np.ndarray
+    desc: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.xy)
+
+
+def sift_features(img: np.ndarray, mask: np.ndarray | None = None, params: SiftParams = SiftParams()) -> SiftFeatures:
+    """SIFT keypoints and descriptors of an H x W x 3 RGB (or H x W gray) uint8 image.
+
+    mask: optional H x W bool; keypoints are only detected where it is True (their descriptors still see the
+    neighbourhood). An empty mask gives no features.
+    """
+    g = gray(img)
+    if params.clahe_clip > 0:
+        g = cv2.createCLAHE(clipLimit=params.clahe_clip, tileGridSize=(8, 8)).apply(g)
+    mask8 = None
+    if mask is not None:
+        mask8 = np.ascontiguousarray(mask, dtype=np.uint8)
+        if not mask8.any():
+            return SiftFeatures(np.zeros((0, 2), np.float32), np.zeros((0, 128), np.float32))
+    if params.upsample != 1.0:
+        h, w = g.shape
+        size = (int(round(w * params.upsample)), int(round(h * params.upsample)))
+        g = cv2.resize(g, size, interpolation=cv2.INTER_LINEAR)
+        if mask8 is not None:
+            mask8 = cv2.resize(mask8, size, interpolation=cv2.INTER_NEAREST)
+    # Created per call: cheap, and it keeps aligners free of unpicklable OpenCV state (parallel launchers).
+    sift = cv2.SIFT_create(
+        nfeatures=params.n_features,
+        nOctaveLayers=params.n_octave_layers,
+        contrastThreshold=params.contrast_threshold,
+        edgeThreshold=params.edge_threshold,
+        sigma=params.sigma,
+    )
+    keypoints, desc = sift.detectAndCompute(g, mask8)
+    if desc is None or len(keypoints) == 0:
+        return SiftFeatures(np.zeros((0, 2), np.float32), np.zeros((0, 128), np.float32))
+    xy = np.array([kp.pt for kp in keypoints], np.float32) / np.float32(params.upsample)
+    desc = desc.astype(np.float32)
+    if params.root_sift:
+        desc /= np.maximum(desc.sum(axis=1, keepdims=True), 1e-7)
+        desc = np.sqrt(desc)
+    return SiftFeatures(xy, desc)
+
+
+def match_features(
+    map_f: SiftFeatures,
+    query_f: SiftFeatures,
+    matcher: str = "mutual",
+    ratio: float = 0.8,
+    max_dy: float | None = 30.0,
+    vertical: str = "filter",
+) -> np.ndarray:
+    """Horizontal differences ``x(query) - x(map)`` of the accepted matches between two feature sets.
+
+    matcher/ratio: the matching rule (``landmarks.align.matching``), on Euclidean descriptor distances.
+    max_dy: vertical limit in pixels of these images (None: no limit), applied as ``vertical`` says.
+    Returns a (K,) float64 array, empty when there is nothing to match.
+    """
+    check_matcher(matcher)
+    if vertical not in VERTICAL_MODES:
+        raise ValueError(f"vertical must be one of {VERTICAL_MODES}, got {vertical!r}")
+    if len(map_f) == 0 or len(query_f) == 0:
+        return np.zeros(0)
+    dist = euclidean_distances(query_f.desc, map_f.desc)
+    return match_positions(map_f.xy, query_f.xy, dist, matcher, ratio, max_dy, dy_before_matching=vertical == "guided")
+
+
+class SiftAligner:
+    """SIFT baseline: ``aligner(map_img, query_img, None, None) -> Alignment``; detections are ignored.
+
+    Pixel parameters (``max_dy_px``, ``bin_px``, ``window_px``) are given at ``reference_width`` and scale with
+    the images' width. ``min_votes``: fewer votes in the winning window than this -> undecided.
+    See ``SiftParams`` for the extraction parameters and the module docstring for ``matcher``/``vertical``.
+    The defaults are the tuned baseline (benchmarks/tune_sift.py); ``SiftAligner.study()`` is the study's
+    setting.
+    """
+
+    uses_detections = False
+
+    def __init__(
+        self,
+        matcher: str = "mutual",
+        ratio: float = 0.8,
+        max_dy_px: float | None = 30.0,
+        vertical: str = "guided",
+        bin_px: float = 1.0,
+        window_px: float = 12.0,
+        min_votes: int = 1,
+        reference_width: int = 320,
+        n_features: int = 0,
+        contrast_threshold: float = 0.0,
+        edge_threshold: float = 10.0,
+        sigma: float = 1.6,
+        n_octave_layers: int = 5,
+        upsample: float = 1.0,
+        clahe_clip: float = 0.0,
+        root_sift: bool = True,
+    ) -> None:
+        check_matcher(matcher)
+        if vertical not in VERTICAL_MODES:
+            raise ValueError(f"vertical must be one of {VERTICAL_MODES}, got {vertical!r}")
+        self.matcher = matcher
+        self.ratio = ratio
+        self.max_dy_px = max_dy_px
+        self.vertical = vertical
+        self.bin_px = bin_px
+        self.window_px = window_px
+        self.min_votes = min_votes
+        self.reference_width = reference_width
+        self.params = SiftParams(
+            n_features=n_features,
+            contrast_threshold=contrast_threshold,
+            edge_threshold=edge_threshold,
+            sigma=sigma,
+            n_octave_layers=n_octave_layers,
+            upsample=upsample,
+            clahe_clip=clahe_clip,
+            root_sift=root_sift,
+        )
+
+    @classmethod
+    def study(cls, **overrides) -> "SiftAligner":
+        """The study's baseline: contrast threshold 0 and otherwise OpenCV's SIFT, Lowe's ratio test 0.8, the 30 px
+        vertical limit as a filter after matching, a 5 px voting window."""
+        kwargs = dict(
+            matcher="ratio", ratio=0.8, vertical="filter", window_px=5.0, n_octave_layers=3, root_sift=False
+        )
+        kwargs.update(overrides)
+        return cls(**kwargs)
+
+    def features(self, img: np.ndarray, mask: np.ndarray | None = None) -> SiftFeatures:
+        """This aligner's keypoints of ``img`` (only inside ``mask`` where given)."""
+        return sift_features(img, mask, self.params)
+
+    def match(self, map_f: SiftFeatures, query_f: SiftFeatures, width: int) -> np.ndarray:
+        """dx of this aligner's accepted matches between two feature sets of images ``width`` pixels wide."""
+        max_dy = None if self.max_dy_px is None else self.max_dy_px * scale(width, self.reference_width)
+        return match_features(map_f, query_f, self.matcher, self.ratio, max_dy, self.vertical)
+
+    def vote(self, dx: np.ndarray, width: int) -> Alignment:
+        """Histogram voting over dx with this aligner's window; undecided below ``min_votes``."""
+        s = scale(width, self.reference_width)
+        shift, votes = histogram_vote(dx, self.bin_px * s, self.window_px * s)
+        if votes == 0 or votes < self.min_votes:
+            return Alignment.undecided()
+        return Alignment(shift, votes, True)
+
+    def __call__(
+        self,
+        map_img: np.ndarray,
+        query_img: np.ndarray,
+        map_det: Detections | None = None,
+        query_det: Detections | None = None,
+    ) -> Alignment:
+        width = map_img.shape[1]
+        return self.vote(self.match(self.features(map_img), self.features(query_img), width), width)

@@ -1,0 +1,36 @@
+"""Masked SIFT (F): the SIFT baseline with keypoints detected only inside the landmark detections.
+
+Keypoints (contrast threshold 0, as in the study) are detected only where the union of an image's detection masks
+is set; matching, the vertical limit and histogram voting are the baseline's own (``SiftAligner``), so the two
+differ in nothing but where keypoints may lie. Descriptors still see each keypoint's neighbourhood, also outside
+the masks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from landmarks.align.base import Alignment
+from landmarks.align.regions import has_detections, union_mask
+from landmarks.align.sift import SiftAligner
+from landmarks.detect.detections import Detections
+
+
+class SiftMaskedAligner(SiftAligner):
+    """F aligner; constructor parameters and defaults as ``SiftAligner``. Undecided when either image has no
+    detections or no keypoints inside them."""
+
+    uses_detections = True
+
+    def __call__(
+        self,
+        map_img: np.ndarray,
+        query_img: np.ndarray,
+        map_det: Detections | None,
+        query_det: Detections | None,
+    ) -> Alignment:
+        if not (has_detections(map_det) and has_detections(query_det)):
+            return Alignment.undecided()
+        map_f = self.features(map_img, union_mask(map_det, map_img.shape[:2]))
+        query_f = self.features(query_img, union_mask(query_det, query_img.shape[:2]))
+        return self.vote(self.match(map_f, query_f, map_img.shape[1]), map_img.shape[1])

@@ -1,0 +1,43 @@
+"""Histogram voting: the consensus step shared by the feature aligners (SIFT, masked SIFT, fused).
+
+Each match votes with its horizontal difference ``dx = x(query) - x(map)``. Individual matches are unreliable
+(repetitive foliage, appearance change), but the true shift collects many votes at one value while wrong matches
+spread out, so the densest window of the dx histogram is a robust estimate of the shift. The mean of the votes
+inside that window then gives a sub-bin estimate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def histogram_vote(dx: np.ndarray, bin_width: float = 1.0, window: float = 5.0) -> tuple[float, int]:
+    """The shift supported by the most horizontal differences, and the number of votes supporting it.
+
+    dx: (N,) horizontal differences of matches, in pixels.
+    bin_width: histogram bin width in pixels (> 0).
+    window: width of the sliding window in pixels; it is rounded to a whole number of bins (at least one).
+
+    Bins are ``[k * bin_width, (k + 1) * bin_width)`` for integer k. The window of ``round(window / bin_width)``
+    consecutive bins holding the most votes wins (ties: the leftmost window, so the result is deterministic);
+    the shift is the mean of the dx values falling in it and ``votes`` is their count.
+    Returns ``(0.0, 0)`` for no votes.
+    """
+    if bin_width <= 0:
+        raise ValueError(f"bin_width must be positive, got {bin_width}")
+    dx = np.asarray(dx, dtype=np.float64).reshape(-1)
+    dx = dx[np.isfinite(dx)]
+    if len(dx) == 0:
+        return 0.0, 0
+    n_window = max(1, int(round(window / bin_width)))
+    bins = np.floor(dx / bin_width).astype(np.int64)
+    first = bins.min()
+    counts = np.bincount(bins - first)
+    # Sum over every run of n_window consecutive bins ("full" so that windows hanging over either end, which
+    # hold fewer bins, are still candidates: a window never beats the full one that contains it).
+    sums = np.convolve(counts, np.ones(n_window, np.int64), mode="full")
+    best = int(np.argmax(sums))  # the window covers bins [best - n_window + 1, best] relative to `first`
+    # Select by bin index, not by comparing dx with float edges, so membership agrees exactly with the counts.
+    rel = bins - first
+    inside = (rel >= best - n_window + 1) & (rel <= best)
+    return float(dx[inside].mean()), int(inside.sum())

@@ -1,0 +1,72 @@
+"""The whole pipeline, every stage through its real command line, on a tiny synthetic world: all 29 combinations
+(plus fused) aligned, scored and reported. Slow (about a minute or two); CI runs it."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from conftest import PROJECT_ROOT
+
+TINY = [
+    "dataset=synthetic",
+    "dataset.loader.n_places=6",
+    "dataset.loader.n_traversals=5",
+    "dataset.loader.width=320",
+    "dataset.loader.height=160",
+    "dataset.split.n_eval_traversals=1",
+    "dataset.max_train_images=10",
+    "rectify.width=320",
+    "train.epochs=1",
+    "train.warmup_iters=2",
+    "model.weights=null",
+    "n_jobs=1",
+]
+
+
+def stage(name: str, results, *extra: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", f"stages.{name}", *TINY, f"pipeline.results={results}", *extra]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True, env=env)
+    assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    return proc
+
+
+@pytest.mark.slow
+def test_every_combination_end_to_end(tmp_path):
+    results = tmp_path / "results"
+    for name in ("rectify", "generate_masks", "train", "infer", "align", "score", "report"):
+        stage(name, results)
+    root = results / "synthetic"
+    scores = json.loads((root / "scores.json").read_text())
+    methods = ["autodidact32", "autodidact64", "optflow", "temporal"]
+    aligners = ["template", "conv", "conv_colour", "sift_masked", "position", "mean_colour", "colour_hist"]
+    expected = {"none-sift"} | {f"{m}-{a}" for m in methods for a in aligners}
+    assert expected <= set(scores) and len(expected) == 29
+    assert {f"{m}-fused" for m in methods} <= set(scores)
+    pairs = pd.read_csv(root / "rectified" / "pairs.csv")
+    n_eval = json.loads((root / "rectified" / "meta.json").read_text())["n_eval_pairs"]
+    for name in expected:
+        frame = pd.read_csv(root / "alignment" / f"{name}.csv")
+        assert len(frame) == n_eval == 6
+        assert set(frame["pair_id"]) <= set(pairs["pair_id"])
+        assert (frame["error_px"] - (frame["estimate_px"] - frame["gt_px"]).abs()).abs().max() < 1e-6
+    # the baseline actually aligns the tiny world: most pairs within the failure threshold
+    assert scores["none-sift"]["failure_rate"] <= 0.5
+    report = (root / "report.md").read_text()
+    assert "Table 1" in report and "none-sift" in report and (root / "report.html").is_file()
+    for method in methods:
+        assert (root / "masks" / method / "fold0.json").is_file() and (root / "models" / method / "fold0.pt").is_file()
+    # a second run with the same inputs gives the same estimates (timings aside) and byte-identical masks
+    timing = ["detect_s", "match_s", "seconds"]
+    before = pd.read_csv(root / "alignment" / "optflow-template.csv").drop(columns=timing)
+    masks_before = (root / "masks" / "optflow" / "fold0.json").read_bytes()
+    stage("generate_masks", results, "+method=optflow")
+    stage("align", results, "+method=optflow", "+aligner=template")
+    pd.testing.assert_frame_equal(pd.read_csv(root / "alignment" / "optflow-template.csv").drop(columns=timing), before)
+    assert (root / "masks" / "optflow" / "fold0.json").read_bytes() == masks_before
