@@ -70,3 +70,17 @@ def test_every_combination_end_to_end(tmp_path):
     stage("align", results, "+method=optflow", "+aligner=template")
     pd.testing.assert_frame_equal(pd.read_csv(root / "alignment" / "optflow-template.csv").drop(columns=timing), before)
     assert (root / "masks" / "optflow" / "fold0.json").read_bytes() == masks_before
+
+    # the notebook reproduces the report's statistics from the same files (executed so that it cannot rot)
+    import nbformat
+    from nbclient import NotebookClient
+
+    nb = nbformat.read(PROJECT_ROOT / "notebooks" / "results.ipynb", as_version=4)
+    os.environ["LANDMARKS_RESULTS"], os.environ["LANDMARKS_DATASET"] = str(results), "synthetic"
+    try:
+        NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(PROJECT_ROOT / "notebooks")}}).execute()
+    finally:
+        os.environ.pop("LANDMARKS_RESULTS"), os.environ.pop("LANDMARKS_DATASET")
+    stats = json.loads((root / "stats.json").read_text())
+    printed = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
+    assert f"representatives: {stats['representatives']}" in printed

@@ -1,4 +1,6 @@
-# The SIFT baseline (whole image, no detections): the strongest honest baseline, tuned by benchmarks/tune_sift.py.
+# The SIFT baseline (whole image, no detections): the strongest honest baseline, tuned by benchmarks/tune_sift.py:
+# RootSIFT, 5 octave layers, contrast threshold 0 (the study), mutual nearest neighbours compared only within the
+# 30 px vertical limit ("guided"), a 12 px voting window.
 name: sift
 label: SIFT
 impl:
@@ -8,14 +10,14 @@ impl:
   max_dy_px: 30.0
   vertical: guided
   bin_px: 1.0
-  window_px: 5.0
+  window_px: 12.0
   min_votes: 1
   reference_width: ${rectify.reference_width}
   n_features: 0
   contrast_threshold: 0.0
   edge_threshold: 10.0
   sigma: 1.6
-  n_octave_layers: 3
+  n_octave_layers: 5
   upsample: 1.0
   clahe_clip: 0.0
-  root_sift: false
+  root_sift: true

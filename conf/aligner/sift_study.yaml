@@ -12,3 +12,5 @@ impl:
   min_votes: 1
   reference_width: ${rectify.reference_width}
   contrast_threshold: 0.0
+  n_octave_layers: 3
+  root_sift: false
