@@ -77,3 +77,8 @@ def _task_overrides() -> list[str]:
         if key not in ("method", "aligner"):
             keep.append(o)
     return keep
+
+
+def selected_methods(cfg: DictConfig) -> list[str]:
+    """The mask method picked with ``+method=...``, or every mask method of the pipeline."""
+    return [cfg.method.name] if cfg.get("method") else list(cfg.pipeline.methods)

@@ -20,6 +20,7 @@ from landmarks.detect.rle import detections_to_dict
 from landmarks.detect.weights import WeightsError, load_state_dict
 from landmarks.evaluate.gallery import label, overlay_masks, tile
 
+from stages.combos import selected_methods
 from stages.common import Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_json_atomic
 from stages.rectified import Rectified
 from stages.train import build_model
@@ -77,8 +78,7 @@ def run(cfg: DictConfig) -> None:
     layout = Layout.of(cfg)
     rect = Rectified.open(layout.rectified)
     torch.set_num_threads(int(cfg.infer.threads))
-    names = [cfg.method.name] if cfg.get("method") else list(cfg.pipeline.methods)
-    for name in names:
+    for name in selected_methods(cfg):
         run_method(cfg, layout, rect, name)
 
 
