@@ -104,7 +104,11 @@ def run(cfg: DictConfig) -> None:
     scaling = dict(threshold_px=cfg.score.failure_px, width=width, reference_width=cfg.score.reference_width)
     errors = {k: (f["estimate_px"] - f["gt_px"]).abs().to_numpy() for k, f in frames.items()}
     baseline = f"{cfg.pipeline.baseline.method}-{cfg.pipeline.baseline.aligner}"
-    ranking = rank_aligners(errors, tolerance=cfg.score.tie_tolerance, baseline=baseline if baseline in errors else None, **scaling)
+    # Representatives come from the study's combinations; extra aligners (fused) are scored but not ranked, so the
+    # study's tables keep their 29 combinations.
+    extras = set(cfg.pipeline.extra_aligners)
+    study = {k: e for k, e in errors.items() if k.split("-", 1)[1] not in extras}
+    ranking = rank_aligners(study, tolerance=cfg.score.tie_tolerance, baseline=baseline if baseline in errors else None, **scaling)
     reps = ranking.loc[ranking["representative"], "combination"].tolist()
     meaning = meaningfulness_tests({k: (frames[k]["estimate_px"].to_numpy(), frames[k]["gt_px"].to_numpy()) for k in reps},
                                    alpha=cfg.score.alpha, include=reps, **scaling)
