@@ -1,5 +1,6 @@
 """Weights: wheel extraction, checksums, and the state-dict loader's one-line errors."""
 
+import os
 import zipfile
 from pathlib import Path
 
