@@ -50,6 +50,10 @@ def test_every_combination_end_to_end(tmp_path):
     assert expected <= set(scores) and len(expected) == 29
     assert {f"{m}-fused" for m in methods} <= set(scores)
     pairs = pd.read_csv(root / "rectified" / "pairs.csv")
+    # capture times survive the CSV exactly (a 6-digit float format once rounded them to ~3 hours)
+    records = pd.read_csv(root / "rectified" / "records.csv")
+    place0 = records[records["place"] == 0].sort_values("traversal")["time"].to_numpy()
+    assert (place0[1:] - place0[:-1] == 7200.0).all()
     n_eval = json.loads((root / "rectified" / "meta.json").read_text())["n_eval_pairs"]
     for name in expected:
         frame = pd.read_csv(root / "alignment" / f"{name}.csv")
