@@ -18,6 +18,7 @@ from joblib import Parallel, delayed
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from landmarks.data.imageio import encode_png
 from landmarks.evaluate.gallery import label, overlay_masks, tile
 from landmarks.data.split import spread_subset
 from landmarks.masks.base import restrict_targets, unplanned
@@ -25,7 +26,7 @@ from landmarks.masks.coco import to_coco
 from landmarks.masks.quality import mask_quality, quality_ratios
 from landmarks.masks.refine import combine_results
 
-from stages.combos import component
+from stages.combos import component, selected_methods
 from stages.common import Layout, StageError, atomic_dir, stage_main, write_bytes_atomic, write_csv_atomic, write_json_atomic
 from stages.rectified import IMAGES_DIR, Rectified
 
@@ -127,8 +128,6 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
             all_skipped += skipped
         metrics = _metrics(rect, {k: v for k, v in all_masks.items() if k not in set(all_skipped)}, all_seconds, all_skipped)
         write_json_atomic(out / "metrics.json", metrics)
-        from landmarks.data.imageio import encode_png
-
         write_bytes_atomic(out / "gallery.png", encode_png(_gallery(rect, all_masks, name)))
     quality = ", ".join(f"{k} {metrics[k]:.2f}" for k in ("precision", "recall", "dynamic_fraction") if metrics.get(k) is not None)
     print(f"{name}: {metrics['n_masks']} masks on {metrics['n_images']} images ({metrics['masks_per_image']:.2f}/image, "
@@ -138,8 +137,7 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
 def run(cfg: DictConfig) -> None:
     layout = Layout.of(cfg)
     rect = Rectified.open(layout.rectified)
-    names = [cfg.method.name] if cfg.get("method") else list(cfg.pipeline.methods)
-    for name in names:
+    for name in selected_methods(cfg):
         run_method(cfg, layout, rect, name)
 
 

@@ -7,7 +7,6 @@ image) filtered as in the study (``conf/infer.yaml``), and ``gallery.png``: map 
 
 from __future__ import annotations
 
-import json
 import time
 
 import numpy as np
@@ -16,7 +15,7 @@ from omegaconf import DictConfig
 
 from landmarks.data.imageio import encode_png
 from landmarks.detect.infer import detect
-from landmarks.detect.rle import detections_to_dict
+from landmarks.detect.rle import detections_from_dict, detections_to_dict
 from landmarks.detect.weights import WeightsError, load_state_dict
 from landmarks.evaluate.gallery import label, overlay_masks, tile
 
@@ -43,7 +42,7 @@ def load_detector(cfg: DictConfig, path):
 
 def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> None:
     pairs = {p.pair_id: p for p in rect.pairs}
-    seconds = []
+    seconds, counts = [], []
     with atomic_dir(layout.detections_of(name)) as out:
         gallery_rows = []
         for fold in rect.folds:
@@ -58,18 +57,16 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
                                 max_area_fraction=cfg.infer.max_area_fraction, mask_threshold=cfg.infer.mask_threshold)
                 dt = time.perf_counter() - t0
                 seconds.append(dt)
+                counts.append(len(det))
                 found[image_id] = {**detections_to_dict(det), "seconds": dt}
             write_json_atomic(out / f"fold{fold.index}.json", found)
             for p in fold_pairs[:: max(1, len(fold_pairs) // GALLERY_PAIRS)][: GALLERY_PAIRS // len(rect.folds) + 1]:
                 gallery_rows.append([_overlay(rect, p.map_id, found, "map"), _overlay(rect, p.query_id, found, "query")])
         write_bytes_atomic(out / "gallery.png", encode_png(tile(gallery_rows[:GALLERY_PAIRS])))
-    n = [len(v["scores"]) for f in rect.folds for v in json.loads((layout.detections_of(name) / f"fold{f.index}.json").read_text()).values()]
-    print(f"{name}: {np.mean(n):.2f} detections/image over {len(n)} images, {1e3 * np.mean(seconds):.0f} ms/image")
+    print(f"{name}: {np.mean(counts):.2f} detections/image over {len(counts)} images, {1e3 * np.mean(seconds):.0f} ms/image")
 
 
 def _overlay(rect: Rectified, image_id: str, found: dict, role: str) -> np.ndarray:
-    from landmarks.detect.rle import detections_from_dict
-
     det = detections_from_dict(found[image_id])
     return label(overlay_masks(rect.eval_image(image_id), det.masks), f"{role} {image_id}: {len(det)}")
 

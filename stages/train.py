@@ -25,6 +25,7 @@ from landmarks.detect.train import fit, split_train_val
 from landmarks.detect.weights import WeightsError
 from landmarks.masks.coco import from_coco
 
+from stages.combos import selected_methods
 from stages.common import PROJECT_ROOT, Layout, StageError, atomic_dir, require, resolve_path, stage_main, write_bytes_atomic, write_json_atomic
 from stages.rectified import Rectified
 
@@ -145,8 +146,7 @@ def run(cfg: DictConfig) -> None:
     layout = Layout.of(cfg)
     rect = Rectified.open(layout.rectified)
     torch.set_num_threads(int(cfg.train.threads))
-    names = [cfg.method.name] if cfg.get("method") else list(cfg.pipeline.methods)
-    for name in names:
+    for name in selected_methods(cfg):
         run_method(cfg, layout, rect, name)
 
 
