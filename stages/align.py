@@ -29,9 +29,13 @@ COLUMNS = ["pair_id", "fold", "map_image", "query_image", "gt_px", "estimate_px"
 def align_pairs(rect: Rectified, aligner, detections=None, desc: str = "align") -> pd.DataFrame:
     """Run ``aligner`` on every evaluation pair; ``detections`` maps fold -> image id -> (Detections, seconds)."""
     fold_of = rect.fold_of_pair()
+    images: dict[str, np.ndarray] = {}  # a map image serves many pairs: read and pyramid it once
     rows = []
     for pair in tqdm(rect.eval_pairs, desc=desc, unit="pair", leave=False):
-        map_img, query_img = rect.eval_image(pair.map_id), rect.eval_image(pair.query_id)
+        for image_id in (pair.map_id, pair.query_id):
+            if image_id not in images:
+                images[image_id] = rect.eval_image(image_id)
+        map_img, query_img = images[pair.map_id], images[pair.query_id]
         map_det = query_det = None
         detect_s = 0.0
         if detections is not None:
