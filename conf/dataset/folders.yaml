@@ -16,4 +16,6 @@ calibration: null
 # Masks and training use at most this many training images per fold (null: all).
 max_train_images: null
 # Per-dataset overrides of mask-method parameters (merged into conf/method/<name>.yaml impl).
-method_overrides: {}
+method_overrides:
+  temporal:
+    reference: null          # each place's first traversal; set the band to your sampling (conf/method/temporal.yaml)

@@ -21,6 +21,7 @@ method_overrides:
   # the 360-day span; keep features whose longest period is 2-6 months (slow, non-yearly appearance change),
   # the monthly analogue of the study's 3.5-12 h band for hourly data.
   temporal:
+    reference: null            # each place's first visit
     longest_period: 31104000   # 360 days
     shortest_period: 5184000   # 60 days
     period_min: 5184000        # 60 days

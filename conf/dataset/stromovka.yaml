@@ -20,6 +20,7 @@ method_overrides:
   # Two visits (summer, winter) give a visibility series of two samples: no period can be told apart, so the
   # band admits every period and Temporal keeps the features re-identified in both seasons (visibility > 0.5).
   temporal:
+    reference: null            # each place's first visit
     min_visibility: 0.5
     longest_period: 31449600   # 364 days: two half-year samples
     shortest_period: 15724800  # 182 days

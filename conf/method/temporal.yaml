@@ -6,19 +6,21 @@ label: TM
 impl:
   _target_: landmarks.masks.temporal.TemporalMasks
   detector: sift
-  n_features: 500
+  n_features: 1500          # more candidates: most do not survive the day-night change
   ratio: 0.8
   max_dy: 10
-  reference: null
+  reference: 4              # tracked traversal: the synthetic default's first at noon (traversal 0, 04:00, is dark
+                            # and has few features to track); null: each place's first (docs/tuning/README.md)
   min_visibility: 0.1
   longest_period: 86400
   shortest_period: 3600
   order: 2
   period_min: 12600         # 3.5 h
-  period_max: 43200         # 12 h
+  period_max: 86400         # 24 h. The study caps at 12 h (43200), which keeps only noise in the synthetic world,
+                            # whose one periodic process is the day-night cycle (docs/tuning/README.md)
   square: 40
   keep_top: 1.0
-  radius: 0
+  radius: 6                 # close the gaps between neighbouring squares (tuned on synthetic, docs/tuning)
   min_area: 1500
   max_area_fraction: null
   grabcut_iterations: 3
