@@ -33,6 +33,14 @@ stages:
         - ${results}/${item}/${layout.rectified}
         - src/landmarks/align
         - stages/align.py
+        - src/landmarks/data/imageio.py
+        - src/landmarks/data/records.py
+        - src/landmarks/detect/detections.py
+        - src/landmarks/detect/rle.py
+        - stages/combos.py
+        - stages/common.py
+        - stages/detections_io.py
+        - stages/rectified.py
       params:
         - conf/aligner/${baseline.aligner}.yaml:
         - conf/rectify.yaml:
@@ -44,6 +52,8 @@ stages:
     cmd: python -m stages.fetch_weights
     deps:
       - src/landmarks/detect/weights.py
+      - stages/fetch_weights.py
+      - stages/common.py
     params:
       - conf/config.yaml:
           - weights_file
@@ -59,6 +69,12 @@ stages:
       - ${results}/${item.dataset}/${layout.rectified}
       - src/landmarks/masks
       - stages/generate_masks.py
+      - src/landmarks/data/imageio.py
+      - src/landmarks/data/records.py
+      - src/landmarks/data/split.py
+      - stages/combos.py
+      - stages/common.py
+      - stages/rectified.py
     params:
       - conf/method/${item.method}.yaml:
       - conf/dataset/${item.dataset}.yaml:
@@ -80,6 +96,13 @@ stages:
       - weights/mobilenet_v2-b0353104.pth
       - src/landmarks/detect
       - stages/train.py
+      - src/landmarks/data/records.py
+      - src/landmarks/data/imageio.py
+      - src/landmarks/masks/coco.py
+      - src/landmarks/masks/rle.py
+      - stages/combos.py
+      - stages/common.py
+      - stages/rectified.py
     params:
       - conf/train.yaml:
       - conf/model/mobilenet.yaml:
@@ -104,6 +127,15 @@ stages:
       - ${results}/${item.dataset}/${layout.models}/${item.method}
       - src/landmarks/detect
       - stages/infer.py
+      - src/landmarks/data/imageio.py
+      - src/landmarks/data/records.py
+      - src/landmarks/evaluate/gallery.py
+      - src/landmarks/masks/coco.py
+      - src/landmarks/masks/rle.py
+      - stages/combos.py
+      - stages/common.py
+      - stages/rectified.py
+      - stages/train.py
     params:
       - conf/infer.yaml:
       - conf/model/mobilenet.yaml:
@@ -124,6 +156,14 @@ stages:
       - ${results}/${item.dataset}/${layout.detections}/${item.method}
       - src/landmarks/align
       - stages/align.py
+      - src/landmarks/data/imageio.py
+      - src/landmarks/data/records.py
+      - src/landmarks/detect/detections.py
+      - src/landmarks/detect/rle.py
+      - stages/combos.py
+      - stages/common.py
+      - stages/detections_io.py
+      - stages/rectified.py
     params:
       - conf/aligner/${item.aligner}.yaml:
       # sift_masked inherits the baseline's SIFT settings (conf/aligner/sift_masked.yaml); DVC cannot make a
@@ -145,6 +185,14 @@ stages:
       - ${results}/${item.dataset}/${layout.detections}/${item.method}
       - src/landmarks/align
       - stages/align.py
+      - src/landmarks/data/imageio.py
+      - src/landmarks/data/records.py
+      - src/landmarks/detect/detections.py
+      - src/landmarks/detect/rle.py
+      - stages/combos.py
+      - stages/common.py
+      - stages/detections_io.py
+      - stages/rectified.py
       # fused composes other aligners' files (its coarse aligner, the SIFT baseline): track them all.
       - conf/aligner
     params:
@@ -162,6 +210,10 @@ stages:
         - ${results}/${item}/${layout.alignment}
         - src/landmarks/evaluate/errors.py
         - stages/score.py
+        - src/landmarks/data/records.py
+        - stages/combos.py
+        - stages/common.py
+        - stages/rectified.py
       params:
         - conf/score.yaml:
       metrics:
@@ -187,6 +239,11 @@ stages:
         - ${results}/${item}/${layout.detections}
         - src/landmarks/evaluate
         - stages/report.py
+        - src/landmarks/data/records.py
+        - stages/common.py
+        - stages/rectified.py
+        - stages/score.py
+        - stages/combos.py
         - stages/report_masks.py
         - stages/report_sections.py
         - stages/summary.py
@@ -212,6 +269,16 @@ stages:
       - src/landmarks/align
       - src/landmarks/detect
       - stages/navigate.py
+      - src/landmarks/data/imageio.py
+      - src/landmarks/data/records.py
+      - src/landmarks/data/rectify.py
+      - src/landmarks/evaluate/errors.py
+      - src/landmarks/evaluate/tables.py
+      - stages/align.py
+      - stages/combos.py
+      - stages/common.py
+      - stages/detections_io.py
+      - stages/rectified.py
       # the representatives' aligners are known only at run time (and fused composes others): track them all
       - conf/aligner
     params:

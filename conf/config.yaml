@@ -12,7 +12,8 @@ defaults:
   - infer
   - score
   - navigate
-  - override hydra/launcher: joblib
+  # multirun launcher: local (joblib, default) or slurm (submitit); conf/hydra/launcher/
+  - override hydra/launcher: local
   # Log to the terminal only: no log files in the project root.
   - override hydra/job_logging: stdout
   - _self_
@@ -33,5 +34,3 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
-  launcher:
-    n_jobs: 2

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 import hydra
+from hydra.errors import InstantiationException
 from omegaconf import DictConfig, OmegaConf
 
 from landmarks.data.records import DataError
@@ -48,6 +49,14 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
         except (DataError, StageError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             sys.exit(2)
+        except InstantiationException as exc:
+            # A loader or component built from the config raised: report the cause, not Hydra's wrapper. A bad
+            # value in the config (ValueError, TypeError from a constructor) is the user's to fix, also one line.
+            cause = exc.__cause__
+            if isinstance(cause, (DataError, StageError, ValueError, TypeError)):
+                print(f"error: {cause}".splitlines()[0], file=sys.stderr)
+                sys.exit(2)
+            raise
 
     @functools.wraps(fn)
     def entry() -> None:

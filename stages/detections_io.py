@@ -23,4 +23,22 @@ def load_detections(folder: Path, rect: Rectified) -> dict[str, dict[str, tuple[
             out[fold.index] = {k: (detections_from_dict(v), float(v["seconds"])) for k, v in raw.items()}
         except (ValueError, KeyError, TypeError) as exc:
             raise DataError(f"{path}: unreadable detections ({type(exc).__name__}: {exc})") from None
+        check_matches_images(path, out[fold.index], fold, rect)
     return out
+
+
+def check_matches_images(path: Path, detections: dict, fold, rect: Rectified) -> None:
+    """Detections must cover every evaluation image of the fold, at the evaluation size (DataError otherwise)."""
+    pairs = {p.pair_id: p for p in rect.pairs}
+    needed = {i for pid in fold.eval_pair_ids for i in (pairs[pid].map_id, pairs[pid].query_id)}
+    missing = sorted(needed - set(detections))
+    if missing:
+        raise DataError(f"{path}: no detections for {len(missing)} evaluation images (e.g. {missing[0]}); "
+                        "re-run `python -m stages.infer`")
+    w, h = rect.meta["working_size"]
+    levels = rect.meta.get("pyramid_levels", 0)
+    expected = ((h + 2**levels - 1) // 2**levels, (w + 2**levels - 1) // 2**levels)
+    for image_id, (dets, _) in detections.items():
+        if tuple(dets.image_shape) != expected:
+            raise DataError(f"{path}: detections of {image_id} are for a {dets.image_shape[1]}x{dets.image_shape[0]} "
+                            f"image, the evaluation images are {expected[1]}x{expected[0]}")

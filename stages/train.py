@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -73,6 +74,24 @@ def build_model(cfg: DictConfig):
         raise StageError(str(exc)) from None
 
 
+def load_checkpoint(path: Path) -> dict | None:
+    """The training state saved after an epoch, or None. A checkpoint is only a cache of training time: an
+    unreadable one (corrupt, truncated, another format) is reported in one line, removed, and training starts
+    over, so the result is the same as without it."""
+    if not path.is_file():
+        return None
+    try:
+        state = torch.load(path, weights_only=False, map_location="cpu")
+        if not isinstance(state, dict) or not {"epoch", "model", "optimizer", "history"} <= set(state):
+            raise ValueError("not a training checkpoint")
+        return state
+    except Exception as exc:  # torch.load raises many types (pickle, zip, EOF, runtime) for a damaged file
+        print(f"warning: {path}: unreadable checkpoint ({type(exc).__name__}); training this fold from the start",
+              file=sys.stderr)
+        path.unlink(missing_ok=True)
+        return None
+
+
 def save_torch(path: Path, obj) -> None:
     buf = io.BytesIO()
     torch.save(obj, buf)
@@ -89,7 +108,7 @@ def train_fold(cfg: DictConfig, layout: Layout, rect: Rectified, name: str, fold
     train_idx, val_idx = split_train_val(len(samples), cfg.train.val_fraction, cfg.seed)
     model = build_model(cfg)
     ckpt = CHECKPOINTS / rect.meta["dataset"] / name / f"fold{fold.index}-{training_key(cfg, masks_file, fold.index)}.pt"
-    resume = torch.load(ckpt, weights_only=False) if ckpt.is_file() else None
+    resume = load_checkpoint(ckpt)
     live_dir = layout.root / "training" / name / f"fold{fold.index}"
     live = Live(dir=str(live_dir), save_dvc_exp=False, dvcyaml=None, report=None)
     for past in (resume or {}).get("history", []):  # replay a resumed run's epochs so the curves are whole

@@ -32,3 +32,14 @@ def planetarium_root() -> Path:
 @pytest.fixture(scope="session")
 def stromovka_root() -> Path:
     return require_shared("stromovka")
+
+
+@pytest.fixture(scope="session")
+def tiny(tmp_path_factory) -> Path:
+    """Tiny-world results through infer for the optflow method (treat as read-only: copy before changing)."""
+    from tiny import run_stage
+
+    results = tmp_path_factory.mktemp("tiny") / "results"
+    for name in ("rectify", "generate_masks", "train", "infer"):
+        run_stage(name, results, *([] if name == "rectify" else ["+method=optflow"]))
+    return results

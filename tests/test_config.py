@@ -70,3 +70,47 @@ def test_dvc_outputs_are_the_layouts_paths(hydra_ctx):
             assert rel(layout.alignment_csv(combo.method, combo.aligner)) in produced or combo.method != baseline.method
         assert rel(layout.alignment_csv(baseline.method, baseline.aligner)) in produced
         assert rel(layout.scores) in produced and rel(layout.report) in produced
+
+
+def _imported_files(module: str) -> set[Path]:
+    """Project source files that ``module`` imports, transitively (``from a.b import c`` counts ``a/b/c.py`` when
+    it is a module, else ``a/b.py``); package ``__init__`` files are re-export hubs and are not followed."""
+    import re
+
+    def file_of(name: str) -> Path | None:
+        base = PROJECT_ROOT / ("src" if name.startswith("landmarks") else "") / Path(*name.split("."))
+        return base.with_suffix(".py") if base.with_suffix(".py").is_file() else None
+
+    seen, todo, files = set(), [module], set()
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        path = file_of(name)
+        if path is None:
+            continue
+        files.add(path)
+        text = path.read_text()
+        for pkg, names in re.findall(r"^\s*from ((?:landmarks|stages)[\w.]*) import \(?([\w, \n]+)\)?", text, re.M):
+            subs = [f"{pkg}.{n}" for n in re.split(r"[,\s]+", names) if n]
+            todo += [s for s in subs if file_of(s)] or [pkg]
+        todo += re.findall(r"^\s*import ((?:landmarks|stages)[\w.]*)", text, re.M)
+    return files
+
+
+def test_every_stage_depends_on_the_code_it_imports():
+    """A stage's output is a function of its code: each project file a stage imports must be one of its dvc.yaml
+    deps (a file, or a folder holding it), or changing that file would not re-run the stage."""
+    import re
+
+    import yaml
+
+    stages = yaml.safe_load((PROJECT_ROOT / "dvc.yaml").read_text())["stages"]
+    for name, spec in stages.items():
+        body = spec.get("do", spec)
+        module = re.search(r"python -m (stages\.\w+)", body["cmd"]).group(1)
+        deps = [PROJECT_ROOT / d for d in body.get("deps", []) if "${" not in d]
+        for path in _imported_files(module):
+            covered = any(path == d or d in path.parents for d in deps)
+            assert covered, f"dvc.yaml stage {name!r} imports {path.relative_to(PROJECT_ROOT)} but does not depend on it"

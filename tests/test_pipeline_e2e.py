@@ -5,36 +5,12 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 
 import pandas as pd
 import pytest
 
 from conftest import PROJECT_ROOT
-
-TINY = [
-    "dataset=synthetic",
-    "dataset.loader.n_places=6",
-    "dataset.loader.n_traversals=5",
-    "dataset.loader.width=320",
-    "dataset.loader.height=160",
-    "dataset.split.n_eval_traversals=1",
-    "dataset.max_train_images=10",
-    "rectify.width=320",
-    "train.epochs=1",
-    "train.warmup_iters=2",
-    "model.weights=null",
-    "n_jobs=1",
-]
-
-
-def stage(name: str, results, *extra: str) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", f"stages.{name}", *TINY, f"pipeline.results={results}", *extra]
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True, env=env)
-    assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
-    return proc
+from tiny import TIMING_COLUMNS, run_stage as stage
 
 
 @pytest.mark.slow
@@ -67,13 +43,22 @@ def test_every_combination_end_to_end(tmp_path):
     for method in methods:
         assert (root / "masks" / method / "fold0.json").is_file() and (root / "models" / method / "fold0.pt").is_file()
     # a second run with the same inputs gives the same estimates (timings aside) and byte-identical masks
-    timing = ["detect_s", "match_s", "seconds"]
+    timing = TIMING_COLUMNS
     before = pd.read_csv(root / "alignment" / "optflow-template.csv").drop(columns=timing)
     masks_before = (root / "masks" / "optflow" / "fold0.json").read_bytes()
     stage("generate_masks", results, "+method=optflow")
     stage("align", results, "+method=optflow", "+aligner=template")
     pd.testing.assert_frame_equal(pd.read_csv(root / "alignment" / "optflow-template.csv").drop(columns=timing), before)
     assert (root / "masks" / "optflow" / "fold0.json").read_bytes() == masks_before
+
+    # the robot drives the tiny loop with the representatives' trained detectors (issue 7's real detectors)
+    stage("navigate", results, "navigate.conditions=[{name:afternoon,time:'2022-04-30T14:00:00Z',laps:1}]")
+    nav = json.loads((root / "navigation" / "summary.json").read_text())
+    driven = {r["combination"] for r in nav["runs"]}
+    stats_now = json.loads((root / "stats.json").read_text())
+    landmark_reps = {r for r in stats_now["representatives"] if not r.startswith("none-")}
+    assert {"perfect", "none", "none-sift"} <= driven and landmark_reps <= driven and landmark_reps
+    assert (root / "navigation" / "trajectories.png").is_file()
 
     # the notebook reproduces the report's statistics from the same files (executed so that it cannot rot)
     import nbformat

@@ -14,7 +14,7 @@ split:
   n_folds: 2
 calibration: null
 # Masks and training use at most this many training images per fold (null: all).
-max_train_images: null
+max_train_images: 60        # per fold: keeps the four detectors within ~25 min on 2 CPU cores
 # Per-dataset overrides of mask-method parameters (merged into conf/method/<name>.yaml impl).
 method_overrides:
   # Two visits (summer, winter) give a visibility series of two samples: no period can be told apart, so the
