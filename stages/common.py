@@ -31,12 +31,20 @@ class StageError(RuntimeError):
     """A stage cannot run (missing upstream artifact, bad configuration). One-line message, exit code 2."""
 
 
+# Hydra's flags that take no value: argparse accepts them only before the first override, so
+# `python -m stages.align dataset=x -m +aligner=a,b` would fail; they are moved to the front.
+_VALUELESS_FLAGS = {"-m", "--multirun", "--run", "-r", "--resolve", "--help", "-h", "--hydra-help", "--version"}
+
+
 def _normalise_selection_overrides(argv: list[str]) -> list[str]:
+    flags = [arg for arg in argv if arg in _VALUELESS_FLAGS]
     out = []
     for arg in argv:
+        if arg in _VALUELESS_FLAGS:
+            continue
         key = arg.split("=", 1)[0]
         out.append("+" + arg if "=" in arg and key in SELECTION_GROUPS else arg)
-    return out
+    return flags + out
 
 
 def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:

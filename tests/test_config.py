@@ -114,3 +114,13 @@ def test_every_stage_depends_on_the_code_it_imports():
         for path in _imported_files(module):
             covered = any(path == d or d in path.parents for d in deps)
             assert covered, f"dvc.yaml stage {name!r} imports {path.relative_to(PROJECT_ROOT)} but does not depend on it"
+
+
+def test_command_line_normalisation():
+    """`method=`/`aligner=` mean `+method=`/`+aligner=`, and -m may come anywhere (argparse wants it first)."""
+    from stages.common import _normalise_selection_overrides
+
+    argv = ["dataset=stromovka", "-m", "method=optflow,temporal", "+aligner=conv", "rectify.width=320"]
+    assert _normalise_selection_overrides(argv) == [
+        "-m", "dataset=stromovka", "+method=optflow,temporal", "+aligner=conv", "rectify.width=320"]
+    assert _normalise_selection_overrides(["+aligner=template", "-m"]) == ["-m", "+aligner=template"]
