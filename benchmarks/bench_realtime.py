@@ -1,0 +1,150 @@
+"""Real time on a CPU: a landmark aligner end to end (network on the query image + matching) against the SIFT
+baseline, in the same run, on a dataset's evaluation pairs, with the map images' detections computed once at
+teach time (``landmarks.realtime.TeachMap``), as a robot would.
+
+    python benchmarks/bench_realtime.py [--dataset synthetic] [--method autodidact32] [--pairs 60] [--reps 1]
+
+Needs the pipeline's rectified images and the method's trained detector (`dvc repro`, or the stages). For each
+speed profile (the levers, cumulative from the pipeline's own settings) it prints and writes, per aligner: seconds
+per frame (network, matching, total), pairs per second, the ratio to SIFT's seconds per pair measured in the same
+run, and the alignment accuracy on the same pairs (mean absolute error, failure rate), so that a lever is kept
+only where accuracy holds. Results go to ``results/benchmarks.json`` (key ``realtime``), written atomically.
+Run it on an otherwise idle machine: the figures are wall-clock times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from landmarks.realtime import FastDetector, SpeedProfile, TeachMap  # noqa: E402
+from stages.common import CONFIG_DIR, Layout, write_json_atomic  # noqa: E402
+from stages.infer import load_detector  # noqa: E402
+from stages.rectified import Rectified  # noqa: E402
+
+PROFILES = [  # cumulative levers; the first is the pipeline's own inference setting
+    SpeedProfile("pipeline (eager, 2 threads)", threads=2),
+    SpeedProfile("1 thread", threads=1),
+    SpeedProfile("fewer proposals (100/50)", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, threads=2),
+    SpeedProfile("+ at most 10 detections", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, detections_per_img=10,
+                 threads=2),
+    SpeedProfile("+ int8 linear layers", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, detections_per_img=10,
+                 quantize_linear=True, threads=2),
+    SpeedProfile("+ input at 0.75 scale", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, detections_per_img=10,
+                 quantize_linear=True, input_scale=0.75, threads=2),
+    SpeedProfile("int8 + TorchScript (scale 1)", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50,
+                 detections_per_img=10, quantize_linear=True, script=True, threads=2),
+]
+
+
+def accuracy(estimates: list[float], gts: list[float], threshold: float) -> dict:
+    errors = np.abs(np.asarray(estimates) - np.asarray(gts))
+    return {"mean_error_px": float(errors.mean()), "median_error_px": float(np.median(errors)),
+            "failure_rate": float((errors > threshold).mean())}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dataset", default="synthetic")
+    parser.add_argument("--method", default="autodidact32")
+    parser.add_argument("--pairs", type=int, default=60, help="evaluation pairs (spread over fold 0's pairs)")
+    parser.add_argument("--out", default=None, help="default: <results>/benchmarks.json")
+    args = parser.parse_args()
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"dataset={args.dataset}"])
+        aligner_cfgs = {name: compose(config_name="config", overrides=[f"+aligner={name}"]).aligner
+                        for name in [*cfg.pipeline.aligners, *cfg.pipeline.extra_aligners, "sift"]}
+    layout = Layout.of(cfg)
+    rect = Rectified.open(layout.rectified)
+    fold = rect.folds[0]
+    by_id = {p.pair_id: p for p in rect.pairs}
+    fold_pairs = [by_id[i] for i in fold.eval_pair_ids]
+    pairs = [fold_pairs[i] for i in np.linspace(0, len(fold_pairs) - 1, min(args.pairs, len(fold_pairs))).astype(int)]
+    images = {i: rect.eval_image(i) for p in pairs for i in (p.map_id, p.query_id)}
+    maps = {p.map_id: images[p.map_id] for p in pairs}
+    threshold = float(cfg.score.failure_px) * rect.meta["eval_width"] / float(cfg.score.reference_width)
+    gts = [p.gt_px for p in pairs]
+    aligners = {name: instantiate(c.impl) for name, c in aligner_cfgs.items()}
+    model = load_detector(cfg, layout.model_of(args.method) / f"fold{fold.index}.pt")
+    print(f"{args.dataset}, {args.method} detector (fold {fold.index}), {len(pairs)} pairs, {len(maps)} map images, "
+          f"evaluation size {images[pairs[0].map_id].shape[1]}x{images[pairs[0].map_id].shape[0]}, "
+          f"torch {torch.__version__}, {os.cpu_count()} CPUs")
+
+    # SIFT baseline, same run: whole pairs (as the align stage) and with the map features from teach time
+    torch.set_num_threads(2)
+    sift = aligners.pop("sift")
+    sift_times, sift_est = [], []
+    for p in pairs:
+        start = time.perf_counter()
+        sift_est.append(sift(images[p.map_id], images[p.query_id], None, None).shift_px)
+        sift_times.append(time.perf_counter() - start)
+    map_features = {k: sift.features(v) for k, v in maps.items()}
+    pre_times = []
+    for p in pairs:
+        start = time.perf_counter()
+        dx = sift.match(map_features[p.map_id], sift.features(images[p.query_id]), images[p.query_id].shape[1])
+        sift.vote(dx, images[p.query_id].shape[1])
+        pre_times.append(time.perf_counter() - start)
+    sift_s = statistics.mean(pre_times)
+    report = {"dataset": args.dataset, "method": args.method, "pairs": len(pairs), "cpus": os.cpu_count(),
+              "sift": {"s_per_pair": statistics.mean(sift_times), "s_per_pair_map_precomputed": sift_s,
+                       "pairs_per_s_map_precomputed": 1 / sift_s, **accuracy(sift_est, gts, threshold)},
+              "profiles": []}
+    print(f"SIFT: {statistics.mean(sift_times) * 1e3:.0f} ms/pair, {sift_s * 1e3:.0f} ms with map features from "
+          f"teach time ({1 / sift_s:.1f} pairs/s); mean error {report['sift']['mean_error_px']:.2f} px")
+
+    infer = cfg.infer
+    for profile in PROFILES:
+        detector = FastDetector(model, profile, min_score=infer.min_score, max_area_fraction=infer.max_area_fraction,
+                                mask_threshold=infer.mask_threshold)
+        teach_start = time.perf_counter()
+        teach = TeachMap.record(maps, detector)
+        teach_s = (time.perf_counter() - teach_start) / len(maps)
+        for _ in range(3):  # warm-up: allocations, TorchScript's profiling runs
+            detector([images[pairs[0].query_id]])
+        detect_s, dets = [], {}
+        for p in pairs:
+            start = time.perf_counter()
+            dets[p.pair_id] = detector([images[p.query_id]])[0]
+            detect_s.append(time.perf_counter() - start)
+        row = {"profile": profile.name, "settings": profile.__dict__, "teach_s_per_map_image": teach_s,
+               "detect_s": statistics.mean(detect_s), "detections_per_image": float(np.mean([len(d) for d in dets.values()])),
+               "aligners": {}}
+        for name, aligner in aligners.items():
+            match_s, est = [], []
+            for p in pairs:
+                result, timing = teach.align(p.map_id, images[p.query_id], None, aligner, query_det=dets[p.pair_id])
+                match_s.append(timing.match_s)
+                est.append(result.shift_px)
+            total = row["detect_s"] + statistics.mean(match_s)
+            row["aligners"][name] = {"match_s": statistics.mean(match_s), "total_s": total, "pairs_per_s": 1 / total,
+                                     "ratio_to_sift": total / sift_s, **accuracy(est, gts, threshold)}
+        report["profiles"].append(row)
+        print(f"\n{profile.name}: network {row['detect_s'] * 1e3:.0f} ms/frame "
+              f"({row['detections_per_image']:.1f} detections), teach {teach_s * 1e3:.0f} ms/map image")
+        print(f"  {'aligner':<12} {'match ms':>8} {'total ms':>8} {'pairs/s':>7} {'/SIFT':>6} {'mean px':>8} {'fail':>6}")
+        for name, a in row["aligners"].items():
+            print(f"  {name:<12} {a['match_s'] * 1e3:8.1f} {a['total_s'] * 1e3:8.1f} {a['pairs_per_s']:7.1f} "
+                  f"{a['ratio_to_sift']:6.2f} {a['mean_error_px']:8.2f} {a['failure_rate']:6.3f}")
+
+    out = Path(args.out) if args.out else layout.root.parent / "benchmarks.json"
+    existing = json.loads(out.read_text()) if out.is_file() else {}
+    write_json_atomic(out, {**existing, "realtime": report})
+    print(f"\n-> {out}")
+
+
+if __name__ == "__main__":
+    main()
