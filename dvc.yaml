@@ -117,6 +117,21 @@ stages:
           cache: false
           x: step
 
+  # Mask quality (synthetic: precision/recall against the world's labels) and validation mAP, one metrics file.
+  collect_metrics:
+    foreach: ${datasets}
+    do:
+      cmd: python -m stages.collect_metrics dataset=${item}
+      deps:
+        - ${results}/${item}/${layout.masks}
+        - ${results}/${item}/${layout.models}
+        - stages/collect_metrics.py
+        - stages/combos.py
+        - stages/common.py
+      metrics:
+        - ${results}/${item}/${layout.method_metrics}:
+            cache: false
+
   infer:
     matrix:
       dataset: ${datasets}

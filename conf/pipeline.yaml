@@ -19,3 +19,4 @@ layout:
   figures: figures
   scores: scores.json
   report: report.md
+  method_metrics: method_metrics.json   # mask quality and detector mAP per method (DVC metrics)

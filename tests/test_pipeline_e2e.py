@@ -16,7 +16,7 @@ from tiny import TIMING_COLUMNS, run_stage as stage
 @pytest.mark.slow
 def test_every_combination_end_to_end(tmp_path):
     results = tmp_path / "results"
-    for name in ("rectify", "generate_masks", "train", "infer", "align", "score", "report"):
+    for name in ("rectify", "generate_masks", "train", "collect_metrics", "infer", "align", "score", "report"):
         stage(name, results)
     root = results / "synthetic"
     scores = json.loads((root / "scores.json").read_text())
@@ -40,6 +40,9 @@ def test_every_combination_end_to_end(tmp_path):
     assert scores["none-sift"]["failure_rate"] <= 0.5
     report = (root / "report.md").read_text()
     assert "Table 1" in report and "none-sift" in report and (root / "report.html").is_file()
+    collected = json.loads((root / "method_metrics.json").read_text())
+    assert set(collected["masks"]) == set(collected["detector"]) == set(methods)
+    assert all(0 <= collected["masks"][m]["precision"] <= 1 for m in methods)
     for method in methods:
         assert (root / "masks" / method / "fold0.json").is_file() and (root / "models" / method / "fold0.pt").is_file()
     # a second run with the same inputs gives the same estimates (timings aside) and byte-identical masks
