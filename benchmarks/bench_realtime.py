@@ -44,6 +44,8 @@ PROFILES = [  # cumulative levers; the first is the pipeline's own inference set
                  quantize_linear=True, threads=2),
     SpeedProfile("+ input at 0.75 scale", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, detections_per_img=10,
                  quantize_linear=True, input_scale=0.75, threads=2),
+    SpeedProfile("+ input at 0.5 scale", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, detections_per_img=10,
+                 quantize_linear=True, input_scale=0.5, threads=2),
     SpeedProfile("int8 + TorchScript (scale 1)", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50,
                  detections_per_img=10, quantize_linear=True, script=True, threads=2),
 ]
