@@ -2,7 +2,7 @@
 baseline, in the same run, on a dataset's evaluation pairs, with the map images' detections computed once at
 teach time (``landmarks.realtime.TeachMap``), as a robot would.
 
-    python benchmarks/bench_realtime.py [--dataset synthetic] [--method autodidact32] [--pairs 60] [--reps 1]
+    python benchmarks/bench_realtime.py [--dataset synthetic] [--method autodidact32] [--pairs 60] [--profiles 0,6]
 
 Needs the pipeline's rectified images and the method's trained detector (`dvc repro`, or the stages). For each
 speed profile (the levers, cumulative from the pipeline's own settings) it prints and writes, per aligner: seconds
@@ -62,6 +62,7 @@ def main() -> None:
     parser.add_argument("--dataset", default="synthetic")
     parser.add_argument("--method", default="autodidact32")
     parser.add_argument("--pairs", type=int, default=60, help="evaluation pairs (spread over fold 0's pairs)")
+    parser.add_argument("--profiles", default=None, help="comma-separated indices into PROFILES (default: all)")
     parser.add_argument("--out", default=None, help="default: <results>/benchmarks.json")
     args = parser.parse_args()
 
@@ -109,7 +110,8 @@ def main() -> None:
           f"teach time ({1 / sift_s:.1f} pairs/s); mean error {report['sift']['mean_error_px']:.2f} px")
 
     infer = cfg.infer
-    for profile in PROFILES:
+    chosen = PROFILES if args.profiles is None else [PROFILES[int(i)] for i in args.profiles.split(",")]
+    for profile in chosen:
         detector = FastDetector(model, profile, min_score=infer.min_score, max_area_fraction=infer.max_area_fraction,
                                 mask_threshold=infer.mask_threshold)
         teach_start = time.perf_counter()
