@@ -260,7 +260,7 @@ stages:
         - stages/score.py
         - stages/combos.py
         - stages/report_masks.py
-        - stages/report_sections.py
+        - stages/html_report.py
         - stages/summary.py
       params:
         - conf/score.yaml:
@@ -284,6 +284,7 @@ stages:
       - src/landmarks/align
       - src/landmarks/detect
       - stages/navigate.py
+      - stages/html_report.py
       - src/landmarks/data/imageio.py
       - src/landmarks/data/records.py
       - src/landmarks/data/rectify.py

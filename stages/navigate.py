@@ -47,9 +47,39 @@ from landmarks.navigation import (AlignerSensor, Frame, NoCorrection, OdometryEr
 
 from stages.common import (Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_csv_atomic,
                            write_json_atomic, write_text_atomic)
+from stages.html_report import markdown_to_html
 
 NAV_DIR = "navigation"
 REFERENCES = ("perfect", "none")
+
+
+NAVIGATION_FIGURES = ("trajectories.png", "convergence.png")
+
+
+def navigation_report(summary: dict, table: str) -> list[str]:
+    """Markdown lines of this stage's report: the settings, the table of runs and the figures (relative links)."""
+    s = summary["settings"]
+    odo, rep = s["odometry"], s["repeat"]
+    conditions = ", ".join(f"{c['name']} ({c['time']}, {c.get('laps', 1)} lap{'s' if c.get('laps', 1) > 1 else ''})"
+                           for c in s["conditions"])
+    latency = "measured per frame" if rep["latency_s"] is None else f"fixed {rep['latency_s']:g} s"
+    lines = [
+        "# Navigation in simulation: does the robot get home?",
+        "",
+        f"Taught at {s['teach_time']} along the {s['path_length_m']:.0f} m {'loop' if s['closed'] else 'path'} at "
+        f"{s['speed_mps']:g} m/s, a map image every {s['map_spacing_m']:g} m; repeated at: {conditions}.",
+        f"- odometry error: gyro bias {odo['gyro_bias_rad_s']:g} rad/s, wheel slip {odo['slip_std']:g} "
+        f"(correlation {odo['slip_tau_s']:g} s), start {odo['lateral_offset_m']:g} m left and "
+        f"{odo['heading_offset_deg']:g} deg off",
+        f"- correction: omega -= {rep['gain']:g} x shift / px_per_rad, at most {rep['camera_hz']:g} measurements "
+        f"per second, latency {latency}; corridor ±{s['corridor_m']:g} m, a run beyond {rep['abort_m']:g} m is lost",
+        f"- perfect: the exact shift of a landmark {s['perfect_depth_m']:g} m ahead; none: odometry only",
+        "",
+    ]
+    lines += [table.rstrip("\n"), ""]
+    for name in NAVIGATION_FIGURES:
+        lines += [f"![navigation {name[:-4]}]({name})", ""]
+    return lines
 
 
 def navigation_dir(layout: Layout) -> Path:
@@ -370,10 +400,15 @@ def run(cfg: DictConfig) -> None:
     with atomic_dir(navigation_dir(layout)) as out:
         write_json_atomic(out / "summary.json", _finite(summary))
         write_csv_atomic(out / "trajectories.csv", pd.concat(frames, ignore_index=True))
-        write_bytes_atomic(out / "trajectories.png",
-                           figure_png(plot_trajectories(path, tracks, float(nav.corridor_m), title)))
-        write_bytes_atomic(out / "convergence.png", figure_png(plot_convergence(per_lap, title)))
+        figures = {"trajectories.png": figure_png(plot_trajectories(path, tracks, float(nav.corridor_m), title)),
+                   "convergence.png": figure_png(plot_convergence(per_lap, title))}
+        for name, data in figures.items():
+            write_bytes_atomic(out / name, data)
         write_text_atomic(out / "table.md", table)
+        report = "\n".join(navigation_report(_finite(summary), table))
+        write_text_atomic(out / "report.md", report)
+        write_text_atomic(out / "report.html", markdown_to_html(
+            report, {name: figures[name] for name in NAVIGATION_FIGURES}, f"navigation {cfg.dataset.name}"))
     print(table)
     print(f"navigate: {len(runs)} runs in {summary['seconds']:.0f} s -> {navigation_dir(layout)}")
 

@@ -7,12 +7,9 @@ the hash of the composed parameters and the git revision that produced it.
 
 from __future__ import annotations
 
-import base64
 import hashlib
-import html
 import io
 import json
-import re
 import subprocess
 
 import matplotlib
@@ -29,7 +26,7 @@ from landmarks.evaluate.tables import error_table, meaningfulness_table, scores_
 from stages.common import PROJECT_ROOT, Layout, StageError, require, stage_main, write_bytes_atomic, write_json_atomic, write_text_atomic
 from stages.rectified import Rectified
 from stages.score import load_alignments
-from stages import report_sections
+from stages.html_report import markdown_to_html
 from stages.report_masks import mask_sections
 from stages.summary import write_summary
 
@@ -55,41 +52,6 @@ def figure_png(fig) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     return buf.getvalue()
-
-
-def markdown_to_html(md: str, images: dict[str, bytes], title: str) -> str:
-    """A small Markdown subset (headings, tables, paragraphs, images, lists) as one HTML page, images inline."""
-    out, table = [], []
-
-    def flush_table():
-        if not table:
-            return
-        rows = [r.strip().strip("|").split("|") for r in table if not re.fullmatch(r"\|?[\s:|-]+\|?", r.strip())]
-        head, body = rows[0], rows[1:]
-        out.append("<table><thead><tr>" + "".join(f"<th>{html.escape(c.strip())}</th>" for c in head) + "</tr></thead><tbody>")
-        out.extend("<tr>" + "".join(f"<td>{html.escape(c.strip())}</td>" for c in r) + "</tr>" for r in body)
-        out.append("</tbody></table>")
-        table.clear()
-
-    for line in md.splitlines():
-        if line.startswith("|"):
-            table.append(line)
-            continue
-        flush_table()
-        if m := re.fullmatch(r"(#+) (.*)", line):
-            level = len(m.group(1))
-            out.append(f"<h{level}>{html.escape(m.group(2))}</h{level}>")
-        elif m := re.fullmatch(r"!\[(.*)\]\((.*)\)", line):
-            data = images.get(m.group(2))
-            src = f"data:image/png;base64,{base64.b64encode(data).decode()}" if data else html.escape(m.group(2))
-            out.append(f'<p><img alt="{html.escape(m.group(1))}" src="{src}" style="max-width:100%"></p>')
-        elif line.startswith("- "):
-            out.append(f"<ul><li>{html.escape(line[2:])}</li></ul>")
-        elif line.strip():
-            out.append(f"<p>{html.escape(line)}</p>")
-    flush_table()
-    style = "body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}"
-    return f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title><style>{style}</style></head><body>\n" + "\n".join(out) + "\n</body></html>\n"
 
 
 def run(cfg: DictConfig) -> None:
@@ -161,7 +123,12 @@ def run(cfg: DictConfig) -> None:
         "",
     ]
     lines += mask_sections(cfg, layout, figures)
-    lines += report_sections.extra_sections(cfg, layout, figures)
+    if cfg.dataset.loader._target_.endswith("synthetic_dataset"):
+        # navigate drives the representatives chosen here, so it runs after this report and writes its own
+        lines += ["## Navigation in simulation", "",
+                  "The navigate stage teaches and repeats the route in this world with the representatives above "
+                  "(and best-fused); it runs after this report. Its table and figures: "
+                  "[navigation/report.md](navigation/report.md) (self-contained: navigation/report.html).", ""]
     md = "\n".join(lines)
     write_text_atomic(layout.report, md)
     write_text_atomic(layout.report.with_suffix(".html"), markdown_to_html(md, figures, f"report {meta['dataset']}"))

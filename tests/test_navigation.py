@@ -319,9 +319,8 @@ def test_combinations_expand_from_the_report_and_missing_artifacts_stop_in_one_l
         builder.build("none-template")
 
 
-def test_stage_writes_its_outputs_and_the_report_embeds_them(hydra_cfg, tmp_path):
+def test_stage_writes_its_outputs_and_its_report(hydra_cfg, tmp_path):
     from stages.navigate import navigation_dir, run as run_stage
-    from stages.report_sections import extra_sections, navigation_section
 
     cfg = hydra_cfg([f"pipeline.results={tmp_path}", "dataset.loader.width=160", "dataset.loader.height=80",
                      "navigate.path.length_m=5", "navigate.combinations=[perfect,none,none-sift]",
@@ -330,7 +329,6 @@ def test_stage_writes_its_outputs_and_the_report_embeds_them(hydra_cfg, tmp_path
     from stages.common import Layout
 
     layout = Layout.of(cfg)
-    assert navigation_section(layout) == []
     run_stage(cfg)
     out = navigation_dir(layout)
     summary = json.loads((out / "summary.json").read_text())
@@ -341,8 +339,8 @@ def test_stage_writes_its_outputs_and_the_report_embeds_them(hydra_cfg, tmp_path
     steps = pd.read_csv(out / "trajectories.csv")
     assert {"run", "t", "x", "y", "heading", "lateral_error", "shift_px"} <= set(steps.columns)
     assert (out / "trajectories.png").stat().st_size > 0 and (out / "convergence.png").stat().st_size > 0
-    figures = {}
-    lines = extra_sections(cfg, layout, figures)
-    assert lines[0].startswith("## Navigation") and any("day/none-sift" in line for line in lines)
-    assert "![navigation trajectories](navigation/trajectories.png)" in lines
-    assert set(figures) == {"navigation/trajectories.png", "navigation/convergence.png"}
+    report = (out / "report.md").read_text().splitlines()
+    assert report[0].startswith("# Navigation") and any("day/none-sift" in line for line in report)
+    assert "![navigation trajectories](trajectories.png)" in report
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png;base64,") == 2  # both figures embedded

@@ -62,6 +62,8 @@ def test_every_combination_end_to_end(tmp_path):
     landmark_reps = {r for r in stats_now["representatives"] if not r.startswith("none-")}
     assert {"perfect", "none", "none-sift"} <= driven and landmark_reps <= driven and landmark_reps
     assert (root / "navigation" / "trajectories.png").is_file()
+    nav_report = (root / "navigation" / "report.md").read_text()
+    assert all(rep in nav_report for rep in landmark_reps) and "navigation/report.md" in report
 
     # the notebook reproduces the report's statistics from the same files (executed so that it cannot rot)
     import nbformat
