@@ -117,10 +117,11 @@ def reference(tmp_path_factory):
 def test_sigkill_then_repro_gives_the_uninterrupted_outputs(reference, stage):
     project, expected, durations = reference
     rng = np.random.default_rng(sorted(OUTPUTS).index(stage))
-    resumed = 0
+    resumed = lock_restored = 0
     for kill in range(KILLS):
         # a run of the stage that has never finished: DVC has no record of it and no cached output to restore
         forget(project, stage)
+        committed_lock = (project / "dvc.lock").read_bytes()  # what git holds in a real project
         proc = subprocess.Popen(["dvc", "repro", "-s", stage], cwd=project, start_new_session=True,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(rng.uniform(0.1, 0.95) * durations[stage])
@@ -129,7 +130,14 @@ def test_sigkill_then_repro_gives_the_uninterrupted_outputs(reference, stage):
         out = project / OUTPUTS[stage]
         if out.exists():  # never half-written: what is there is the complete, correct artifact
             assert same_output(snapshot(out), expected[stage]), f"kill {kill}: partial {out.name} left behind"
-        again = dvc(project, "repro")
+        again = dvc(project, "repro", check=False)
+        if again.returncode != 0 and "dvc.lock' validation failed" in again.stderr:
+            # DVC rewrites dvc.lock in place: a kill during that write truncates it. The recovery (README,
+            # Faults) is `git checkout dvc.lock`, then `dvc repro`; every output is still checked below.
+            (project / "dvc.lock").write_bytes(committed_lock)
+            lock_restored += 1
+            again = dvc(project, "repro", check=False)
+        assert again.returncode == 0, f"kill {kill}: dvc repro failed\n{again.stdout[-2000:]}\n{again.stderr[-2000:]}"
         resumed += "resuming after epoch" in again.stdout
         for name, path in OUTPUTS.items():
             assert same_output(snapshot(project / path), expected[name]), f"kill {kill}: {name} output differs"
@@ -139,5 +147,6 @@ def test_sigkill_then_repro_gives_the_uninterrupted_outputs(reference, stage):
         for tmp in (p for p in (project / R).rglob("*") if p.name.endswith(".tmp")):
             assert tmp.name.startswith("."), f"kill {kill}: visible temporary {tmp}"
             assert not any((project / o) in tmp.parents for o in OUTPUTS.values()), f"kill {kill}: {tmp} in an output"
+    print(f"{stage}: {KILLS} kills, training resumed {resumed} times, dvc.lock restored {lock_restored} times")
     if stage == "train":
         assert resumed >= 1, "no kill fell after a checkpoint: training never resumed"
