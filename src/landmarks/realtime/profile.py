@@ -26,7 +26,8 @@ class SpeedProfile:
         passes the score threshold.
     quantize_linear: int8 dynamic quantisation (``torch.ao.quantization.quantize_dynamic``) of the linear layers
         (the box head); convolutions stay float.
-    threads: torch intra-op threads (``torch.set_num_threads``) while the profile is in use; None: unchanged.
+    threads: torch intra-op threads, set process-wide (``torch.set_num_threads``) when the profile is applied;
+        None: unchanged.
     input_scale: the network sees the frame rescaled by this factor (torchvision's internal resize, so boxes and
         masks come back at the frame's size); the backbone and FPN cost falls with its square. The detector was
         trained at scale 1: whether its detections hold up at another is for the benchmark to show.
