@@ -3,6 +3,7 @@
 # layout come from conf/pipeline.yaml, the same file the stages read: no path or value is written twice.
 vars:
   - conf/pipeline.yaml
+  - conf/config.yaml:weights_file
 
 stages:
   rectify:
@@ -58,7 +59,7 @@ stages:
       - conf/config.yaml:
           - weights_file
     outs:
-      - weights/mobilenet_v2-b0353104.pth
+      - ${weights_file}
 
   generate_masks:
     matrix:
@@ -93,7 +94,7 @@ stages:
     deps:
       - ${results}/${item.dataset}/${layout.rectified}
       - ${results}/${item.dataset}/${layout.masks}/${item.method}
-      - weights/mobilenet_v2-b0353104.pth
+      - ${weights_file}
       - src/landmarks/detect
       - stages/train.py
       - src/landmarks/data/records.py

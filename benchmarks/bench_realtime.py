@@ -9,17 +9,22 @@ speed profile (the levers, cumulative from the pipeline's own settings) it print
 per frame (network, matching, total), pairs per second, the ratio to SIFT's seconds per pair measured in the same
 run, and the alignment accuracy on the same pairs (mean absolute error, failure rate), so that a lever is kept
 only where accuracy holds. Results go to ``results/benchmarks.json`` (key ``realtime``), written atomically.
-Run it on an otherwise idle machine: the figures are wall-clock times.
+Then, with ``--in-flight`` (default: the last profile), the same frames with ``--workers`` frames in flight, each
+worker with its own single-threaded detector (``landmarks.realtime.align_in_flight``), and SIFT the same way:
+throughput (pairs per second) and each frame's latency. Run it on an otherwise idle machine: the figures are
+wall-clock times.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import statistics
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +35,7 @@ from hydra.utils import instantiate
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from landmarks.realtime import FastDetector, SpeedProfile, TeachMap  # noqa: E402
+from landmarks.realtime.in_flight import align_in_flight  # noqa: E402
 from stages.common import CONFIG_DIR, Layout, write_json_atomic  # noqa: E402
 from stages.infer import load_detector  # noqa: E402
 from stages.rectified import Rectified  # noqa: E402
@@ -48,7 +54,18 @@ PROFILES = [  # cumulative levers; the first is the pipeline's own inference set
                  quantize_linear=True, input_scale=0.5, threads=2),
     SpeedProfile("int8 + TorchScript (scale 1)", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50,
                  detections_per_img=10, quantize_linear=True, script=True, threads=2),
+    # ONNX Runtime: the same detections as the pipeline's (exported parts, or the whole graph), then proposals
+    SpeedProfile("ONNX Runtime: whole model", onnx=("model",), threads=2),
+    SpeedProfile("ONNX Runtime: backbone", onnx=("backbone",), threads=2),
+    SpeedProfile("ONNX Runtime: backbone, RPN, mask head", onnx=("backbone", "rpn_head", "mask_head"), threads=2),
+    SpeedProfile("ONNX Runtime: all dense parts", onnx=("backbone", "rpn_head", "box_head", "mask_head"), threads=2),
+    SpeedProfile("ONNX Runtime (backbone, RPN, mask) + 100 proposals", rpn_post_nms_top_n=100,
+                 onnx=("backbone", "rpn_head", "mask_head"), threads=2),
 ]
+
+# The fastest profile whose accuracy held on all 180 synthetic evaluation pairs (conv_colour 5.85 px against the
+# pipeline's 6.47, the same 1 failure), for the frames-in-flight run
+IN_FLIGHT_PROFILE = len(PROFILES) - 1
 
 
 def accuracy(estimates: list[float], gts: list[float], threshold: float) -> dict:
@@ -64,6 +81,9 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=60, help="evaluation pairs (spread over fold 0's pairs)")
     parser.add_argument("--profiles", default=None, help="comma-separated indices into PROFILES (default: all)")
     parser.add_argument("--out", default=None, help="default: <results>/benchmarks.json")
+    parser.add_argument("--in-flight", type=int, default=IN_FLIGHT_PROFILE,
+                        help="PROFILES index run with --workers frames in flight, 1 thread each (-1: skip)")
+    parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
@@ -144,10 +164,52 @@ def main() -> None:
             print(f"  {name:<12} {a['match_s'] * 1e3:8.1f} {a['total_s'] * 1e3:8.1f} {a['pairs_per_s']:7.1f} "
                   f"{a['ratio_to_sift']:6.2f} {a['mean_error_px']:8.2f} {a['failure_rate']:6.3f}")
 
+    if args.in_flight >= 0:
+        report["in_flight"] = in_flight(args, PROFILES[args.in_flight], model, infer, sift, maps, map_features,
+                                        pairs, images, aligners, gts, threshold)
+
     out = Path(args.out) if args.out else layout.root.parent / "benchmarks.json"
     existing = json.loads(out.read_text()) if out.is_file() else {}
     write_json_atomic(out, {**existing, "realtime": report})
     print(f"\n-> {out}")
+
+
+def in_flight(args, profile, model, infer, sift, maps, map_features, pairs, images, aligners, gts, threshold) -> dict:
+    """Throughput with ``args.workers`` frames in flight, each worker with its own single-threaded detector;
+    SIFT measured the same way (map features from teach time), for the ratio."""
+    torch.set_num_threads(1)
+    single = dataclasses.replace(profile, name=f"{profile.name}, 1 thread", threads=1)
+    detectors = [FastDetector(model, single, min_score=infer.min_score, max_area_fraction=infer.max_area_fraction,
+                              mask_threshold=infer.mask_threshold) for _ in range(args.workers)]
+    for detector in detectors:  # warm-up (and the ONNX export, at the first frame)
+        detector([images[pairs[0].query_id]])
+    teach = TeachMap.record(maps, detectors[0])
+    frames = [(p.map_id, images[p.query_id]) for p in pairs]
+
+    def sift_frame(p):
+        start = time.perf_counter()
+        dx = sift.match(map_features[p.map_id], sift.features(images[p.query_id]), images[p.query_id].shape[1])
+        shift = sift.vote(dx, images[p.query_id].shape[1])
+        return shift, time.perf_counter() - start
+
+    start = time.perf_counter()
+    with ThreadPoolExecutor(max_workers=args.workers) as pool:
+        sift_runs = list(pool.map(sift_frame, pairs))
+    sift_pps = len(pairs) / (time.perf_counter() - start)
+    row = {"profile": single.name, "workers": args.workers,
+           "sift": {"pairs_per_s": sift_pps, "latency_s": statistics.mean(t for _, t in sift_runs)}, "aligners": {}}
+    print(f"\n{args.workers} frames in flight ({single.name}); SIFT {sift_pps:.1f} pairs/s the same way")
+    print(f"  {'aligner':<12} {'pairs/s':>7} {'/SIFT':>6} {'latency ms':>10} {'mean px':>8} {'fail':>6}")
+    for name, aligner in aligners.items():
+        run = align_in_flight(teach, frames, detectors, aligner)
+        row["aligners"][name] = {"pairs_per_s": run.frames_per_s, "ratio_to_sift": sift_pps / run.frames_per_s,
+                                 "latency_s": run.latency_s,
+                                 **accuracy([r.shift_px for r, _ in run.results], gts, threshold)}
+        a = row["aligners"][name]
+        print(f"  {name:<12} {a['pairs_per_s']:7.1f} {a['ratio_to_sift']:6.2f} {a['latency_s'] * 1e3:10.0f} "
+              f"{a['mean_error_px']:8.2f} {a['failure_rate']:6.3f}")
+    torch.set_num_threads(2)
+    return row
 
 
 if __name__ == "__main__":

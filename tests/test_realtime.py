@@ -4,6 +4,7 @@ agrees with the pipeline's detector, and a teach map aligns frames with the time
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from landmarks.align.position import PositionAligner
@@ -11,7 +12,7 @@ from landmarks.align.sift import SiftAligner
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import detect
 from landmarks.detect.model import build_model
-from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, apply_profile
+from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, align_in_flight, apply_profile
 
 
 def small_model():
@@ -40,6 +41,38 @@ def test_fast_detector_as_trained_equals_the_pipeline_detector():
     assert np.allclose(got.scores, want.scores) and np.array_equal(got.masks, want.masks)
 
 
+ONNX_CHOICES = [("model",), ("backbone", "rpn_head", "mask_head"), ("backbone", "rpn_head", "box_head", "mask_head")]
+
+
+@pytest.mark.parametrize("parts", ONNX_CHOICES)
+def test_onnx_runtime_gives_the_pipeline_detections(parts):
+    model = small_model()
+    images = [np.random.default_rng(i).integers(0, 255, (80, 160, 3), dtype=np.uint8) for i in range(2)]
+    fast = FastDetector(model, SpeedProfile("onnx", onnx=parts, threads=1), min_score=0.0, max_area_fraction=1.0)
+    for image in images:  # the second image is not the one the export traced
+        want = detect(model, [image], min_score=0.0, max_area_fraction=1.0)[0]
+        got = fast([image])[0]
+        assert len(got) == len(want) > 0
+        assert np.allclose(got.scores, want.scores, atol=1e-5) and np.allclose(got.boxes, want.boxes, atol=1e-3)
+        assert (got.masks != want.masks).mean() < 1e-3  # a pixel at probability 0.5 may round either way
+    assert all(type(m).__module__ != "landmarks.realtime.onnx_export" for m in model.modules())  # model untouched
+
+
+@pytest.mark.parametrize("parts", ONNX_CHOICES)
+def test_onnx_runtime_without_any_detection(parts):
+    # nothing scores 1.0: no RoI reaches the mask head, which ONNX Runtime would reject as an empty batch
+    fast = FastDetector(small_model(), SpeedProfile("onnx", onnx=parts, threads=1), min_score=1.0)
+    (found,) = fast([np.zeros((80, 160, 3), np.uint8)])
+    assert len(found) == 0 and found.image_shape == (80, 160)
+
+
+def test_onnx_export_excludes_the_torch_only_levers():
+    with pytest.raises(ValueError, match="choose one export"):
+        FastDetector(small_model(), SpeedProfile("both", onnx=("backbone",), script=True))
+    with pytest.raises(ValueError, match="unknown parts"):
+        FastDetector(small_model(), SpeedProfile("typo", onnx=("backbon",)))([np.zeros((80, 160, 3), np.uint8)])
+
+
 def test_teach_map_aligns_with_map_detections_from_teach_time():
     rng = np.random.default_rng(1)
     scene = rng.integers(0, 255, (80, 200, 3), dtype=np.uint8)
@@ -55,3 +88,36 @@ def test_teach_map_aligns_with_map_detections_from_teach_time():
     assert timing.detect_s >= 0 and timing.match_s >= 0 and timing.total_s == timing.detect_s + timing.match_s
     sift_result, sift_timing = teach.align("m", query, None, SiftAligner())  # no detections needed
     assert abs(sift_result.shift_px - 6) < 1 and sift_timing.detect_s < 1e-3
+
+
+def test_frames_in_flight_give_the_serial_results_in_order():
+    rng = np.random.default_rng(2)
+    scene = rng.integers(0, 255, (80, 260, 3), dtype=np.uint8)
+    masks = np.zeros((1, 80, 160), bool)
+    masks[0, 20:50, 40:70] = True
+    shifts = [-9, -3, 0, 4, 11, 7]
+
+    def detector_for(shift):
+        return Detections(np.ones(1), np.zeros((1, 4)), np.roll(masks, shift, axis=2))
+
+    frames = [("m", scene[:, 50 - s : 210 - s]) for s in shifts]  # content moves +s px in frame i
+    by_frame = {id(img): detector_for(s) for (_, img), s in zip(frames, shifts)}
+    in_use = []
+
+    def make_detector(name):
+        def detect_frames(imgs):
+            assert name not in in_use  # never lent to two frames at once
+            in_use.append(name)
+            try:
+                return [by_frame[id(img)] for img in imgs]
+            finally:
+                in_use.remove(name)
+        return detect_frames
+
+    teach = TeachMap({"m": scene[:, 50:210]}, {"m": Detections(np.ones(1), np.zeros((1, 4)), masks)})
+    serial = [teach.align(key, img, make_detector("s"), PositionAligner())[0].shift_px for key, img in frames]
+    run = align_in_flight(teach, frames, [make_detector("a"), make_detector("b")], PositionAligner())
+    assert [r.shift_px for r, _ in run.results] == serial == shifts
+    assert run.wall_s > 0 and run.frames_per_s > 0 and run.latency_s >= 0
+    with pytest.raises(ValueError, match="at least one detector"):
+        align_in_flight(teach, frames, [], PositionAligner())

@@ -3,11 +3,15 @@
 - :class:`SpeedProfile` / :func:`apply_profile`: inference-time levers on a trained Mask R-CNN (fewer RPN
   proposals, fewer detections, int8 dynamic quantisation of the box head's linear layers) that change no weight
   the detector learned; whether accuracy holds is measured, not assumed (``benchmarks/bench_realtime.py``).
+- ``onnx_export.onnx_accelerated`` (``SpeedProfile(onnx=...)``): the detector's dense layers, or the whole graph,
+  in ONNX Runtime: an inference-only export with the same detections.
 - :class:`TeachMap`: detections of the map images computed once, at teach time, so a frame costs one network run
   (the query image) plus matching.
+- :func:`align_in_flight`: several frames in flight, one single-threaded detector each: throughput on 2 cores.
 """
 
 from landmarks.realtime.profile import FastDetector, SpeedProfile, apply_profile
+from landmarks.realtime.in_flight import InFlightRun, align_in_flight
 from landmarks.realtime.teach_map import TeachMap
 
-__all__ = ["FastDetector", "SpeedProfile", "TeachMap", "apply_profile"]
+__all__ = ["FastDetector", "InFlightRun", "SpeedProfile", "TeachMap", "align_in_flight", "apply_profile"]

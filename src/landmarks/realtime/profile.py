@@ -12,7 +12,8 @@ import torch
 from torchvision.models.detection import MaskRCNN
 
 from landmarks.detect.detections import Detections
-from landmarks.detect.infer import filter_detections, to_tensor
+from landmarks.detect.infer import _to_detections, filter_detections, to_tensor
+from landmarks.realtime.onnx_export import onnx_accelerated
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,9 @@ class SpeedProfile:
         masks come back at the frame's size); the backbone and FPN cost falls with its square. The detector was
         trained at scale 1: whether its detections hold up at another is for the benchmark to show.
     script: compile the model with TorchScript (``torch.jit.script``), an inference-only export.
+    onnx: parts of the detector to run in ONNX Runtime (``onnx_export.onnx_accelerated``: some of ``PARTS``, or
+        ``("model",)`` for the whole graph), on ``threads`` threads (or torch's current number); the same
+        detections as PyTorch's to float rounding. Empty: PyTorch only.
     """
 
     name: str = "as trained"
@@ -42,6 +46,7 @@ class SpeedProfile:
     threads: int | None = None
     input_scale: float = 1.0
     script: bool = False
+    onnx: tuple[str, ...] = ()
 
 
 def apply_profile(model: MaskRCNN, profile: SpeedProfile) -> MaskRCNN:
@@ -77,21 +82,26 @@ class FastDetector:
 
     def __init__(self, model: MaskRCNN, profile: SpeedProfile, *, min_score: float = 0.5,
                  max_area_fraction: float = 1 / 3, mask_threshold: float = 0.5) -> None:
+        if profile.onnx and (profile.script or profile.quantize_linear):
+            raise ValueError(f"{profile.name}: choose one export (script or onnx); onnx runs float layers only")
         fast = apply_profile(model, profile)
         # torchvision keeps scores strictly above its threshold: boxes under min_score never reach the mask head
         fast.roi_heads.score_thresh = max(fast.roi_heads.score_thresh, math.nextafter(min_score, -math.inf))
-        self.scripted = profile.script
+        self.profile = profile
         self.model = torch.jit.script(fast) if profile.script else fast
+        self._exported = not profile.onnx  # the ONNX export happens at the first frame (it traces an image)
         self.min_score, self.max_area_fraction, self.mask_threshold = min_score, max_area_fraction, mask_threshold
 
     @torch.inference_mode()
     def __call__(self, images: Sequence[np.ndarray]) -> list[Detections]:
         found = []
         for image in images:
-            output = self.model([to_tensor(image)])
-            output = (output[1] if self.scripted else output)[0]  # scripted detection models return (losses, dets)
-            masks = output["masks"]
-            raw = Detections.empty(*image.shape[:2]) if len(masks) == 0 else Detections(
-                output["scores"].numpy(), output["boxes"].numpy(), (masks[:, 0] >= self.mask_threshold).numpy())
+            tensor = to_tensor(image)
+            if not self._exported:
+                self.model = onnx_accelerated(self.model, tensor, self.profile.threads, self.profile.onnx)
+                self._exported = True
+            output = self.model([tensor])
+            output = (output[1] if self.profile.script else output)[0]  # scripted: (losses, detections)
+            raw = _to_detections(output, image.shape[:2], self.mask_threshold)
             found.append(filter_detections(raw, min_score=self.min_score, max_area_fraction=self.max_area_fraction))
         return found
