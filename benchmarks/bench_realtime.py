@@ -177,6 +177,7 @@ def main() -> None:
 def in_flight(args, profile, model, infer, sift, maps, map_features, pairs, images, aligners, gts, threshold) -> dict:
     """Throughput with ``args.workers`` frames in flight, each worker with its own single-threaded detector;
     SIFT measured the same way (map features from teach time), for the ratio."""
+    threads = torch.get_num_threads()
     torch.set_num_threads(1)
     single = dataclasses.replace(profile, name=f"{profile.name}, 1 thread", threads=1)
     detectors = [FastDetector(model, single, min_score=infer.min_score, max_area_fraction=infer.max_area_fraction,
@@ -189,8 +190,8 @@ def in_flight(args, profile, model, infer, sift, maps, map_features, pairs, imag
     def sift_frame(p):
         start = time.perf_counter()
         dx = sift.match(map_features[p.map_id], sift.features(images[p.query_id]), images[p.query_id].shape[1])
-        shift = sift.vote(dx, images[p.query_id].shape[1])
-        return shift, time.perf_counter() - start
+        result = sift.vote(dx, images[p.query_id].shape[1])
+        return result, time.perf_counter() - start
 
     start = time.perf_counter()
     with ThreadPoolExecutor(max_workers=args.workers) as pool:
@@ -208,7 +209,7 @@ def in_flight(args, profile, model, infer, sift, maps, map_features, pairs, imag
         a = row["aligners"][name]
         print(f"  {name:<12} {a['pairs_per_s']:7.1f} {a['ratio_to_sift']:6.2f} {a['latency_s'] * 1e3:10.0f} "
               f"{a['mean_error_px']:8.2f} {a['failure_rate']:6.3f}")
-    torch.set_num_threads(2)
+    torch.set_num_threads(threads)
     return row
 
 

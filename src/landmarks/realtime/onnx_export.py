@@ -54,10 +54,10 @@ def _session(module: nn.Module, examples: tuple, dynamic: dict[int, dict[int, st
 
 
 class _OrtPart(nn.Module):
-    """One exported part: tensors in, tensors out through an ONNX Runtime session. A batch of zero RoIs (no
-    proposal survived) goes to the original PyTorch module, since ONNX Runtime rejects some empty inputs."""
+    """One exported part: tensors in, tensors out through an ONNX Runtime session; ``original`` is the PyTorch
+    module it replaces."""
 
-    def __init__(self, session, original: nn.Module) -> None:
+    def __init__(self, session, original: nn.Module | None) -> None:
         super().__init__()
         self.session, self.original = session, original
 
@@ -82,41 +82,45 @@ class _RpnHead(_OrtPart):
 
 
 class _RoiPart(_OrtPart):
+    """A batch of zero RoIs (no proposal survived) goes to the original PyTorch module, since ONNX Runtime rejects
+    some empty inputs."""
+
     def forward(self, rois: torch.Tensor) -> torch.Tensor:
         return self.original(rois) if len(rois) == 0 else self.run(rois)[0]
 
 
-class _Tupled(nn.Module):
-    """Flattens a module's dict / tuple-of-lists output into a tuple, as ONNX export needs."""
+class _BackboneOutputs(nn.Module):
+    """The backbone's dict of feature maps as a tuple, as ONNX export needs."""
 
-    def __init__(self, module: nn.Module, kind: str) -> None:
+    def __init__(self, backbone: nn.Module) -> None:
         super().__init__()
-        self.module, self.kind = module, kind
+        self.backbone = backbone
 
-    def forward(self, *inputs: torch.Tensor):
-        if self.kind == "backbone":
-            return tuple(self.module(inputs[0]).values())
-        logits, boxes = self.module(list(inputs))
-        return (*logits, *boxes)
+    def forward(self, images: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        return tuple(self.backbone(images).values())
+
+
+class _RpnHeadOutputs(nn.Module):
+    """The RPN head on one input per pyramid level; its two lists (logits, box deltas) as one flat tuple."""
+
+    def __init__(self, head: nn.Module) -> None:
+        super().__init__()
+        self.head = head
+
+    def forward(self, *levels: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        logits, deltas = self.head(list(levels))
+        return (*logits, *deltas)
 
 
 PARTS = ("backbone", "rpn_head", "box_head", "mask_head")
 OUTPUTS = ("boxes", "labels", "scores", "masks")
 
 
-class _WholeModel(nn.Module):
-    """The whole detector in one ONNX Runtime session, called as torchvision's model is (a list of one image)."""
-
-    def __init__(self, session) -> None:
-        super().__init__()
-        self.session = session
+class _WholeModel(_OrtPart):
+    """The whole detector in one ONNX Runtime session, called as torchvision's model is (a list of images)."""
 
     def forward(self, images: list[torch.Tensor]) -> list[dict[str, torch.Tensor]]:
-        results = []
-        for image in images:
-            outputs = self.session.run(None, {"in0": np.ascontiguousarray(image.detach().cpu().numpy())})
-            results.append({name: torch.from_numpy(value) for name, value in zip(OUTPUTS, outputs)})
-        return results
+        return [dict(zip(OUTPUTS, self.run(image))) for image in images]
 
 
 def onnx_accelerated(model: MaskRCNN, example: torch.Tensor, threads: int | None = None,
@@ -134,7 +138,7 @@ def onnx_accelerated(model: MaskRCNN, example: torch.Tensor, threads: int | None
     if tuple(parts) == ("model",):
         detections = {i: {0: "detections"} for i in range(len(OUTPUTS))}
         return _WholeModel(_session(fast, ([example],), {0: {1: "height", 2: "width"}}, len(OUTPUTS), threads,
-                                    detections))
+                                    detections), None)
     with torch.no_grad():
         images, _ = fast.transform([example])
         features = fast.backbone(images.tensors)
@@ -145,11 +149,11 @@ def onnx_accelerated(model: MaskRCNN, example: torch.Tensor, threads: int | None
         mask_features = fast.roi_heads.mask_roi_pool(features, [boxes], size)
     rois = {0: {0: "rois"}}
     if "backbone" in parts:
-        session = _session(_Tupled(fast.backbone, "backbone"), (images.tensors,), {0: {2: "height", 3: "width"}},
+        session = _session(_BackboneOutputs(fast.backbone), (images.tensors,), {0: {2: "height", 3: "width"}},
                            len(levels), threads)
         fast.backbone = _Backbone(session, fast.backbone, list(features))
     if "rpn_head" in parts:
-        session = _session(_Tupled(fast.rpn.head, "rpn"), tuple(levels),
+        session = _session(_RpnHeadOutputs(fast.rpn.head), tuple(levels),
                            {i: {2: f"height{i}", 3: f"width{i}"} for i in range(len(levels))}, 2 * len(levels),
                            threads)
         fast.rpn.head = _RpnHead(session, fast.rpn.head)
