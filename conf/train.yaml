@@ -8,3 +8,7 @@ skip_empty: false
 # "auto" trains on a GPU when there is one; the same config runs on the CPU.
 device: auto
 threads: 2
+# bfloat16 mixed precision where the device runs it natively (AMX / AVX512-BF16 CPUs, bf16 GPUs), else float32;
+# or float32 / bfloat16 to force one (landmarks.detect.precision). Channels-last weights speed up CPU convolutions.
+precision: auto
+channels_last: true

@@ -54,7 +54,8 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
                 image = rect.eval_image(image_id)
                 t0 = time.perf_counter()
                 (det,) = detect(model, [image], min_score=cfg.infer.min_score,
-                                max_area_fraction=cfg.infer.max_area_fraction, mask_threshold=cfg.infer.mask_threshold)
+                                max_area_fraction=cfg.infer.max_area_fraction, mask_threshold=cfg.infer.mask_threshold,
+                                precision=cfg.infer.precision)
                 dt = time.perf_counter() - t0
                 seconds.append(dt)
                 counts.append(len(det))

@@ -226,7 +226,8 @@ class SensorBuilder:
             inf = self.cfg.infer
             self._detectors[method] = lambda image: detect(model, [image], min_score=inf.min_score,
                                                           max_area_fraction=inf.max_area_fraction,
-                                                          mask_threshold=inf.mask_threshold)[0]
+                                                          mask_threshold=inf.mask_threshold,
+                                                          precision=inf.precision)[0]
         return self._detectors[method]
 
 

@@ -129,12 +129,14 @@ def train_fold(cfg: DictConfig, layout: Layout, rect: Rectified, name: str, fold
     state = fit(model, [samples[i] for i in train_idx], [samples[i] for i in val_idx],
                 epochs=cfg.train.epochs, batch_size=cfg.train.batch_size, lr=cfg.train.lr,
                 warmup_iters=cfg.train.warmup_iters, seed=cfg.seed, device=cfg.train.device,
-                resume_state=resume, on_epoch=on_epoch, skip_empty=cfg.train.skip_empty)
+                resume_state=resume, on_epoch=on_epoch, skip_empty=cfg.train.skip_empty,
+                precision=cfg.train.precision, channels_last=cfg.train.channels_last)
     live.end()
     save_torch(out / f"fold{fold.index}.pt", state["model"])
     final = state["history"][-1] if state["history"] else {}
     return {"n_images": len(samples), "n_train": len(train_idx), "n_val": len(val_idx),
             "n_masks": int(sum(len(s[1]) for s in samples)), "epochs": int(state["epoch"]),
+            "precision": state["config"]["precision"],
             "seconds_per_epoch": float(sum(epoch_seconds) / max(len(epoch_seconds), 1)),
             "final": {k: float(v) for k, v in final.items() if isinstance(v, (int, float))}, "_ckpt": str(ckpt)}
 

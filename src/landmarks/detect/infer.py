@@ -20,6 +20,7 @@ import torch
 from torchvision.models.detection import MaskRCNN
 
 from landmarks.detect.detections import Detections
+from landmarks.detect.precision import autocast
 from landmarks.detect.preprocess import pyramid_down
 
 
@@ -31,13 +32,16 @@ def to_tensor(image: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1).float().div_(255.0)
 
 
-def _to_detections(output: dict[str, torch.Tensor], shape: tuple[int, int], mask_threshold: float) -> Detections:
-    masks = output["masks"]  # (N, 1, H, W) probabilities, pasted at the input image's size
+def to_detections(output: dict[str, torch.Tensor], shape: tuple[int, int], mask_threshold: float) -> Detections:
+    """One image's torchvision output (``scores``, ``boxes``, ``masks`` probabilities pasted at the image's
+    ``shape``) as ``Detections`` with float32 scores and boxes (bfloat16 ones under autocast become float32) and
+    boolean masks (probability >= mask_threshold)."""
+    masks = output["masks"]  # (N, 1, H, W)
     if len(masks) == 0:
         return Detections.empty(*shape)
     return Detections(
-        output["scores"].cpu().numpy(),
-        output["boxes"].cpu().numpy(),
+        output["scores"].float().cpu().numpy(),
+        output["boxes"].float().cpu().numpy(),
         (masks[:, 0] >= mask_threshold).cpu().numpy(),
     )
 
@@ -50,6 +54,7 @@ def predict(
     batch_size: int = 4,
     mask_threshold: float = 0.5,
     min_score: float | None = None,
+    precision: str = "float32",
 ) -> list[Detections]:
     """The model's raw detections for each image (unfiltered, except by ``min_score`` when given).
 
@@ -57,6 +62,7 @@ def predict(
     min_score: when given, detections scoring below it never reach the mask head; this saves most of the
         inference time and gives the same detections at or above min_score (NMS only lets a box suppress
         lower-scoring ones). Without it the model's own ``box_score_thresh`` (0.05 by default) applies.
+    precision: ``"float32"``, ``"bfloat16"`` (autocast mixed precision) or ``"auto"`` (``precision`` module).
     """
     device = next(model.parameters()).device
     was_training = model.training
@@ -69,8 +75,9 @@ def predict(
         results = []
         for start in range(0, len(images), batch_size):
             batch = images[start : start + batch_size]
-            outputs = model([to_tensor(image).to(device) for image in batch])
-            results.extend(_to_detections(o, image.shape[:2], mask_threshold) for o, image in zip(outputs, batch))
+            with autocast(precision, device):
+                outputs = model([to_tensor(image).to(device) for image in batch])
+            results.extend(to_detections(o, image.shape[:2], mask_threshold) for o, image in zip(outputs, batch))
         return results
     finally:
         model.roi_heads.score_thresh = saved_thresh
@@ -97,13 +104,16 @@ def detect(
     mask_threshold: float = 0.5,
     batch_size: int = 4,
     downsample: bool = False,
+    precision: str = "float32",
 ) -> list[Detections]:
     """Filtered detections for each image (see the module docstring for resolutions and filters).
 
     downsample: False: ``images`` are at the evaluation resolution. True: they are originals, and
         ``pyramid_down`` is applied first.
+    precision: as for ``predict``.
     """
     if downsample:
         images = [pyramid_down(image) for image in images]
-    raw = predict(model, images, batch_size=batch_size, mask_threshold=mask_threshold, min_score=min_score)
+    raw = predict(model, images, batch_size=batch_size, mask_threshold=mask_threshold, min_score=min_score,
+                  precision=precision)
     return [filter_detections(d, min_score=min_score, max_area_fraction=max_area_fraction) for d in raw]

@@ -33,6 +33,7 @@ from tqdm.auto import tqdm
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import predict, to_tensor
 from landmarks.detect.metrics import mean_average_precision
+from landmarks.detect.precision import autocast, resolve_precision
 
 Sample = tuple[np.ndarray, np.ndarray]
 
@@ -146,6 +147,8 @@ def fit(
     progress: bool = True,
     skip_empty: bool = False,
     val_batch_size: int = 4,
+    precision: str = "float32",
+    channels_last: bool = False,
 ) -> dict:
     """Train ``model`` in place for ``epochs`` epochs in all (resumed ones included); return the final state.
 
@@ -153,6 +156,11 @@ def fit(
         scaled linearly to 2. lr_steps: epochs after which the rate is multiplied by lr_gamma.
     warmup_iters: iterations of linear warm-up at the start of training.
     device: ``"auto"`` uses the GPU when there is one; the model is moved there.
+    precision: ``"float32"``, ``"bfloat16"`` (autocast mixed precision for the forward passes, training and
+        validation; the weights, gradients and optimiser stay float32) or ``"auto"`` (bfloat16 where the device
+        has it natively; see the ``precision`` module). bfloat16 needs no loss scaling (float32's exponent range).
+    channels_last: keep the model's convolution weights in channels-last memory layout, which oneDNN's CPU
+        convolutions (bfloat16 ones above all) run faster; the numbers are the same up to summation order.
     resume_state: a state passed to ``on_epoch`` earlier; training continues after its epoch. Its settings
         (all of this function's, except ``epochs``, and the sample counts) must equal these.
     on_epoch: called as ``on_epoch(epoch, state)`` after each epoch, epoch counting from 1, with state::
@@ -166,16 +174,20 @@ def fit(
         to ``torch.save`` (write it to a temporary file and rename it for an atomic checkpoint).
     """
     device = resolve_device(device)
+    precision = resolve_precision(precision, device)
     if skip_empty:
         train_samples = [s for s in train_samples if len(s[1]) > 0]
     if len(train_samples) == 0:
         raise ValueError("no training samples")
     config = dict(epochs=epochs, batch_size=batch_size, lr=lr, momentum=momentum, weight_decay=weight_decay,
                   lr_steps=list(lr_steps), lr_gamma=lr_gamma, warmup_iters=warmup_iters, seed=seed,
-                  skip_empty=skip_empty, n_train=len(train_samples), n_val=len(val_samples))
+                  skip_empty=skip_empty, n_train=len(train_samples), n_val=len(val_samples), precision=precision,
+                  channels_last=channels_last)
     iters_per_epoch = math.ceil(len(train_samples) / batch_size)
 
     model.to(device)
+    if channels_last:
+        model.to(memory_format=torch.channels_last)
     params = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.SGD(params, lr=lr, momentum=momentum, weight_decay=weight_decay)
     milestones = sorted(step * iters_per_epoch for step in lr_steps)
@@ -186,7 +198,8 @@ def fit(
         torch.manual_seed(seed)
     else:
         # Resuming under other settings would silently give a run that neither config describes.
-        changed = sorted(k for k, v in resume_state["config"].items() if k != "epochs" and config.get(k) != v)
+        saved = resume_state["config"]
+        changed = sorted(k for k in set(saved) | set(config) if k != "epochs" and saved.get(k) != config.get(k))
         if changed:
             raise ValueError(f"resume_state was trained with other settings: {', '.join(changed)}")
         model.load_state_dict(resume_state["model"])
@@ -227,7 +240,8 @@ def fit(
             for it, (images, targets) in enumerate(bar):
                 images = [image.to(device) for image in images]
                 targets = [{k: v.to(device) for k, v in t.items()} for t in targets]
-                losses = model(images, targets)
+                with autocast(precision, device):
+                    losses = model(images, targets)
                 loss = sum(losses.values())
                 if not torch.isfinite(loss):
                     parts = ", ".join(f"{k}={v.item():.4g}" for k, v in losses.items())
@@ -242,7 +256,8 @@ def fit(
             metrics = {"epoch": epoch + 1, **{k: v / iters_per_epoch for k, v in sums.items()},
                        "lr": optimizer.param_groups[0]["lr"]}
             if len(val_samples):
-                detections = predict(model, [image for image, _ in val_samples], batch_size=val_batch_size)
+                detections = predict(model, [image for image, _ in val_samples], batch_size=val_batch_size,
+                                     precision=precision)
                 metrics.update(mean_average_precision(detections, [masks for _, masks in val_samples]))
             history.append(metrics)
             state = snapshot(epoch + 1, metrics)
