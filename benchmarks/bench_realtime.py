@@ -40,8 +40,9 @@ from stages.common import CONFIG_DIR, Layout, write_json_atomic  # noqa: E402
 from stages.infer import load_detector  # noqa: E402
 from stages.rectified import Rectified  # noqa: E402
 
-PROFILES = [  # cumulative levers; the first is the pipeline's own inference setting
-    SpeedProfile("pipeline (eager, 2 threads)", threads=2),
+PROFILES = [  # cumulative levers; the first is the pipeline's own inference setting (its precision: infer.precision)
+    SpeedProfile("pipeline (eager, 2 threads)", threads=2, precision="auto"),
+    SpeedProfile("float32 (eager, 2 threads)", threads=2),
     SpeedProfile("1 thread", threads=1),
     SpeedProfile("fewer proposals (100/50)", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, threads=2),
     SpeedProfile("+ at most 10 detections", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, detections_per_img=10,
@@ -61,6 +62,13 @@ PROFILES = [  # cumulative levers; the first is the pipeline's own inference set
     SpeedProfile("ONNX Runtime: all dense parts", onnx=("backbone", "rpn_head", "box_head", "mask_head"), threads=2),
     SpeedProfile("ONNX Runtime (backbone, RPN, mask) + 100 proposals", rpn_post_nms_top_n=100,
                  onnx=("backbone", "rpn_head", "mask_head"), threads=2),
+    # bfloat16 autocast: native on CPUs with AMX / AVX512-BF16 (landmarks.detect.precision)
+    SpeedProfile("bfloat16 (eager, 2 threads)", precision="bfloat16", threads=2),
+    SpeedProfile("bfloat16 + channels-last", precision="bfloat16", channels_last=True, threads=2),
+    SpeedProfile("bfloat16 + channels-last + 100 proposals", rpn_post_nms_top_n=100, precision="bfloat16",
+                 channels_last=True, threads=2),
+    SpeedProfile("bfloat16 + channels-last + 50 proposals", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50,
+                 precision="bfloat16", channels_last=True, threads=2),
 ]
 
 # The fastest profile whose accuracy held on all 180 synthetic evaluation pairs (conv_colour 5.85 px against the
@@ -130,6 +138,7 @@ def main() -> None:
           f"teach time ({1 / sift_s:.1f} pairs/s); mean error {report['sift']['mean_error_px']:.2f} px")
 
     infer = cfg.infer
+    PROFILES[0] = dataclasses.replace(PROFILES[0], precision=str(infer.precision))
     chosen = PROFILES if args.profiles is None else [PROFILES[int(i)] for i in args.profiles.split(",")]
     for profile in chosen:
         detector = FastDetector(model, profile, min_score=infer.min_score, max_area_fraction=infer.max_area_fraction,

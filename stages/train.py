@@ -126,11 +126,14 @@ def train_fold(cfg: DictConfig, layout: Layout, rect: Rectified, name: str, fold
 
     if resume is not None:
         print(f"{name} fold {fold.index}: resuming after epoch {resume['epoch']} from {ckpt}")
-    state = fit(model, [samples[i] for i in train_idx], [samples[i] for i in val_idx],
-                epochs=cfg.train.epochs, batch_size=cfg.train.batch_size, lr=cfg.train.lr,
-                warmup_iters=cfg.train.warmup_iters, seed=cfg.seed, device=cfg.train.device,
-                resume_state=resume, on_epoch=on_epoch, skip_empty=cfg.train.skip_empty,
-                precision=cfg.train.precision, channels_last=cfg.train.channels_last)
+    try:
+        state = fit(model, [samples[i] for i in train_idx], [samples[i] for i in val_idx],
+                    epochs=cfg.train.epochs, batch_size=cfg.train.batch_size, lr=cfg.train.lr,
+                    warmup_iters=cfg.train.warmup_iters, seed=cfg.seed, device=cfg.train.device,
+                    resume_state=resume, on_epoch=on_epoch, skip_empty=cfg.train.skip_empty,
+                    precision=cfg.train.precision, channels_last=cfg.train.channels_last)
+    except (FloatingPointError, ValueError) as exc:  # a diverged run, or a bad train.* value; epochs done are kept
+        raise StageError(f"{masks_file}: training {name} fold {fold.index} failed: {exc}") from None
     live.end()
     save_torch(out / f"fold{fold.index}.pt", state["model"])
     final = state["history"][-1] if state["history"] else {}

@@ -5,12 +5,14 @@ import json
 import numpy as np
 import pytest
 import torch
+from torchvision.ops import box_iou
 
 from landmarks.detect import rle
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import detect, filter_detections, predict
 from landmarks.detect.metrics import METRIC_NAMES, mean_average_precision
 from landmarks.detect.model import build_model
+from landmarks.detect.precision import native_bfloat16, resolve_precision
 from landmarks.detect.preprocess import downsample_masks, preprocess_sample, pyramid_down
 from landmarks.detect.train import split_train_val
 
@@ -114,3 +116,20 @@ def test_split_train_val_is_a_seeded_partition():
     assert np.array_equal(val, split_train_val(50, 0.1, seed=3)[1])
     assert not np.array_equal(val, split_train_val(50, 0.1, seed=4)[1])
     assert len(split_train_val(5, 0.1)[1]) == 1
+
+
+def test_precision_choice_and_bfloat16_detections_come_back_as_float32():
+    assert resolve_precision("float32") == "float32" and resolve_precision("bfloat16") == "bfloat16"
+    assert resolve_precision("auto") == ("bfloat16" if native_bfloat16(torch.device("cpu")) else "float32")
+    with pytest.raises(ValueError, match="unknown precision 'fp16'"):
+        resolve_precision("fp16")
+    torch.manual_seed(0)
+    model = build_model(min_size=64, max_size=128, box_score_thresh=0.0)
+    image = np.random.default_rng(0).integers(0, 255, (64, 128, 3), dtype=np.uint8)
+    (full,) = predict(model, [image])
+    (half,) = predict(model, [image], precision="bfloat16")
+    assert len(half) > 0 and half.scores.dtype == np.float32 and half.boxes.dtype == np.float32
+    # bfloat16 keeps 8 bits of mantissa: its best box is one of float32's, to rounding
+    assert abs(half.scores.max() - full.scores.max()) < 0.05
+    best = torch.from_numpy(half.boxes[half.scores.argmax()][None])
+    assert float(box_iou(best, torch.from_numpy(full.boxes)).max()) > 0.8

@@ -63,12 +63,14 @@ def test_learns_a_planted_rectangle():
     assert np.median(top_iou) > 2 * chance, (np.median(top_iou), chance)
 
 
-def test_resume_gives_the_same_weights_as_an_uninterrupted_run():
+# bfloat16 is exact-deterministic too, emulated where the CPU lacks it (only slower)
+@pytest.mark.parametrize("precision, channels_last", [("float32", False), ("bfloat16", True)])
+def test_resume_gives_the_same_weights_as_an_uninterrupted_run(precision, channels_last):
     rng = np.random.default_rng(1)
     train = [planted(rng) for _ in range(3)] + [planted(rng, empty=True)]  # a negative image too
     val = [planted(rng) for _ in range(2)]
     settings = dict(epochs=3, batch_size=2, lr=0.002, warmup_iters=3, lr_steps=(2,), seed=5, device="cpu",
-                    progress=False)
+                    progress=False, precision=precision, channels_last=channels_last)
 
     torch.manual_seed(0)
     model = build_model(**TINY)
@@ -93,3 +95,7 @@ def test_resume_gives_the_same_weights_as_an_uninterrupted_run():
     # Resuming under other settings is refused rather than silently mixing two runs.
     with pytest.raises(ValueError, match="lr"):
         fit(resumed_model, train, val, resume_state=saved[2], **dict(settings, lr=0.01))
+    other = "float32" if precision == "bfloat16" else "bfloat16"
+    with pytest.raises(ValueError, match="precision"):
+        fit(resumed_model, train, val, resume_state=saved[2], **dict(settings, precision=other))
+    assert final["config"]["precision"] == precision

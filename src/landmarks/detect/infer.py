@@ -20,7 +20,7 @@ import torch
 from torchvision.models.detection import MaskRCNN
 
 from landmarks.detect.detections import Detections
-from landmarks.detect.precision import autocast
+from landmarks.detect.precision import mixed_precision
 from landmarks.detect.preprocess import pyramid_down
 
 
@@ -75,7 +75,7 @@ def predict(
         results = []
         for start in range(0, len(images), batch_size):
             batch = images[start : start + batch_size]
-            with autocast(precision, device):
+            with mixed_precision(model, precision, device):
                 outputs = model([to_tensor(image).to(device) for image in batch])
             results.extend(to_detections(o, image.shape[:2], mask_threshold) for o, image in zip(outputs, batch))
         return results

@@ -1,7 +1,11 @@
 """Numeric precision of the detector's layers: float32, or bfloat16 mixed precision (``torch.autocast``).
 
-Under bfloat16 autocast the convolutions and linear layers run in bfloat16 while losses, softmaxes, box
-arithmetic and the weights themselves stay float32 (PyTorch's autocast op lists). On a CPU with native bfloat16
+Under bfloat16 mixed precision (``mixed_precision``) the detector's dense parts (``MIXED_PARTS``: backbone and
+FPN, RPN head, box head, mask head) run under autocast, so their convolutions and linear layers compute in
+bfloat16, and hand float32 outputs on. Everything between them stays float32: anchors, box decoding and
+encoding, NMS, RoI pooling, the losses, and the weights themselves. (Autocast over the whole model would decode
+proposals in bfloat16, whose 8-bit mantissa rounds coordinates near 320 px to 2 px: degenerate boxes, and a
+NaN box loss within a few dozen training steps.) On a CPU with native bfloat16
 matrix units (Intel AMX or AVX512-BF16, used by oneDNN) this roughly halves the detector's inference time and
 cuts a training step by about a third (``benchmarks/bench_detector.py``); on a CPU without them bfloat16 is
 emulated and slower, so ``"auto"`` picks it only where it is native. Results differ from float32 by rounding:
@@ -10,11 +14,15 @@ the trained detectors and their scores are those of the precision the run used.
 
 from __future__ import annotations
 
-from contextlib import AbstractContextManager
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import torch
+from torch import nn
 
 PRECISIONS = ("float32", "bfloat16", "auto")
+# torchvision MaskRCNN submodules that compute in bfloat16 under mixed precision (those present are used)
+MIXED_PARTS = ("backbone", "rpn.head", "roi_heads.box_head", "roi_heads.mask_head", "roi_heads.mask_predictor")
 
 
 def native_bfloat16(device: torch.device) -> bool:
@@ -36,7 +44,45 @@ def resolve_precision(precision: str, device: torch.device | str = "cpu") -> str
     return precision
 
 
-def autocast(precision: str, device: torch.device | str = "cpu") -> AbstractContextManager:
-    """The autocast context for a resolved ``precision`` on ``device`` (disabled for float32)."""
+@contextmanager
+def mixed_precision(model: nn.Module, precision: str, device: torch.device | str = "cpu") -> Iterator[nn.Module]:
+    """Within the block, ``model``'s ``MIXED_PARTS`` compute under bfloat16 autocast on ``device`` and return
+    float32 tensors, when ``precision`` resolves to bfloat16; otherwise nothing changes. The model's structure
+    and state dict are untouched (only the parts' ``forward`` is wrapped, and restored on exit); nesting is safe.
+    """
     device = torch.device(device)
-    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=resolve_precision(precision, device) == "bfloat16")
+    if resolve_precision(precision, device) != "bfloat16":
+        yield model
+        return
+    names = dict(model.named_modules())
+    parts = [names[n] for n in MIXED_PARTS if n in names]
+    saved = [part.__dict__.get("forward") for part in parts]  # an outer block's wrapper, if nested
+    for part in parts:
+        part.forward = _bfloat16_forward(part.forward, device.type)
+    try:
+        yield model
+    finally:
+        for part, previous in zip(parts, saved):
+            if previous is None:
+                del part.forward
+            else:
+                part.forward = previous
+
+
+def _bfloat16_forward(forward, device_type: str):
+    def wrapped(*args, **kwargs):
+        with torch.autocast(device_type, dtype=torch.bfloat16):
+            return _to_float32(forward(*args, **kwargs))
+
+    return wrapped
+
+
+def _to_float32(value):
+    """bfloat16 tensors in (possibly nested) dicts, lists and tuples as float32; the containers' types kept."""
+    if isinstance(value, torch.Tensor):
+        return value.float() if value.dtype == torch.bfloat16 else value
+    if isinstance(value, dict):
+        return type(value)((k, _to_float32(v)) for k, v in value.items())
+    if isinstance(value, (list, tuple)):
+        return type(value)(_to_float32(v) for v in value)
+    return value

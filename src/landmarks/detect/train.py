@@ -33,7 +33,7 @@ from tqdm.auto import tqdm
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import predict, to_tensor
 from landmarks.detect.metrics import mean_average_precision
-from landmarks.detect.precision import autocast, resolve_precision
+from landmarks.detect.precision import mixed_precision, resolve_precision
 
 Sample = tuple[np.ndarray, np.ndarray]
 
@@ -156,8 +156,8 @@ def fit(
         scaled linearly to 2. lr_steps: epochs after which the rate is multiplied by lr_gamma.
     warmup_iters: iterations of linear warm-up at the start of training.
     device: ``"auto"`` uses the GPU when there is one; the model is moved there.
-    precision: ``"float32"``, ``"bfloat16"`` (autocast mixed precision for the forward passes, training and
-        validation; the weights, gradients and optimiser stay float32) or ``"auto"`` (bfloat16 where the device
+    precision: ``"float32"``, ``"bfloat16"`` (mixed precision for the dense layers' forward passes, training
+        and validation, ``precision.mixed_precision``; the weights, gradients and optimiser stay float32) or ``"auto"`` (bfloat16 where the device
         has it natively; see the ``precision`` module). bfloat16 needs no loss scaling (float32's exponent range).
     channels_last: keep the model's convolution weights in channels-last memory layout, which oneDNN's CPU
         convolutions (bfloat16 ones above all) run faster; the numbers are the same up to summation order.
@@ -240,7 +240,7 @@ def fit(
             for it, (images, targets) in enumerate(bar):
                 images = [image.to(device) for image in images]
                 targets = [{k: v.to(device) for k, v in t.items()} for t in targets]
-                with autocast(precision, device):
+                with mixed_precision(model, precision, device):
                     losses = model(images, targets)
                 loss = sum(losses.values())
                 if not torch.isfinite(loss):

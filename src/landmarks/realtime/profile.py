@@ -12,7 +12,8 @@ import torch
 from torchvision.models.detection import MaskRCNN
 
 from landmarks.detect.detections import Detections
-from landmarks.detect.infer import _to_detections, filter_detections, to_tensor
+from landmarks.detect.infer import filter_detections, to_detections, to_tensor
+from landmarks.detect.precision import mixed_precision, resolve_precision
 from landmarks.realtime.onnx_export import onnx_accelerated
 
 
@@ -36,6 +37,9 @@ class SpeedProfile:
     onnx: parts of the detector to run in ONNX Runtime (``onnx_export.onnx_accelerated``: some of ``PARTS``, or
         ``("model",)`` for the whole graph), on ``threads`` threads (or torch's current number); the same
         detections as PyTorch's to float rounding. Empty: PyTorch only.
+    precision: ``"float32"``, ``"bfloat16"`` (mixed precision: about twice as fast on a CPU with AMX
+        or AVX512-BF16) or ``"auto"`` (bfloat16 where native); see ``landmarks.detect.precision``.
+    channels_last: convolution weights in channels-last layout (faster oneDNN convolutions, bfloat16 above all).
     """
 
     name: str = "as trained"
@@ -47,6 +51,8 @@ class SpeedProfile:
     input_scale: float = 1.0
     script: bool = False
     onnx: tuple[str, ...] = ()
+    precision: str = "float32"
+    channels_last: bool = False
 
 
 def apply_profile(model: MaskRCNN, profile: SpeedProfile) -> MaskRCNN:
@@ -68,6 +74,8 @@ def apply_profile(model: MaskRCNN, profile: SpeedProfile) -> MaskRCNN:
         t.max_size = int(round(t.max_size * profile.input_scale))
     if profile.quantize_linear:
         fast = torch.ao.quantization.quantize_dynamic(fast, {torch.nn.Linear}, dtype=torch.qint8)
+    if profile.channels_last:
+        fast = fast.to(memory_format=torch.channels_last)
     if profile.threads is not None:
         torch.set_num_threads(int(profile.threads))
     return fast
@@ -82,12 +90,17 @@ class FastDetector:
 
     def __init__(self, model: MaskRCNN, profile: SpeedProfile, *, min_score: float = 0.5,
                  max_area_fraction: float = 1 / 3, mask_threshold: float = 0.5) -> None:
+        precision = resolve_precision(profile.precision)
         if profile.onnx and (profile.script or profile.quantize_linear):
             raise ValueError(f"{profile.name}: choose one export (script or onnx); onnx runs float layers only")
+        if profile.onnx and precision != "float32":
+            raise ValueError(f"{profile.name}: the ONNX Runtime parts run in float32; set precision float32")
+        if precision != "float32" and (profile.script or profile.quantize_linear):
+            raise ValueError(f"{profile.name}: bfloat16 autocast runs the eager float model only")
         fast = apply_profile(model, profile)
         # torchvision keeps scores strictly above its threshold: boxes under min_score never reach the mask head
         fast.roi_heads.score_thresh = max(fast.roi_heads.score_thresh, math.nextafter(min_score, -math.inf))
-        self.profile = profile
+        self.profile, self.precision = profile, precision
         self.model = torch.jit.script(fast) if profile.script else fast
         self._exported = not profile.onnx  # the ONNX export happens at the first frame (it traces an image)
         self.min_score, self.max_area_fraction, self.mask_threshold = min_score, max_area_fraction, mask_threshold
@@ -100,8 +113,9 @@ class FastDetector:
             if not self._exported:
                 self.model = onnx_accelerated(self.model, tensor, self.profile.threads, self.profile.onnx)
                 self._exported = True
-            output = self.model([tensor])
+            with mixed_precision(self.model, self.precision):
+                output = self.model([tensor])
             output = (output[1] if self.profile.script else output)[0]  # scripted: (losses, detections)
-            raw = _to_detections(output, image.shape[:2], self.mask_threshold)
+            raw = to_detections(output, image.shape[:2], self.mask_threshold)
             found.append(filter_detections(raw, min_score=self.min_score, max_area_fraction=self.max_area_fraction))
         return found
