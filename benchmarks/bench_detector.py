@@ -1,8 +1,10 @@
 """CPU speed of the detector at the evaluation resolution (320 x 160, half of 640 x 320), per backbone.
 
-    PYTHONPATH=src python benchmarks/bench_detector.py [--threads 2] [--reps 5]
+    PYTHONPATH=src python benchmarks/bench_detector.py [--threads 2] [--reps 5] [--precisions float32 bfloat16]
 
-Prints, for each backbone with ``build_model``'s defaults:
+Prints, for each backbone with ``build_model``'s defaults and each precision (``landmarks.detect.precision``:
+bfloat16 mixed precision is native on CPUs with AMX or AVX512-BF16, emulated and slow elsewhere), with the
+weights in channels-last layout unless ``--no-channels-last`` (as ``conf/train.yaml`` trains):
 
 - inference seconds per image, two ways: ``predict`` with every detection the model returns (up to
   box_detections_per_img; a randomly initialised model fills them all, so this is the worst case, dominated by
@@ -28,6 +30,7 @@ import torchvision
 
 from landmarks.detect.infer import detect, predict
 from landmarks.detect.model import BACKBONES, build_model
+from landmarks.detect.precision import PRECISIONS, mixed_precision, native_bfloat16
 from landmarks.detect.train import make_target
 
 H, W = 160, 320
@@ -65,19 +68,24 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--reps", type=int, default=5)
     parser.add_argument("--backbones", nargs="+", default=list(BACKBONES), choices=BACKBONES)
+    parser.add_argument("--precisions", nargs="+", default=["float32", "bfloat16"], choices=PRECISIONS)
+    parser.add_argument("--no-channels-last", dest="channels_last", action="store_false")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     rng = np.random.default_rng(0)
-    print(f"torch {torch.__version__}, {args.threads} threads, input {W} x {H}, "
-          f"load average {os.getloadavg()[0]:.2f}")
-    print(f"{'backbone':18s} {'infer s/img (N dets)':>21s} {'infer s/img (0 dets)':>21s} {'train s/batch of 2':>19s}")
-    for backbone in args.backbones:
+    print(f"torch {torch.__version__}, {args.threads} threads, input {W} x {H}, channels-last {args.channels_last}, "
+          f"native bfloat16 {native_bfloat16(torch.device('cpu'))}, load average {os.getloadavg()[0]:.2f}")
+    print(f"{'backbone':18s} {'precision':9s} {'infer s/img (N dets)':>21s} {'infer s/img (0 dets)':>21s} "
+          f"{'train s/batch of 2':>19s}")
+    for backbone, precision in [(b, p) for b in args.backbones for p in args.precisions]:
         torch.manual_seed(0)
         model = build_model(backbone, weights=pretrained_layout(backbone))
+        if args.channels_last:
+            model.to(memory_format=torch.channels_last)
         image = synthetic_sample(rng)[0]
-        n_dets = len(predict(model, [image])[0])
-        worst = median_seconds(lambda: predict(model, [image]), args.reps)
-        best = median_seconds(lambda: detect(model, [image], min_score=1.01), args.reps)
+        n_dets = len(predict(model, [image], precision=precision)[0])
+        worst = median_seconds(lambda: predict(model, [image], precision=precision), args.reps)
+        best = median_seconds(lambda: detect(model, [image], min_score=1.01, precision=precision), args.reps)
 
         samples = [synthetic_sample(rng) for _ in range(2)]
         images = [torch.from_numpy(i).permute(2, 0, 1).float() / 255 for i, _ in samples]
@@ -86,13 +94,14 @@ def main() -> None:
         model.train()
 
         def step() -> None:
-            loss = sum(model(images, targets).values())
+            with mixed_precision(model, precision):
+                loss = sum(model(images, targets).values())
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
 
         train = median_seconds(step, args.reps)
-        print(f"{backbone:18s} {worst:14.3f} ({n_dets:3d}) {best:21.3f} {train:19.3f}", flush=True)
+        print(f"{backbone:18s} {precision:9s} {worst:14.3f} ({n_dets:3d}) {best:21.3f} {train:19.3f}", flush=True)
 
 
 if __name__ == "__main__":

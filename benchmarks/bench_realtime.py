@@ -71,9 +71,10 @@ PROFILES = [  # cumulative levers; the first is the pipeline's own inference set
                  precision="bfloat16", channels_last=True, threads=2),
 ]
 
-# The fastest profile whose accuracy held on all 180 synthetic evaluation pairs (conv_colour 5.85 px against the
-# pipeline's 6.47, the same 1 failure), for the frames-in-flight run
-IN_FLIGHT_PROFILE = len(PROFILES) - 1
+# For the frames-in-flight run: bfloat16 + channels-last + 100 proposals, 80 ms per frame on 2 threads against
+# float32's 159, on all 180 synthetic evaluation pairs conv_colour 13.25 px / 5.0% failures against the pipeline's
+# 12.56 px / 4.4% (one pair more), template 10.58 against 12.85; 50 proposals cost more (sift_masked 7.67 -> 8.82)
+IN_FLIGHT_PROFILE = [p.name for p in PROFILES].index("bfloat16 + channels-last + 100 proposals")
 
 
 def accuracy(estimates: list[float], gts: list[float], threshold: float) -> dict:

@@ -12,7 +12,7 @@ from landmarks.detect.detections import Detections
 from landmarks.detect.infer import detect, filter_detections, predict
 from landmarks.detect.metrics import METRIC_NAMES, mean_average_precision
 from landmarks.detect.model import build_model
-from landmarks.detect.precision import native_bfloat16, resolve_precision
+from landmarks.detect.precision import mixed_precision, native_bfloat16, resolve_precision
 from landmarks.detect.preprocess import downsample_masks, preprocess_sample, pyramid_down
 from landmarks.detect.train import split_train_val
 
@@ -133,3 +133,19 @@ def test_precision_choice_and_bfloat16_detections_come_back_as_float32():
     assert abs(half.scores.max() - full.scores.max()) < 0.05
     best = torch.from_numpy(half.boxes[half.scores.argmax()][None])
     assert float(box_iou(best, torch.from_numpy(full.boxes)).max()) > 0.8
+
+
+def test_mixed_precision_wraps_the_dense_parts_only_inside_the_block():
+    torch.manual_seed(0)
+    model = build_model(min_size=64, max_size=128).eval()
+    x = torch.rand(1, 3, 64, 128)
+    with mixed_precision(model, "bfloat16"):
+        with mixed_precision(model, "bfloat16"):  # nested, as fit's validation inside its training block
+            pass
+        features = model.backbone(x)  # still wrapped after the inner block
+        assert all(f.dtype == torch.float32 for f in features.values())  # bfloat16 inside, float32 out
+        assert set(model.state_dict()) == set(build_model(min_size=64, max_size=128).state_dict())
+    assert all("forward" not in m.__dict__ for m in model.modules())  # restored
+    with torch.no_grad():
+        full = model.backbone(x)["0"]
+    assert not torch.equal(full, features["0"]) and torch.allclose(full, features["0"], atol=0.1, rtol=0.05)

@@ -41,6 +41,18 @@ def test_fast_detector_as_trained_equals_the_pipeline_detector():
     assert np.allclose(got.scores, want.scores) and np.array_equal(got.masks, want.masks)
 
 
+def test_fast_detector_in_bfloat16_equals_the_pipeline_detector_in_bfloat16():
+    model = small_model()
+    image = np.random.default_rng(0).integers(0, 255, (80, 160, 3), dtype=np.uint8)
+    want = detect(model, [image], min_score=0.0, max_area_fraction=1.0, precision="bfloat16")[0]
+    profile = SpeedProfile("bf16", precision="bfloat16", channels_last=True)
+    got = FastDetector(model, profile, min_score=0.0, max_area_fraction=1.0)([image])[0]
+    assert len(got) == len(want) > 0
+    assert np.allclose(got.scores, want.scores, atol=1e-2) and (got.masks != want.masks).mean() < 1e-2
+    with pytest.raises(ValueError, match="float32"):
+        FastDetector(model, SpeedProfile("onnx bf16", onnx=("backbone",), precision="bfloat16"))
+
+
 ONNX_CHOICES = [("model",), ("backbone", "rpn_head", "mask_head"), ("backbone", "rpn_head", "box_head", "mask_head")]
 
 
