@@ -9,7 +9,7 @@ speed profile (the levers, cumulative from the pipeline's own settings) it print
 per frame (network, matching, total), pairs per second, the ratio to SIFT's seconds per pair measured in the same
 run, and the alignment accuracy on the same pairs (mean absolute error, failure rate), so that a lever is kept
 only where accuracy holds. Results go to ``results/benchmarks.json`` (key ``realtime``), written atomically.
-Then, with ``--in-flight`` (default: the last profile), the same frames with ``--workers`` frames in flight, each
+Then, with ``--in-flight`` (a PROFILES index, default ``IN_FLIGHT_PROFILE``), the same frames with ``--workers`` frames in flight, each
 worker with its own single-threaded detector (``landmarks.realtime.align_in_flight``), and SIFT the same way:
 throughput (pairs per second) and each frame's latency. Run it on an otherwise idle machine: the figures are
 wall-clock times.
@@ -124,13 +124,13 @@ def main() -> None:
         sift_est.append(sift(images[p.map_id], images[p.query_id], None, None).shift_px)
         sift_times.append(time.perf_counter() - start)
     map_features = {k: sift.features(v) for k, v in maps.items()}
-    pre_times = []
-    for p in pairs:
+
+    def sift_frame(p):  # a robot's SIFT frame: the map's features are from teach time
         start = time.perf_counter()
         dx = sift.match(map_features[p.map_id], sift.features(images[p.query_id]), images[p.query_id].shape[1])
-        sift.vote(dx, images[p.query_id].shape[1])
-        pre_times.append(time.perf_counter() - start)
-    sift_s = statistics.mean(pre_times)
+        return sift.vote(dx, images[p.query_id].shape[1]), time.perf_counter() - start
+
+    sift_s = statistics.mean(seconds for _, seconds in map(sift_frame, pairs))
     report = {"dataset": args.dataset, "method": args.method, "pairs": len(pairs), "cpus": os.cpu_count(),
               "sift": {"s_per_pair": statistics.mean(sift_times), "s_per_pair_map_precomputed": sift_s,
                        "pairs_per_s_map_precomputed": 1 / sift_s, **accuracy(sift_est, gts, threshold)},
@@ -139,8 +139,8 @@ def main() -> None:
           f"teach time ({1 / sift_s:.1f} pairs/s); mean error {report['sift']['mean_error_px']:.2f} px")
 
     infer = cfg.infer
-    PROFILES[0] = dataclasses.replace(PROFILES[0], precision=str(infer.precision))
-    chosen = PROFILES if args.profiles is None else [PROFILES[int(i)] for i in args.profiles.split(",")]
+    profiles = [dataclasses.replace(PROFILES[0], precision=str(infer.precision)), *PROFILES[1:]]
+    chosen = profiles if args.profiles is None else [profiles[int(i)] for i in args.profiles.split(",")]
     for profile in chosen:
         detector = FastDetector(model, profile, min_score=infer.min_score, max_area_fraction=infer.max_area_fraction,
                                 mask_threshold=infer.mask_threshold)
@@ -175,7 +175,7 @@ def main() -> None:
                   f"{a['ratio_to_sift']:6.2f} {a['mean_error_px']:8.2f} {a['failure_rate']:6.3f}")
 
     if args.in_flight >= 0:
-        report["in_flight"] = in_flight(args, PROFILES[args.in_flight], model, infer, sift, maps, map_features,
+        report["in_flight"] = in_flight(args, profiles[args.in_flight], model, infer, sift_frame, maps,
                                         pairs, images, aligners, gts, threshold)
 
     out = Path(args.out) if args.out else layout.root.parent / "benchmarks.json"
@@ -184,7 +184,7 @@ def main() -> None:
     print(f"\n-> {out}")
 
 
-def in_flight(args, profile, model, infer, sift, maps, map_features, pairs, images, aligners, gts, threshold) -> dict:
+def in_flight(args, profile, model, infer, sift_frame, maps, pairs, images, aligners, gts, threshold) -> dict:
     """Throughput with ``args.workers`` frames in flight, each worker with its own single-threaded detector;
     SIFT measured the same way (map features from teach time), for the ratio."""
     threads = torch.get_num_threads()
@@ -196,12 +196,6 @@ def in_flight(args, profile, model, infer, sift, maps, map_features, pairs, imag
         detector([images[pairs[0].query_id]])
     teach = TeachMap.record(maps, detectors[0])
     frames = [(p.map_id, images[p.query_id]) for p in pairs]
-
-    def sift_frame(p):
-        start = time.perf_counter()
-        dx = sift.match(map_features[p.map_id], sift.features(images[p.query_id]), images[p.query_id].shape[1])
-        result = sift.vote(dx, images[p.query_id].shape[1])
-        return result, time.perf_counter() - start
 
     start = time.perf_counter()
     with ThreadPoolExecutor(max_workers=args.workers) as pool:
