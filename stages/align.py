@@ -3,8 +3,10 @@
 ``python -m stages.align`` runs all combinations of ``pipeline.yaml``; ``+aligner=template`` (and/or
 ``+method=optflow``) narrows the run; ``-m`` sweeps through the joblib launcher. Each combination writes
 ``<results>/<dataset>/alignment/<method>-<aligner>.csv`` (the same file DVC's matrix stage produces) with one row per
-pair: pair_id, fold, map_image, query_image, gt_px, estimate_px, error_px, ok, votes, detect_s, match_s, seconds.
-Map detections are computed once at teach time, so ``detect_s`` is the query image's inference time only.
+pair: pair_id, fold, map_image, query_image, gt_px, estimate_px, error_px, ok, votes, detect_s, match_s, seconds, map_s.
+The map side (map detections, and what the aligner keeps of a map image, e.g. SIFT's features) is computed once
+at teach time, as a robot does: ``detect_s``, ``match_s`` and ``seconds`` are the query side of each pair, and
+``map_s`` is the teach-time seconds of the pair's map image (per call: ``seconds + map_s``).
 """
 
 from __future__ import annotations
@@ -17,41 +19,53 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 from tqdm import tqdm
 
+from landmarks.align.base import repeat, teach
+
 from stages.combos import Combination, component, selected_combinations, uses_detections
 from stages.common import Layout, StageError, stage_main, write_csv_atomic
 from stages.detections_io import load_detections
 from stages.rectified import Rectified
 
 COLUMNS = ["pair_id", "fold", "map_image", "query_image", "gt_px", "estimate_px", "error_px", "ok", "votes",
-           "detect_s", "match_s", "seconds"]
+           "detect_s", "match_s", "seconds", "map_s"]
 
 
 def align_pairs(rect: Rectified, aligner, detections=None, desc: str = "align") -> pd.DataFrame:
-    """Run ``aligner`` on every evaluation pair; ``detections`` maps fold -> image id -> (Detections, seconds)."""
+    """Run ``aligner`` on every evaluation pair; ``detections`` maps fold -> image id -> (Detections, seconds).
+
+    The map side of the work (detections, and whatever the aligner keeps of a map image: SIFT's keypoints and
+    descriptors) is done once per map image, at teach time as on the robot, and timed apart (``map_s``); the
+    per-pair columns count the query side only."""
     fold_of = rect.fold_of_pair()
     images: dict[str, np.ndarray] = {}  # a map image serves many pairs: read and pyramid it once
+    taught: dict[tuple[int, str], tuple[object, float]] = {}
     rows = []
     for pair in tqdm(rect.eval_pairs, desc=desc, unit="pair", leave=False):
         for image_id in (pair.map_id, pair.query_id):
             if image_id not in images:
                 images[image_id] = rect.eval_image(image_id)
-        map_img, query_img = images[pair.map_id], images[pair.query_id]
+        fold_index = fold_of[pair.pair_id]
         map_det = query_det = None
         detect_s = 0.0
         if detections is not None:
-            fold = detections[fold_of[pair.pair_id]]
+            fold = detections[fold_index]
             map_det, _ = fold[pair.map_id]
             query_det, detect_s = fold[pair.query_id]
+        key = (fold_index, pair.map_id)
+        if key not in taught:
+            t0 = time.perf_counter()
+            taught[key] = teach(aligner, images[pair.map_id], map_det), time.perf_counter() - t0
+        map_side, map_s = taught[key]
         t0 = time.perf_counter()
-        result = aligner(map_img, query_img, map_det, query_det)
+        result = repeat(aligner, map_side, images[pair.query_id], query_det)
         match_s = time.perf_counter() - t0
         estimate = float(result.shift_px)
         rows.append({
-            "pair_id": pair.pair_id, "fold": fold_of[pair.pair_id],
+            "pair_id": pair.pair_id, "fold": fold_index,
             "map_image": pair.map_id, "query_image": pair.query_id,
             "gt_px": pair.gt_px, "estimate_px": estimate, "error_px": abs(estimate - pair.gt_px),
             "ok": bool(result.ok), "votes": int(result.votes),
-            "detect_s": detect_s, "match_s": match_s, "seconds": detect_s + match_s,
+            "detect_s": detect_s, "match_s": match_s, "seconds": detect_s + match_s, "map_s": map_s,
         })
     return pd.DataFrame(rows, columns=COLUMNS)
 

@@ -44,3 +44,27 @@ class Aligner(Protocol):
         map_det: Detections | None,
         query_det: Detections | None,
     ) -> Alignment: ...
+
+
+@dataclass(frozen=True)
+class TaughtMap:
+    """What an aligner keeps of a map image at teach time; the default keeps the image and its detections."""
+
+    image: np.ndarray
+    detections: Detections | None
+
+
+def teach(aligner: Aligner, map_img: np.ndarray, map_det: Detections | None) -> object:
+    """The map side of ``aligner``'s work on one map image, done once when the path is taught (SIFT: the map's
+    keypoints and descriptors, as a robot stores them). Aligners without a ``teach`` method keep the image."""
+    method = getattr(aligner, "teach", None)
+    return method(map_img, map_det) if method is not None else TaughtMap(map_img, map_det)
+
+
+def repeat(aligner: Aligner, taught: object, query_img: np.ndarray, query_det: Detections | None) -> Alignment:
+    """The per-frame side: align a query image with a map image taught by ``teach``. Gives the same result as
+    ``aligner(map_img, query_img, map_det, query_det)``."""
+    method = getattr(aligner, "repeat", None)
+    if method is not None:
+        return method(taught, query_img, query_det)
+    return aligner(taught.image, query_img, taught.detections, query_det)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from landmarks.align.base import Aligner, Alignment
+from landmarks.align.base import Aligner, Alignment, repeat, teach
 from landmarks.align.regions import scale
 from landmarks.align.sift import SiftAligner
 from landmarks.detect.detections import Detections
@@ -50,6 +50,24 @@ class FusedAligner:
         self.min_votes = min_votes
         self.reference_width = reference_width
 
+    def teach(self, map_img: np.ndarray, map_det: Detections | None) -> tuple[object, SiftFeatures]:
+        """The coarse aligner's map side and the map image's SIFT features, computed once at teach time."""
+        return teach(self.coarse, map_img, map_det), self.fine.teach(map_img)
+
+    def repeat(self, taught: tuple[object, SiftFeatures], query_img: np.ndarray,
+               query_det: Detections | None) -> Alignment:
+        coarse_taught, map_f = taught
+        coarse = repeat(self.coarse, coarse_taught, query_img, query_det)
+        if not coarse.ok:
+            return self.fine.repeat(map_f, query_img)
+        width = query_img.shape[1]
+        w = self.window_px * scale(width, self.reference_width)
+        dx = self.fine.match(map_f, self.fine.features(query_img), width)
+        refined = self.fine.vote(dx[np.abs(dx - coarse.shift_px) <= w], width)
+        if not refined.ok or refined.votes < self.min_votes:
+            return coarse
+        return refined
+
     def __call__(
         self,
         map_img: np.ndarray,
@@ -57,14 +75,4 @@ class FusedAligner:
         map_det: Detections | None,
         query_det: Detections | None,
     ) -> Alignment:
-        coarse = self.coarse(map_img, query_img, map_det, query_det)
-        if not coarse.ok:
-            return self.fine(map_img, query_img, None, None)
-        width = map_img.shape[1]
-        w = self.window_px * scale(width, self.reference_width)
-        dx = self.fine.match(self.fine.features(map_img), self.fine.features(query_img), width)
-        refined = self.fine.vote(dx[np.abs(dx - coarse.shift_px) <= w], width)
-        if not refined.ok or refined.votes < self.min_votes:
-            return coarse
-        return refined
-
+        return self.repeat(self.teach(map_img, map_det), query_img, query_det)

@@ -96,3 +96,92 @@ def match_positions(
         ok = np.abs(query_xy[qi, 1] - map_xy[mi, 1]) <= max_dy
         qi, mi = qi[ok], mi[ok]
     return query_xy[qi, 0].astype(np.float64) - map_xy[mi, 0]
+
+
+def match_in_band(
+    map_xy: np.ndarray,
+    map_desc: np.ndarray,
+    query_xy: np.ndarray,
+    query_desc: np.ndarray,
+    matcher: str = "mutual",
+    ratio: float = 0.8,
+    max_dy: float | None = None,
+    block_rows: int = 128,
+    max_block: int = 1 << 21,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Matches of positioned descriptors, a query item competing only among map items within ``max_dy`` rows.
+
+    The same rule and result as ``select_matches`` on the full Euclidean distance matrix with pairs beyond the
+    vertical limit forbidden (``match_positions(..., dy_before_matching=True)``), computed without that matrix:
+    map and query items are sorted by their row, query items are taken in blocks of at most ``block_rows``, and
+    each block is compared only with the map items whose rows its band can reach. No block holds more than
+    ``max_block`` distances (about ``4 * max_block`` bytes; a single query row may exceed it only if one row
+    meets more map items), so memory stays bounded whatever the number of keypoints, and the work falls with the
+    band's share of the image height. Squared distances are compared (the same order as the
+    distances; the ratio test compares ``ratio**2``), so no square root is taken.
+
+    map_xy (M, 2), query_xy (Q, 2): positions (x, y); map_desc (M, D), query_desc (Q, D): descriptors.
+    max_dy: the vertical limit in pixels; None compares every pair.
+    Returns ``(query_idx, map_idx)`` into the inputs as given, sorted by query index.
+    """
+    check_matcher(matcher)
+    q_xy = np.asarray(query_xy, np.float32).reshape(-1, 2)
+    m_xy = np.asarray(map_xy, np.float32).reshape(-1, 2)
+    n_q, n_m = len(q_xy), len(m_xy)
+    empty = np.zeros(0, np.int64), np.zeros(0, np.int64)
+    if n_q == 0 or n_m == 0:
+        return empty
+    q_order = np.argsort(q_xy[:, 1], kind="stable")
+    m_order = np.argsort(m_xy[:, 1], kind="stable")
+    q_y, m_y = q_xy[q_order, 1], m_xy[m_order, 1]
+    q_d = np.asarray(query_desc, np.float32).reshape(n_q, -1)[q_order]
+    m_d = np.asarray(map_desc, np.float32).reshape(n_m, -1)[m_order]
+    q_sq, m_sq = (q_d * q_d).sum(1), (m_d * m_d).sum(1)
+
+    best = np.full(n_q, -1, np.int64)  # in sorted map order
+    nearest = np.full(n_q, np.inf, np.float32)
+    second = np.full(n_q, np.inf, np.float32)
+    column_min = np.full(n_m, np.inf, np.float32)  # each map item's nearest query distance (mutual check)
+    if max_dy is None:
+        row_lo, row_hi = np.zeros(n_q, np.int64), np.full(n_q, n_m, np.int64)
+    else:  # the map items each query row may meet; non-decreasing, as the rows are sorted
+        row_lo = np.searchsorted(m_y, q_y - max_dy, "left")
+        row_hi = np.searchsorted(m_y, q_y + max_dy, "right")
+    start = 0
+    while start < n_q:
+        # The block's rows share one map range; it stops at block_rows rows or max_block distances.
+        stop = min(n_q, start + block_rows)
+        width = row_hi[start:stop] - row_lo[start]
+        fits = np.arange(1, stop - start + 1) * np.maximum(width, 1) <= max_block
+        n_fit = stop - start if fits.all() else int(np.argmin(fits))  # argmin: the first row that does not fit
+        stop = start + max(1, n_fit)
+        lo, hi = int(row_lo[start]), int(row_hi[stop - 1])
+        if hi > lo:
+            block = q_d[start:stop] @ m_d[lo:hi].T
+            block *= -2.0
+            block += q_sq[start:stop, None]
+            block += m_sq[None, lo:hi]
+            np.maximum(block, 0.0, out=block)
+            if max_dy is not None:
+                block[np.abs(q_y[start:stop, None] - m_y[None, lo:hi]) > max_dy] = np.inf
+            r = np.arange(stop - start)
+            arg = np.argmin(block, axis=1)
+            near = block[r, arg]
+            best[start:stop] = lo + arg
+            nearest[start:stop] = near
+            if matcher == "ratio" and hi - lo >= 2:
+                block[r, arg] = np.inf
+                second[start:stop] = block.min(axis=1)
+                block[r, arg] = near
+            if matcher == "mutual":
+                np.minimum(column_min[lo:hi], block.min(axis=0), out=column_min[lo:hi])
+        start = stop
+
+    keep = np.isfinite(nearest)
+    if matcher == "mutual":
+        keep &= nearest <= column_min[np.maximum(best, 0)]
+    elif matcher == "ratio":
+        keep &= nearest < (ratio * ratio) * second
+    q_idx, m_idx = q_order[keep], m_order[best[keep]]
+    order = np.argsort(q_idx, kind="stable")
+    return q_idx[order].astype(np.int64), m_idx[order].astype(np.int64)

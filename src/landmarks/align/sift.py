@@ -19,13 +19,14 @@ only compete among plausible candidates).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from landmarks.align.base import Alignment
-from landmarks.align.matching import check_matcher, euclidean_distances, match_positions
+from landmarks.align.matching import check_matcher, match_in_band
 from landmarks.align.regions import gray, scale
 from landmarks.align.voting import histogram_vote
 from landmarks.detect.detections import Detections
@@ -37,7 +38,10 @@ VERTICAL_MODES = ("filter", "guided")
 class SiftParams:
     """How keypoints are extracted. Defaults: the study's contrast threshold 0, OpenCV's other SIFT defaults.
 
-    n_features: keep at most this many keypoints, strongest first (0: all).
+    keypoints_per_kpx: keypoint budget per thousand pixels of the image (0: no budget): at most
+        ``ceil(keypoints_per_kpx * H * W / 1000)`` keypoints, those of the strongest response kept (OpenCV's
+        ``nfeatures``, applied before descriptors are computed). A budget per area keeps the work per pixel, and
+        the memory of matching, bounded whatever the image size (13 per kpx is about 500 keypoints at 320 x 120).
     contrast_threshold, edge_threshold, sigma, n_octave_layers: ``cv2.SIFT_create`` arguments.
     upsample: scale the image by this factor before extraction (keypoint positions are scaled back).
     clahe_clip: CLAHE clip limit applied to the grayscale image before extraction (0: off); evens out
@@ -46,7 +50,7 @@ class SiftParams:
         kernel and is less dominated by a few large gradient bins.
     """
 
-    n_features: int = 0
+    keypoints_per_kpx: float = 0.0
     contrast_threshold: float = 0.0
     edge_threshold: float = 10.0
     sigma: float = 1.6
@@ -87,9 +91,12 @@ def sift_features(img: np.ndarray, mask: np.ndarray | None = None, params: SiftP
         g = cv2.resize(g, size, interpolation=cv2.INTER_LINEAR)
         if mask8 is not None:
             mask8 = cv2.resize(mask8, size, interpolation=cv2.INTER_NEAREST)
+    if params.keypoints_per_kpx < 0:
+        raise ValueError(f"keypoints_per_kpx must be >= 0, got {params.keypoints_per_kpx}")
+    budget = math.ceil(params.keypoints_per_kpx * img.shape[0] * img.shape[1] / 1000.0)
     # Created per call: cheap, and it keeps aligners free of unpicklable OpenCV state (parallel launchers).
     sift = cv2.SIFT_create(
-        nfeatures=params.n_features,
+        nfeatures=budget,
         nOctaveLayers=params.n_octave_layers,
         contrastThreshold=params.contrast_threshold,
         edgeThreshold=params.edge_threshold,
@@ -125,8 +132,12 @@ def match_features(
         raise ValueError(f"vertical must be one of {VERTICAL_MODES}, got {vertical!r}")
     if len(map_f) == 0 or len(query_f) == 0:
         return np.zeros(0)
-    dist = euclidean_distances(query_f.desc, map_f.desc)
-    return match_positions(map_f.xy, query_f.xy, dist, matcher, ratio, max_dy, dy_before_matching=vertical == "guided")
+    guided = vertical == "guided"
+    qi, mi = match_in_band(map_f.xy, map_f.desc, query_f.xy, query_f.desc, matcher, ratio, max_dy if guided else None)
+    if max_dy is not None and not guided:
+        ok = np.abs(query_f.xy[qi, 1] - map_f.xy[mi, 1]) <= max_dy
+        qi, mi = qi[ok], mi[ok]
+    return query_f.xy[qi, 0].astype(np.float64) - map_f.xy[mi, 0]
 
 
 class SiftAligner:
@@ -151,7 +162,7 @@ class SiftAligner:
         window_px: float = 12.0,
         min_votes: int = 1,
         reference_width: int = 320,
-        n_features: int = 0,
+        keypoints_per_kpx: float = 0.0,
         contrast_threshold: float = 0.0,
         edge_threshold: float = 10.0,
         sigma: float = 1.6,
@@ -172,7 +183,7 @@ class SiftAligner:
         self.min_votes = min_votes
         self.reference_width = reference_width
         self.params = SiftParams(
-            n_features=n_features,
+            keypoints_per_kpx=keypoints_per_kpx,
             contrast_threshold=contrast_threshold,
             edge_threshold=edge_threshold,
             sigma=sigma,
@@ -209,6 +220,15 @@ class SiftAligner:
             return Alignment.undecided()
         return Alignment(shift, votes, True)
 
+    def teach(self, map_img: np.ndarray, map_det: Detections | None = None) -> SiftFeatures:
+        """The map image's features, computed once at teach time."""
+        return self.features(map_img)
+
+    def repeat(self, taught: SiftFeatures, query_img: np.ndarray, query_det: Detections | None = None) -> Alignment:
+        """Align a query image with a map image whose features ``teach`` computed."""
+        width = query_img.shape[1]
+        return self.vote(self.match(taught, self.features(query_img), width), width)
+
     def __call__(
         self,
         map_img: np.ndarray,
@@ -216,5 +236,4 @@ class SiftAligner:
         map_det: Detections | None = None,
         query_det: Detections | None = None,
     ) -> Alignment:
-        width = map_img.shape[1]
-        return self.vote(self.match(self.features(map_img), self.features(query_img), width), width)
+        return self.repeat(self.teach(map_img, map_det), query_img, query_det)

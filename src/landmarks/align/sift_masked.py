@@ -22,6 +22,20 @@ class SiftMaskedAligner(SiftAligner):
 
     uses_detections = True
 
+    def teach(self, map_img: np.ndarray, map_det: Detections | None = None) -> SiftFeatures | None:
+        """Keypoints inside the map image's detections (None without detections)."""
+        if not has_detections(map_det):
+            return None
+        return self.features(map_img, union_mask(map_det, map_img.shape[:2]))
+
+    def repeat(self, taught: SiftFeatures | None, query_img: np.ndarray,
+               query_det: Detections | None = None) -> Alignment:
+        if taught is None or not has_detections(query_det):
+            return Alignment.undecided()
+        query_f = self.features(query_img, union_mask(query_det, query_img.shape[:2]))
+        width = query_img.shape[1]
+        return self.vote(self.match(taught, query_f, width), width)
+
     def __call__(
         self,
         map_img: np.ndarray,
@@ -29,8 +43,4 @@ class SiftMaskedAligner(SiftAligner):
         map_det: Detections | None,
         query_det: Detections | None,
     ) -> Alignment:
-        if not (has_detections(map_det) and has_detections(query_det)):
-            return Alignment.undecided()
-        map_f = self.features(map_img, union_mask(map_det, map_img.shape[:2]))
-        query_f = self.features(query_img, union_mask(query_det, query_img.shape[:2]))
-        return self.vote(self.match(map_f, query_f, map_img.shape[1]), map_img.shape[1])
+        return self.repeat(self.teach(map_img, map_det), query_img, query_det)

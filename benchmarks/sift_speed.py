@@ -1,0 +1,282 @@
+"""The SIFT baseline's speed levers: where the time goes, and what each lever does to time and accuracy.
+
+    PYTHONPATH=src python benchmarks/sift_speed.py [--data ../shared/data] [--synthetic results/synthetic/rectified]
+                                                   [--levers default,band,...] [--threads 2] [--profile-only]
+
+1. Profile (stromovka's first 40 images): per number of octave layers, at contrast threshold 0, the keypoints per
+   image and the milliseconds of detection, descriptors, matching (dense matrix and banded) and voting.
+2. Levers: each row changes one thing against the old default (5 octave layers, no budget, the dense distance
+   matrix) or against its neighbour, so the table reads as an ablation. For every lever, each image's features are
+   extracted once (as a robot stores its map features at teach time) and every pair is matched and voted:
+   ``ms/pair teach`` = query extraction + matching + voting (map features from teach time), ``ms/call`` = both
+   extractions + matching + voting (``SiftAligner.__call__``). Accuracy: mean / median absolute error (px at 320
+   wide) and failure rate (error > 70 px), per evaluation group:
+   - planetarium places 1-3 and stromovka places 0-50: the pairs the default was tuned on (``tune``);
+   - planetarium places 4-5, stromovka places 51-100: held out from the tuning (``held``);
+   - the synthetic world (never tuned on), its queries against the 04:00 night map: daylight queries (12:00,
+     14:00; cross-condition) and night queries (02:00, 04:00 of the next night; same condition). It reads the
+     rectify stage's artifact (``python -m stages.rectify`` first); the group is skipped without it.
+Timings are wall-clock means over the pairs with ``--threads`` OpenCV and BLAS threads (the robot's 2 cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _set_threads(argv: list[str]) -> None:
+    """BLAS reads its thread count at import: set it from --threads before numpy is imported."""
+    n = "2"
+    for i, a in enumerate(argv):
+        if a == "--threads" and i + 1 < len(argv):
+            n = argv[i + 1]
+        elif a.startswith("--threads="):
+            n = a.split("=", 1)[1]
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = n
+
+
+_set_threads(sys.argv)
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from tune_sift import FAIL_PX, load_planetarium, load_stromovka  # noqa: E402
+
+from landmarks.align.matching import euclidean_distances, match_in_band, match_positions  # noqa: E402
+from landmarks.align.regions import gray  # noqa: E402
+from landmarks.align.sift import SiftAligner, SiftFeatures  # noqa: E402
+from landmarks.data.imageio import read_rgb  # noqa: E402
+from landmarks.data.rectify import pyramid_down  # noqa: E402
+from landmarks.data.synthetic.lighting import lighting_at  # noqa: E402
+
+OLD = dict(n_octave_layers=5, keypoints_per_kpx=0.0)  # the default before this benchmark
+# name -> (SiftAligner keyword arguments, matching: "dense" | "band" | "flann" | "float16")
+LEVERS: dict[str, tuple[dict, str]] = {
+    "old-default": (OLD, "dense"),
+    "band": (OLD, "band"),
+    "band-layers4": (dict(OLD, n_octave_layers=4), "band"),
+    "band-layers3": (dict(OLD, n_octave_layers=3), "band"),
+    "band-layers2": (dict(OLD, n_octave_layers=2), "band"),
+    "band-kpx26": (dict(OLD, keypoints_per_kpx=26), "band"),
+    "band-kpx20": (dict(OLD, keypoints_per_kpx=20), "band"),
+    "band-kpx13": (dict(OLD, keypoints_per_kpx=13), "band"),
+    "band-kpx8": (dict(OLD, keypoints_per_kpx=8), "band"),
+    "band-layers3-kpx20": (dict(OLD, n_octave_layers=3, keypoints_per_kpx=20), "band"),
+    "band-layers3-kpx13": (dict(OLD, n_octave_layers=3, keypoints_per_kpx=13), "band"),
+    "band-layers3-kpx8": (dict(OLD, n_octave_layers=3, keypoints_per_kpx=8), "band"),
+    "new-default": ({}, "band"),  # SiftAligner()'s own defaults
+    "new-default-float16": ({}, "float16"),
+    "new-default-flann": ({}, "flann"),
+    "study": ({"study": True}, "band"),
+}
+
+
+@dataclass
+class Group:
+    name: str
+    images: dict[str, np.ndarray]
+    pairs: list[tuple[str, str, float]]
+    subsets: dict[str, np.ndarray] = field(default_factory=dict)  # subset name -> bool mask over pairs
+
+
+def real_groups(data: Path) -> list[Group]:
+    groups = []
+    images, pairs = load_planetarium(data / "planetarium")
+    place = np.array([int(m[2:]) for m, _, _ in pairs])  # ids are VVPP: visit, place (1-based)
+    groups.append(Group("planetarium", images, pairs, {"tune": place <= 3, "held": place >= 4}))
+    images, pairs = load_stromovka(data / "stromovka")
+    place = np.array([int(m.split("/")[1]) for m, _, _ in pairs])
+    groups.append(Group("stromovka", images, pairs, {"tune": place <= 50, "held": place >= 51}))
+    return groups
+
+
+def synthetic_group(rectified: Path, traversals: tuple[int, ...] = (4, 5, 11, 12)) -> Group | None:
+    """The rectify stage's synthetic pairs of the chosen query traversals, labelled by the query's daylight."""
+    if not (rectified / "pairs.csv").is_file():
+        print(f"synthetic: skipped (no rectified artifact at {rectified}; run python -m stages.rectify)")
+        return None
+    meta = json.loads((rectified / "meta.json").read_text())
+    records = pd.read_csv(rectified / "records.csv", dtype={"image_id": str}).set_index("image_id")
+    pairs_df = pd.read_csv(rectified / "pairs.csv", dtype={"map_id": str, "query_id": str})
+    pairs_df = pairs_df[records.loc[pairs_df.query_id, "traversal"].isin(traversals).to_numpy()]
+    seed = int(meta["source_meta"]["seed"])
+    levels = int(meta["pyramid_levels"])
+    images, pairs, day = {}, [], []
+    for r in pairs_df.itertuples():
+        for image_id in (r.map_id, r.query_id):
+            if image_id not in images:
+                images[image_id] = pyramid_down(read_rgb(rectified / "images" / f"{image_id}.png"), levels)
+        pairs.append((r.map_id, r.query_id, float(r.gt_px)))
+        day.append(lighting_at(float(records.loc[r.query_id, "time"]), seed).sun_dir[2] > 0)
+    day = np.array(day)
+    return Group("synthetic", images, pairs, {"day-vs-night": day, "night-vs-night": ~day})
+
+
+def make_aligner(kwargs: dict) -> SiftAligner:
+    kwargs = dict(kwargs)
+    return SiftAligner.study(**{k: v for k, v in kwargs.items() if k != "study"}) if kwargs.pop("study", False) \
+        else SiftAligner(**kwargs)
+
+
+def flann_dx(aligner: SiftAligner, m: SiftFeatures, q: SiftFeatures, width: int) -> np.ndarray:
+    """Approximate nearest neighbours (FLANN kd-trees, mutual check), the vertical limit applied afterwards: FLANN
+    cannot restrict the candidates to a band."""
+    if len(m) < 2 or len(q) < 2:
+        return np.zeros(0)
+    flann = cv2.FlannBasedMatcher(dict(algorithm=1, trees=4), dict(checks=32))
+    fwd = flann.match(q.desc, m.desc)
+    back = flann.match(m.desc, q.desc)
+    back_of = {b.queryIdx: b.trainIdx for b in back}
+    qi = np.array([f.queryIdx for f in fwd if back_of.get(f.trainIdx) == f.queryIdx], np.int64)
+    mi = np.array([f.trainIdx for f in fwd if back_of.get(f.trainIdx) == f.queryIdx], np.int64)
+    max_dy = aligner.max_dy_px * width / aligner.reference_width
+    ok = np.abs(q.xy[qi, 1] - m.xy[mi, 1]) <= max_dy
+    return q.xy[qi[ok], 0].astype(np.float64) - m.xy[mi[ok], 0]
+
+
+def dense_dx(aligner: SiftAligner, m: SiftFeatures, q: SiftFeatures, width: int) -> np.ndarray:
+    """The matcher before the banded one: the full (Q, M) distance matrix, then the band set to inf."""
+    if len(m) == 0 or len(q) == 0:
+        return np.zeros(0)
+    max_dy = aligner.max_dy_px * width / aligner.reference_width
+    dist = euclidean_distances(q.desc, m.desc)
+    return match_positions(m.xy, q.xy, dist, aligner.matcher, aligner.ratio, max_dy, aligner.vertical == "guided")
+
+
+def run_lever(aligner: SiftAligner, matching: str, group: Group) -> dict:
+    feats, extract_s = {}, []
+    for image_id, img in group.images.items():
+        t0 = time.perf_counter()
+        f = aligner.features(img)
+        extract_s.append(time.perf_counter() - t0)
+        if matching == "float16":  # descriptors stored as float16 (half the memory), matched in float32
+            f = SiftFeatures(f.xy, f.desc.astype(np.float16))
+        feats[image_id] = f
+    est, gt, match_s = [], [], []
+    for map_id, query_id, g in group.pairs:
+        m, q, width = feats[map_id], feats[query_id], group.images[query_id].shape[1]
+        if matching == "float16":
+            m, q = SiftFeatures(m.xy, m.desc.astype(np.float32)), SiftFeatures(q.xy, q.desc.astype(np.float32))
+        t0 = time.perf_counter()
+        if matching == "dense":
+            dx = dense_dx(aligner, m, q, width)
+        elif matching == "flann":
+            dx = flann_dx(aligner, m, q, width)
+        else:
+            dx = aligner.match(m, q, width)
+        est.append(aligner.vote(dx, width).shift_px)
+        match_s.append(time.perf_counter() - t0)
+        gt.append(g)
+    extract = float(np.mean(extract_s))
+    match = float(np.mean(match_s))
+    return {"err": np.abs(np.array(est) - np.array(gt)), "extract_ms": 1e3 * extract, "match_ms": 1e3 * match,
+            "teach_ms": 1e3 * (extract + match), "call_ms": 1e3 * (2 * extract + match),
+            "keypoints": float(np.mean([len(f) for f in feats.values()]))}
+
+
+def profile(images: list[np.ndarray]) -> None:
+    """Detection, descriptors, matching and voting per number of octave layers, contrast threshold 0."""
+    print(f"\nprofile: {len(images)} stromovka images at {images[0].shape[1]}x{images[0].shape[0]}, contrast 0")
+    print(f"{'layers':>6s} {'kpx':>4s} {'keypts':>7s} {'detect':>7s} {'descr':>7s} {'dense':>7s} {'band':>7s} "
+          f"{'vote':>6s}   (ms)")
+    grays = [gray(img) for img in images]
+    for layers in (2, 3, 4, 5):
+        for kpx in (0, 13):
+            budget = int(np.ceil(kpx * grays[0].size / 1000))
+            sift = cv2.SIFT_create(nfeatures=budget, nOctaveLayers=layers, contrastThreshold=0.0)
+            t0 = time.perf_counter()
+            kps = [sift.detect(g) for g in grays]
+            detect = (time.perf_counter() - t0) / len(grays)
+            t0 = time.perf_counter()
+            desc = [sift.compute(g, k)[1] for g, k in zip(grays, kps)]
+            descr = (time.perf_counter() - t0) / len(grays)
+            aligner = SiftAligner(n_octave_layers=layers, root_sift=False)
+            feats = [SiftFeatures(np.array([k.pt for k in kp], np.float32), d.astype(np.float32))
+                     for kp, d in zip(kps, desc)]
+            pairs = list(zip(feats[0::2], feats[1::2]))
+            t0 = time.perf_counter()
+            for m, q in pairs:
+                dense_dx(aligner, m, q, 320)
+            dense = (time.perf_counter() - t0) / len(pairs)
+            t0 = time.perf_counter()
+            dxs = [aligner.match(m, q, 320) for m, q in pairs]
+            band = (time.perf_counter() - t0) / len(pairs)
+            t0 = time.perf_counter()
+            for dx in dxs:
+                aligner.vote(dx, 320)
+            vote = (time.perf_counter() - t0) / len(pairs)
+            octave = np.array([k.octave & 255 for kp in kps for k in kp])
+            share = np.mean(octave == 255)  # OpenCV's first octave (-1, stored as 255) is the 2x upsampled image
+            print(f"{layers:6d} {kpx:4d} {np.mean([len(k) for k in kps]):7.0f} {1e3 * detect:7.1f} "
+                  f"{1e3 * descr:7.1f} {1e3 * dense:7.1f} {1e3 * band:7.1f} {1e3 * vote:6.2f}"
+                  f"   ({100 * share:.0f}% of keypoints from the upsampled octave)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=ROOT / ".." / "shared" / "data")
+    parser.add_argument("--synthetic", type=Path, default=ROOT / "results" / "synthetic" / "rectified")
+    parser.add_argument("--levers", default=",".join(LEVERS), help="comma-separated: " + ", ".join(LEVERS))
+    parser.add_argument("--threads", type=int, default=2, help="OpenCV and BLAS threads")
+    parser.add_argument("--profile-only", action="store_true")
+    parser.add_argument("--json", type=Path, default=None, help="also write the table here")
+    args = parser.parse_args()
+    cv2.setNumThreads(args.threads)
+    if not args.data.is_dir():
+        print(f"skipped: no data folder at {args.data} (see ../shared/data/README.md)")
+        return
+    unknown = [v for v in args.levers.split(",") if v not in LEVERS]
+    if unknown:
+        raise SystemExit(f"unknown levers {unknown}; known: {list(LEVERS)}")
+
+    groups = real_groups(args.data)
+    profile(list(groups[1].images.values())[:40])
+    if args.profile_only:
+        return
+    synthetic = synthetic_group(args.synthetic)
+    if synthetic is not None:
+        groups.append(synthetic)
+    for g in groups:
+        print(f"{g.name}: {len(g.pairs)} pairs, " + ", ".join(f"{k} {int(v.sum())}" for k, v in g.subsets.items()))
+
+    columns = [(g.name, s) for g in groups for s in g.subsets]
+    print(f"\n{'lever':22s} {'keypts':>6s} {'extract':>7s} {'match':>6s} {'teach':>6s} {'call':>6s}  "
+          + "  ".join(f"{g[:5]}-{s:<14s}" for g, s in columns))
+    print(f"{'':22s} {'':6s} {'ms':>7s} {'ms':>6s} {'ms':>6s} {'ms':>6s}  "
+          + "  ".join(f"{'mean/med/fail%':20s}" for _ in columns))
+    table = {}
+    for lever in args.levers.split(","):
+        kwargs, matching = LEVERS[lever]
+        aligner = make_aligner(kwargs)
+        results = {g.name: run_lever(aligner, matching, g) for g in groups}
+        # Timings over the real sets' pairs (the robot's images, 320 x 120); accuracy per group.
+        real = [results[g.name] for g in groups if g.name != "synthetic"]
+        timing = {k: float(np.mean([r[k] for r in real])) for k in ("keypoints", "extract_ms", "match_ms",
+                                                                    "teach_ms", "call_ms")}
+        cells, row = [], dict(timing)
+        for g, s in columns:
+            err = results[g]["err"][next(x for x in groups if x.name == g).subsets[s]]
+            mean, med, fail = float(err.mean()), float(np.median(err)), float(100 * np.mean(err > FAIL_PX))
+            cells.append(f"{mean:6.2f}/{med:5.2f}/{fail:5.1f}   ")
+            row[f"{g}/{s}"] = {"mean_px": mean, "median_px": med, "failure_pct": fail}
+        table[lever] = row
+        print(f"{lever:22s} {timing['keypoints']:6.0f} {timing['extract_ms']:7.1f} {timing['match_ms']:6.1f} "
+              f"{timing['teach_ms']:6.1f} {timing['call_ms']:6.1f}  " + "".join(cells), flush=True)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(table, indent=1))
+
+
+if __name__ == "__main__":
+    main()
