@@ -253,8 +253,11 @@ stages:
         - ${results}/${item}/${layout.masks}
         - ${results}/${item}/${layout.models}
         - ${results}/${item}/${layout.detections}
+        - ${results}/${item}/${layout.rectified}
         - src/landmarks/evaluate
         - stages/report.py
+        - stages/report_failures.py
+        - stages/detections_io.py
         - src/landmarks/data/records.py
         - stages/common.py
         - stages/rectified.py
@@ -265,6 +268,7 @@ stages:
         - stages/summary.py
       params:
         - conf/score.yaml:
+        - conf/report.yaml:
       outs:
         - ${results}/${item}/${layout.report}
         - ${results}/${item}/report.html

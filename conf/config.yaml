@@ -11,6 +11,7 @@ defaults:
   - train
   - infer
   - score
+  - report
   - navigate
   # multirun launcher: local (joblib, default) or slurm (submitit); conf/hydra/launcher/
   - override hydra/launcher: local

@@ -87,6 +87,7 @@ def run(cfg: DictConfig) -> None:
             "n_traversals": len(dataset.traversals),
             "n_pairs": len(dataset.pairs),
             "n_eval_pairs": sum(len(f.eval_pair_ids) for f in folds),
+            "has_ground_truth": dataset.has_ground_truth,  # False: pairs to align, not to score (gt_px empty)
             "n_folds": len(folds),
             "has_labels": dataset.read_labels is not None,
             # The configured root, not the resolved absolute path: outputs must not depend on the clone's location.

@@ -23,10 +23,11 @@ from landmarks.evaluate.figures import plot_cdf_grid, plot_error_distribution
 from landmarks.evaluate.stats import difference_test, meaningfulness_tests, rank_aligners
 from landmarks.evaluate.tables import error_table, meaningfulness_table, scores_table, timing_table, to_markdown
 
-from stages.common import PROJECT_ROOT, Layout, StageError, require, stage_main, write_bytes_atomic, write_json_atomic, write_text_atomic
+from stages.common import PROJECT_ROOT, Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_json_atomic, write_text_atomic
 from stages.rectified import Rectified
 from stages.score import load_alignments
 from stages.html_report import markdown_to_html
+from stages.report_failures import failure_sections, write_unscored_report
 from stages.report_masks import mask_sections
 from stages.summary import write_summary
 
@@ -62,6 +63,8 @@ def run(cfg: DictConfig) -> None:
     frames = {k: f for k, f in load_alignments(cfg, layout).items() if k in scores}
     if not frames:
         raise StageError(f"{layout.alignment}: no alignment results for the scored combinations")
+    if not rect.meta.get("has_ground_truth", True):
+        return write_unscored_report(cfg, layout, rect, scores, frames)
     width = float(rect.meta["eval_width"])
     scaling = dict(threshold_px=cfg.score.failure_px, width=width, reference_width=cfg.score.reference_width)
     errors = {k: (f["estimate_px"] - f["gt_px"]).abs().to_numpy() for k, f in frames.items()}
@@ -123,6 +126,12 @@ def run(cfg: DictConfig) -> None:
         "",
     ]
     lines += mask_sections(cfg, layout, figures)
+    viewer: dict[str, bytes] = {}
+    lines += failure_sections(cfg, layout, rect, frames, reps, viewer)
+    with atomic_dir(layout.figures / "failures") as out:  # no stale panels of earlier representatives
+        for name, data in viewer.items():
+            write_bytes_atomic(out / name.rsplit("/", 1)[1], data)
+    figures.update(viewer)
     if cfg.dataset.loader._target_.endswith("synthetic_dataset"):
         # navigate drives the representatives chosen here, so it runs after this report and writes its own
         lines += ["## Navigation in simulation", "",

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 
-from landmarks.evaluate.errors import cdf_on_grid, score
+from landmarks.evaluate.errors import cdf_on_grid, score, unscored
 
 from stages.combos import all_combinations, selected_combinations
 from stages.common import Layout, StageError, stage_main, write_csv_atomic, write_json_atomic
@@ -50,6 +50,18 @@ def run(cfg: DictConfig) -> None:
     scaling = dict(threshold_px=cfg.score.failure_px, width=width, reference_width=cfg.score.reference_width)
     scores = {}
     cdf_rows = []
+    if not rect.meta.get("has_ground_truth", True):
+        for name, f in frames.items():
+            s = unscored(f["estimate_px"], combination=name, ok=f["ok"].astype(bool), detection_s=f["detect_s"],
+                         matching_s=f["match_s"], **scaling)
+            scores[name] = {**s.to_dict(), "ground_truth": False, "mean_error_fraction": None,
+                            "median_error_fraction": None}
+            print(f"{name:28s} {s.n_pairs} pairs aligned ({s.n_undecided} undecided), not scored  "
+                  f"{1e3 * s.total_s:7.1f} ms/pair")
+        print(f"no ground truth was given for {rect.meta['dataset']}: the pairs were aligned, not scored")
+        write_json_atomic(layout.scores, scores)
+        write_csv_atomic(layout.root / CDF_CSV, pd.DataFrame(columns=["combination", "error_px", "cdf"]))
+        return
     for name, f in frames.items():
         s = score(f["estimate_px"], f["gt_px"], combination=name, ok=f["ok"].astype(bool),
                   detection_s=f["detect_s"], matching_s=f["match_s"], **scaling)

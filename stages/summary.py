@@ -25,7 +25,10 @@ def write_summary(cfg: DictConfig) -> str | None:
     for name in known_datasets():
         path = Layout.of(cfg, name).scores
         if path.is_file():
-            scores[name] = {k: Scores.from_dict(v) for k, v in json.loads(path.read_text()).items()}
+            raw = json.loads(path.read_text())
+            if any(v.get("ground_truth") is False for v in raw.values()):
+                continue  # aligned without ground truth: nothing to compare
+            scores[name] = {k: Scores.from_dict(v) for k, v in raw.items()}
     if not scores:
         return None
     table = cross_dataset_table(scores, metrics=("mean_error_px", "median_error_px", "failure_rate"))

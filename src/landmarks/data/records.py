@@ -35,7 +35,8 @@ class ImageRecord:
 @dataclass(frozen=True)
 class Pair:
     """An evaluation pair: the map (teach) image, the query (repeat) image, and ``gt_px = x(query) - x(map)``
-    in pixels at the width of the images the pair refers to."""
+    in pixels at the width of the images the pair refers to; NaN when no ground truth was given (a pair to align,
+    not to score)."""
 
     pair_id: int
     map_id: str
@@ -50,6 +51,7 @@ class Dataset:
     ``width``/``height`` are the size of the images ``read_image`` returns; ``gt_px`` of every pair is in pixels
     at that width. ``read_labels`` (optional) returns an int32 label image for datasets with ground-truth
     object masks (the synthetic world); see ``landmarks.data.synthetic`` for its label encoding.
+    Either every pair has a finite ground truth or none has (all NaN: :attr:`has_ground_truth` is False).
     """
 
     name: str
@@ -67,12 +69,19 @@ class Dataset:
             dup = next(i for i in ids if ids.count(i) > 1)
             raise DataError(f"{self.name}: duplicate image id {dup!r}")
         known = set(ids)
+        unknown = [p for p in self.pairs if np.isnan(p.gt_px)]
         for p in self.pairs:
             for side in (p.map_id, p.query_id):
                 if side not in known:
                     raise DataError(f"{self.name}: pair {p.pair_id} refers to unknown image {side!r}")
-            if not np.isfinite(p.gt_px):
-                raise DataError(f"{self.name}: pair {p.pair_id} has a non-finite ground-truth shift")
+            if np.isinf(p.gt_px) or (unknown and not np.isnan(p.gt_px)):
+                bad = p if np.isinf(p.gt_px) else unknown[0]
+                raise DataError(f"{self.name}: pair {bad.pair_id} has a non-finite ground-truth shift")
+
+    @property
+    def has_ground_truth(self) -> bool:
+        """False when the pairs carry no ground truth (gt_px NaN): they are aligned, not scored."""
+        return not any(np.isnan(p.gt_px) for p in self.pairs)
 
     def record(self, image_id: str) -> ImageRecord:
         return self._by_id()[image_id]

@@ -363,6 +363,32 @@ def score(
     )
 
 
+def unscored(
+    estimate,
+    *,
+    combination: str,
+    ok=None,
+    detection_s=None,
+    matching_s=None,
+    threshold_px: float = FAILURE_THRESHOLD_PX,
+    width: float = REFERENCE_WIDTH_PX,
+    reference_width: float = REFERENCE_WIDTH_PX,
+) -> Scores:
+    """The :class:`Scores` of a combination whose pairs have no ground truth: the pairs aligned, the undecided
+    ones and the timings; every error statistic NaN and ``n_failures`` 0 (nothing can be called a failure)."""
+    method, aligner = split_combination(combination)
+    a = np.asarray(estimate, dtype=float).reshape(-1)
+    if not np.isfinite(a).all():
+        raise ValueError("estimates must be finite (undecided aligners report 0.0, not NaN)")
+    n_undecided = 0 if ok is None else int(np.count_nonzero(~np.asarray(ok, dtype=bool).reshape(-1)))
+    nan = math.nan
+    return Scores(combination=combination, method=method, aligner=aligner, width=float(width),
+                  threshold_px=scale_px(threshold_px, width, reference_width), n_pairs=int(a.size),
+                  n_undecided=n_undecided, n_failures=0, mean_error_px=nan, median_error_px=nan,
+                  f_at_threshold=nan, failure_rate=nan, auc_at_threshold=nan, mean_error_ok_px=nan,
+                  **seconds_per_pair(detection_s, matching_s))
+
+
 def _combination_column(df: pd.DataFrame) -> pd.Series:
     if "combination" in df.columns:
         return df["combination"].astype(str)

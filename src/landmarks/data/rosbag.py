@@ -1,0 +1,468 @@
+"""A robot's own recordings as ROS bags: one bag (ROS 1 ``.bag`` file or ROS 2 folder) per traversal.
+
+Built on the pure-Python ``rosbags`` library (no ROS installation) and ``rosbags-image`` for image messages
+(``sensor_msgs/Image`` and ``sensor_msgs/CompressedImage``). The user names the image topic, the odometry topic
+(``nav_msgs/Odometry``) and, optionally, a ``sensor_msgs/CameraInfo`` topic whose calibration undistorts the images.
+
+Places: the odometry of each traversal gives its cumulative travelled distance (in the odometry's x-y plane); each
+image gets the distance at its stamp (linear between odometry messages), and place k is the image nearest to
+``k * place_spacing_m``, so place k of every traversal is k spacings from its start. A place whose nearest image
+is more than half a spacing away is kept, with a warning naming the bag and the places. Times are the images'
+header stamps (UNIX seconds). Traversals are ordered by the stamp of their first image; the first (or
+``map_traversal``, by bag name) is the map.
+
+Ground truth (optional) as in the ``folders`` format: ``ground_truth.csv`` with ``traversal,place,shift_px``, the
+traversal being the bag's name (file stem or ROS 2 folder name) and place its distance in metres from the start
+(``k * place_spacing_m``). Without it every non-map image is paired with the map's image of the same place, with
+``gt_px`` NaN: pairs to align, not to score.
+
+Bad input raises :class:`~landmarks.data.records.DataError` with one line naming the bag and the problem.
+:func:`write_bag` writes such a bag with rosbags' own writers (the tests and benchmarks use it; so can a converter).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import warnings
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from landmarks.data.records import DataError, Dataset, ImageRecord, Pair
+
+IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
+ODOMETRY_TYPE = "nav_msgs/msg/Odometry"
+CAMERA_INFO_TYPE = "sensor_msgs/msg/CameraInfo"
+SUPPORTED_DISTORTION = ("plumb_bob", "rational_polynomial", "")
+_PLACE_TOL = 1e-6  # ground-truth places must be multiples of the spacing to this relative tolerance
+
+
+class BagWarning(UserWarning):
+    """A bag that loads but deserves a look (places whose nearest image is more than half a spacing away)."""
+
+
+@dataclass(frozen=True)
+class FrameRef:
+    """Where one image message lives: the bag, its topic, the bag's receive time (ns) and which of the messages
+    received at that nanosecond it is (bags may hold several)."""
+
+    bag: str
+    topic: str
+    timestamp_ns: int
+    ordinal: int
+
+
+def bag_paths(root: str | Path) -> list[Path]:
+    """The traversals under ``root``: ``*.bag`` files (ROS 1) and folders with a ``metadata.yaml`` (ROS 2)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise DataError(f"{root}: rosbag dataset folder is missing")
+    found = [p for p in sorted(root.iterdir())
+             if (p.is_file() and p.suffix == ".bag") or (p.is_dir() and (p / "metadata.yaml").is_file())]
+    if not found:
+        raise DataError(f"{root}: no bags (*.bag files or ROS 2 folders with metadata.yaml)")
+    return found
+
+
+def bag_name(path: Path) -> str:
+    return path.stem if path.suffix == ".bag" else path.name
+
+
+def _open_reader(path: Path):
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    try:
+        reader = AnyReader([path], default_typestore=get_typestore(Stores.LATEST))
+        reader.open()
+    except DataError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any failure to open is the bag's: one line naming it
+        raise DataError(f"{path}: truncated or unreadable bag ({_reason(exc)})") from None
+    return reader
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text and text[0] else type(exc).__name__
+
+
+def _topic(reader, path: Path, topic: str, types: tuple[str, ...], role: str):
+    topics = reader.topics
+    if topic not in topics:
+        have = ", ".join(f"{t} ({info.msgtype})" for t, info in sorted(topics.items())) or "none"
+        raise DataError(f"{path}: no {role} topic {topic!r}; the bag has: {have}")
+    msgtype = topics[topic].msgtype
+    if msgtype not in types:
+        raise DataError(f"{path}: topic {topic!r} is {msgtype}, expected {' or '.join(types)}")
+    return [c for c in reader.connections if c.topic == topic]
+
+
+def _stamp(msg) -> float:
+    return float(msg.header.stamp.sec) + 1e-9 * float(msg.header.stamp.nanosec)
+
+
+def _check_monotonic(path: Path, stamps: np.ndarray, what: str) -> None:
+    back = np.flatnonzero(np.diff(stamps) < 0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise DataError(f"{path}: {what} stamps go backwards at message {i} ({stamps[i]:.9f} s after {stamps[i - 1]:.9f} s)")
+
+
+@dataclass(frozen=True)
+class _Traversal:
+    name: str
+    path: Path
+    frames: list  # FrameRef per place
+    times: list  # float per place
+    distances: list  # odometry distance of the chosen frame, per place
+    calibration: tuple | None  # (camera_matrix 3x3, distortion) or None
+    compressed: bool
+
+
+def _scan_bag(path: Path, image_topic: str, odometry_topic: str, camera_info_topic: str | None,
+              place_spacing_m: float, progress: bool) -> _Traversal:
+    reader = _open_reader(path)
+    try:
+        image_conns = _topic(reader, path, image_topic, IMAGE_TYPES, "image")
+        odom_conns = _topic(reader, path, odometry_topic, (ODOMETRY_TYPE,), "odometry")
+        info_conns = (_topic(reader, path, camera_info_topic, (CAMERA_INFO_TYPE,), "camera info")
+                      if camera_info_topic else [])
+        compressed = image_conns[0].msgtype.endswith("CompressedImage")
+        img_stamps, img_refs, odom_stamps, odom_xy, info = [], [], [], [], None
+        last_ts, same = None, 0
+        conns = image_conns + odom_conns + info_conns
+        n_total = sum(reader.topics[t].msgcount for t in {c.topic for c in conns})
+        try:
+            for conn, timestamp, raw in tqdm(reader.messages(connections=conns), total=n_total, unit="msg",
+                                             desc=f"scan {path.name}", leave=False, disable=not progress):
+                if conn.topic == image_topic:
+                    same = same + 1 if timestamp == last_ts else 0
+                    last_ts = timestamp
+                    msg = reader.deserialize(raw, conn.msgtype)
+                    img_stamps.append(_stamp(msg))
+                    img_refs.append(FrameRef(str(path), image_topic, int(timestamp), same))
+                elif conn.topic == odometry_topic:
+                    msg = reader.deserialize(raw, conn.msgtype)
+                    odom_stamps.append(_stamp(msg))
+                    p = msg.pose.pose.position
+                    odom_xy.append((float(p.x), float(p.y)))
+                elif info is None:
+                    info = reader.deserialize(raw, conn.msgtype)
+        except DataError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a chunk or message that cannot be read: the bag is damaged
+            raise DataError(f"{path}: truncated or unreadable bag ({_reason(exc)})") from None
+    finally:
+        reader.close()
+    if not img_stamps:
+        raise DataError(f"{path}: topic {image_topic!r} holds no messages")
+    if len(odom_stamps) < 2:
+        raise DataError(f"{path}: topic {odometry_topic!r} holds {len(odom_stamps)} odometry messages, need at least 2")
+    img_t, odom_t = np.asarray(img_stamps), np.asarray(odom_stamps)
+    _check_monotonic(path, img_t, f"image ({image_topic})")
+    _check_monotonic(path, odom_t, f"odometry ({odometry_topic})")
+    xy = np.asarray(odom_xy)
+    dist = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    inside = (img_t >= odom_t[0]) & (img_t <= odom_t[-1])
+    if not inside.any():
+        raise DataError(f"{path}: no image stamp lies within the odometry's time span "
+                        f"({odom_t[0]:.3f}-{odom_t[-1]:.3f} s)")
+    idx = np.flatnonzero(inside)
+    img_d = np.interp(img_t[idx], odom_t, dist)
+    first, travelled = float(img_d[0]), float(img_d[-1] - img_d[0])
+    if travelled < place_spacing_m:
+        raise DataError(f"{path}: the traversal covers {travelled:.3f} m between its first and last image, "
+                        f"less than one place spacing ({place_spacing_m:g} m)")
+    n_places = int(math.floor(travelled / place_spacing_m + 1e-9)) + 1
+    targets = first + place_spacing_m * np.arange(n_places)
+    nearest = np.abs(img_d[None, :] - targets[:, None]).argmin(axis=1)
+    gaps = np.abs(img_d[nearest] - targets)
+    far = np.flatnonzero(gaps > 0.5 * place_spacing_m)
+    if far.size:
+        listed = ", ".join(f"{k * place_spacing_m:g} m" for k in far[:5]) + (", ..." if far.size > 5 else "")
+        warnings.warn(f"{path}: {far.size} place(s) have no image within half a spacing ({listed}; "
+                      f"the farthest is {gaps.max():.2f} m away)", BagWarning, stacklevel=3)
+    chosen = idx[nearest]
+    calibration = _calibration(path, info, camera_info_topic) if camera_info_topic else None
+    return _Traversal(bag_name(path), path, [img_refs[i] for i in chosen], [float(img_t[i]) for i in chosen],
+                      [float(d - first) for d in img_d[nearest]], calibration, compressed)
+
+
+def _calibration(path: Path, info, topic: str):
+    if info is None:
+        raise DataError(f"{path}: topic {topic!r} holds no CameraInfo message")
+    k = np.asarray(getattr(info, "k", getattr(info, "K", None)), np.float64).reshape(3, 3)
+    d = np.asarray(getattr(info, "d", getattr(info, "D", None)), np.float64).reshape(-1)
+    model = str(info.distortion_model)
+    if model not in SUPPORTED_DISTORTION:
+        raise DataError(f"{path}: CameraInfo distortion model {model!r} is not supported "
+                        f"(use {', '.join(m for m in SUPPORTED_DISTORTION if m)})")
+    if not np.isfinite(k).all() or k[0, 0] <= 0 or k[1, 1] <= 0:
+        raise DataError(f"{path}: CameraInfo on {topic!r} has no valid camera matrix")
+    size = (int(info.width), int(info.height))
+    return (k, d, size) if d.size and np.any(d != 0) else None
+
+
+def decode_image(msg) -> np.ndarray:
+    """An Image or CompressedImage message as H x W x 3 uint8 RGB (grayscale replicated, alpha dropped)."""
+    from rosbags.image import message_to_cvimage
+
+    img = message_to_cvimage(msg)
+    if img is None or img.size == 0:
+        raise ValueError("empty image")
+    fmt = getattr(msg, "format", None)
+    encoding = "bgr8" if fmt is not None else msg.encoding
+    if img.ndim == 3 and img.shape[2] == 4:
+        encoding = {"rgba8": "rgb8", "bgra8": "bgr8"}.get(encoding, "bgr8")
+        img = img[:, :, :3]
+    if img.dtype != np.uint8:
+        img = (img.astype(np.float32) * (255.0 / max(float(img.max()), 1.0))).astype(np.uint8)
+    if img.ndim == 2:
+        return np.repeat(img[:, :, None], 3, axis=2)
+    if img.shape[2] == 1:
+        return np.repeat(img, 3, axis=2)
+    if encoding.startswith(("bayer", "yuv", "uyvy", "yuyv", "nv")):
+        from rosbags.image import convert_color
+
+        return np.ascontiguousarray(convert_color(img, encoding, "rgb8"))
+    return np.ascontiguousarray(img if encoding.startswith("rgb") else img[:, :, ::-1])
+
+
+class BagImageReader:
+    """Reads a dataset image by id from its bag (picklable for worker processes: each process opens the bags it
+    needs once and keeps them open)."""
+
+    def __init__(self, frames: dict[str, FrameRef], calibrations: dict[str, tuple | None],
+                 size: tuple[int, int] | None = None) -> None:
+        self.frames, self.calibrations, self.size = frames, calibrations, size
+        self._readers: OrderedDict = OrderedDict()
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_readers"] = OrderedDict()
+        return state
+
+    def _reader(self, bag: str):
+        reader = self._readers.get(bag)
+        if reader is None:
+            reader = self._readers[bag] = _open_reader(Path(bag))
+        return reader
+
+    def message(self, image_id: str):
+        ref = self.frames[image_id]
+        reader = self._reader(ref.bag)
+        try:
+            conns = [c for c in reader.connections if c.topic == ref.topic]
+            for n, (conn, _, raw) in enumerate(reader.messages(connections=conns, start=ref.timestamp_ns,
+                                                                stop=ref.timestamp_ns + 1)):
+                if n == ref.ordinal:
+                    return reader.deserialize(raw, conn.msgtype)
+        except Exception as exc:  # noqa: BLE001
+            raise DataError(f"{ref.bag}: truncated or unreadable bag ({_reason(exc)})") from None
+        raise DataError(f"{ref.bag}: image message of {image_id} at {ref.timestamp_ns} ns is gone")
+
+    def __call__(self, image_id: str) -> np.ndarray:
+        ref = self.frames[image_id]
+        msg = self.message(image_id)
+        try:
+            img = decode_image(msg)
+        except Exception as exc:  # noqa: BLE001 - a corrupt payload, an unknown encoding
+            raise DataError(f"{ref.bag}: image at {ref.timestamp_ns} ns on {ref.topic!r} cannot be decoded "
+                            f"({_reason(exc)})") from None
+        calib = self.calibrations.get(ref.bag)
+        if calib is not None:
+            k, d, csize = calib
+            if (img.shape[1], img.shape[0]) != csize:
+                raise DataError(f"{ref.bag}: CameraInfo is for {csize[0]}x{csize[1]} images, "
+                                f"the image at {ref.timestamp_ns} ns is {img.shape[1]}x{img.shape[0]}")
+            img = cv2.undistort(img, k, d)
+        if self.size is not None and (img.shape[1], img.shape[0]) != self.size:
+            raise DataError(f"{ref.bag}: image at {ref.timestamp_ns} ns is {img.shape[1]}x{img.shape[0]}, "
+                            f"the dataset's images are {self.size[0]}x{self.size[1]}")
+        return img
+
+
+def load_rosbag(
+    root: str | Path,
+    image_topic: str,
+    odometry_topic: str,
+    name: str = "rosbag",
+    camera_info_topic: str | None = None,
+    place_spacing_m: float = 1.0,
+    ground_truth_file: str = "ground_truth.csv",
+    map_traversal: str | None = None,
+    progress: bool = True,
+) -> Dataset:
+    """One bag per traversal under ``root`` (see the module docstring); images are read lazily from the bags."""
+    root = Path(root)
+    if not place_spacing_m > 0:
+        raise DataError(f"{root}: place_spacing_m must be positive, got {place_spacing_m}")
+    bags = bag_paths(root)
+    travs = [_scan_bag(p, image_topic, odometry_topic, camera_info_topic, place_spacing_m, progress)
+             for p in tqdm(bags, desc=f"{name}: bags", unit="bag", disable=not progress or len(bags) < 2)]
+    names = [t.name for t in travs]
+    if len(set(names)) != len(names):
+        dup = next(n for n in names if names.count(n) > 1)
+        raise DataError(f"{root}: two bags are named {dup!r} (a .bag file and a ROS 2 folder?)")
+    travs.sort(key=lambda t: t.times[0])
+    for a, b in zip(travs, travs[1:]):
+        if a.times[0] == b.times[0]:
+            raise DataError(f"{b.path}: starts at the same stamp as {a.path.name} ({a.times[0]:.9f} s)")
+    order = [t.name for t in travs]
+    map_name = map_traversal if map_traversal is not None else order[0]
+    if map_name not in order:
+        raise DataError(f"{root}: map traversal {map_name!r} is not one of the bags ({', '.join(order)})")
+    records, frames, ids = [], {}, {}
+    for j, t in enumerate(travs):
+        for k, (ref, time) in enumerate(zip(t.frames, t.times)):
+            image_id = f"p{k:03d}_t{j:03d}"
+            records.append(ImageRecord(image_id, k, j, time))
+            frames[image_id] = ref
+            ids[(t.name, k)] = image_id
+    gt_path = root / ground_truth_file
+    if gt_path.is_file():
+        pairs = _pairs_with_ground_truth(gt_path, ids, order, map_name, place_spacing_m)
+    else:
+        pairs = _pairs_without_ground_truth(ids, order, map_name)
+    calibrations = {str(t.path): t.calibration for t in travs}
+    probe = BagImageReader(frames, calibrations)(records[0].image_id)
+    size = (probe.shape[1], probe.shape[0])
+    return Dataset(name, tuple(records), tuple(pairs), size[0], size[1], BagImageReader(frames, calibrations, size),
+                   meta={"source": str(root), "format": "rosbag", "traversals": order, "map_traversal": map_name,
+                         "place_spacing_m": float(place_spacing_m), "ground_truth": gt_path.is_file(),
+                         "compressed": any(t.compressed for t in travs),
+                         "calibrated": any(t.calibration is not None for t in travs),
+                         "place_distances_m": {t.name: t.distances for t in travs}})
+
+
+def _pairs_without_ground_truth(ids: dict, order: list[str], map_name: str) -> list[Pair]:
+    pairs = []
+    for trav in order:
+        if trav == map_name:
+            continue
+        for (t, k), query_id in sorted(ids.items(), key=lambda kv: kv[0][1]):
+            if t == trav and (map_name, k) in ids:
+                pairs.append(Pair(len(pairs), ids[(map_name, k)], query_id, math.nan))
+    return pairs
+
+
+def _pairs_with_ground_truth(gt_path: Path, ids: dict, order: list[str], map_name: str,
+                             spacing: float) -> list[Pair]:
+    shifts = {}
+    with gt_path.open(newline="") as fh:
+        for lineno, row in enumerate(csv.DictReader(fh), start=2):
+            try:
+                trav, place_m, shift = row["traversal"].strip(), float(row["place"]), float(row["shift_px"])
+            except (KeyError, AttributeError, ValueError, TypeError):
+                raise DataError(f"{gt_path}:{lineno}: expected 'traversal,place,shift_px' with numbers") from None
+            if not (np.isfinite(shift) and np.isfinite(place_m)):
+                raise DataError(f"{gt_path}:{lineno}: non-finite place or shift")
+            k = round(place_m / spacing)
+            if abs(place_m / spacing - k) > _PLACE_TOL:
+                raise DataError(f"{gt_path}:{lineno}: place {row['place'].strip()} m is not a multiple of the "
+                                f"place spacing ({spacing:g} m)")
+            if (trav, k) not in ids:
+                raise DataError(f"{gt_path}:{lineno}: no image for traversal {trav!r} at place {row['place'].strip()} m")
+            shifts[(trav, k)] = shift
+    pairs = []
+    for (trav, k), shift in sorted(shifts.items(), key=lambda kv: (order.index(kv[0][0]), kv[0][1])):
+        if trav == map_name or (map_name, k) not in ids:
+            continue
+        pairs.append(Pair(len(pairs), ids[(map_name, k)], ids[(trav, k)], shift - shifts.get((map_name, k), 0.0)))
+    return pairs
+
+
+def _quaternion_z(yaw: float):
+    return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
+
+
+def write_bag(path: str | Path, images, odometry, *, image_topic: str = "/camera/image_raw",
+              odometry_topic: str = "/odom", camera_info_topic: str | None = None, camera_info=None,
+              compressed: bool = False, jpeg_quality: int = 95, ros2: bool = False, frame_id: str = "camera") -> Path:
+    """Write a traversal as a ROS 1 ``.bag`` (``ros2=False``) or a ROS 2 folder with rosbags' own writers.
+
+    ``images``: iterable of (stamp_ns, H x W x 3 uint8 RGB) or (stamp_ns, image, receive_ns); raw messages are
+    ``rgb8``, compressed ones JPEG.
+    ``odometry``: iterable of (stamp_ns, x, y, yaw). ``camera_info``: (camera_matrix 3x3, distortion, (w, h)),
+    published once at the first image's stamp on ``camera_info_topic``. Messages go in stamp order; the bag's
+    receive time is the stamp unless given.
+    """
+    from rosbags.typesys import Stores, get_typestore
+
+    path = Path(path)
+    store = get_typestore(Stores.ROS2_HUMBLE if ros2 else Stores.ROS1_NOETIC)
+    T = store.types
+    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+
+    def header(stamp_ns: int, frame: str):
+        kw = dict(stamp=Time(sec=int(stamp_ns // 10**9), nanosec=int(stamp_ns % 10**9)), frame_id=frame)
+        return Header(seq=0, **kw) if not ros2 else Header(**kw)
+
+    def serialize(msg, msgtype):
+        return store.serialize_cdr(msg, msgtype) if ros2 else store.serialize_ros1(msg, msgtype)
+
+    events = []
+    for stamp, img, *received in images:
+        receive = int(received[0]) if received else int(stamp)
+        if compressed:
+            ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(img[:, :, ::-1]), [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
+            if not ok:
+                raise ValueError("JPEG encoding failed")
+            msg = T["sensor_msgs/msg/CompressedImage"](header=header(stamp, frame_id), format="jpeg",
+                                                        data=buf.reshape(-1))
+            events.append((receive, 1, image_topic, msg, "sensor_msgs/msg/CompressedImage"))
+        else:
+            h, w = img.shape[:2]
+            msg = T["sensor_msgs/msg/Image"](header=header(stamp, frame_id), height=h, width=w, encoding="rgb8",
+                                              is_bigendian=0, step=3 * w, data=np.ascontiguousarray(img).reshape(-1))
+            events.append((receive, 1, image_topic, msg, "sensor_msgs/msg/Image"))
+    for stamp, x, y, yaw in odometry:
+        qx, qy, qz, qw = _quaternion_z(float(yaw))
+        G = T
+        pose = G["geometry_msgs/msg/PoseWithCovariance"](
+            pose=G["geometry_msgs/msg/Pose"](position=G["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0),
+                                             orientation=G["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw)),
+            covariance=np.zeros(36))
+        twist = G["geometry_msgs/msg/TwistWithCovariance"](
+            twist=G["geometry_msgs/msg/Twist"](linear=G["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                                               angular=G["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)),
+            covariance=np.zeros(36))
+        msg = G["nav_msgs/msg/Odometry"](header=header(stamp, "odom"), child_frame_id="base_link", pose=pose,
+                                         twist=twist)
+        events.append((int(stamp), 0, odometry_topic, msg, ODOMETRY_TYPE))
+    if camera_info is not None and camera_info_topic and events:
+        k, d, (w, h) = camera_info
+        first = min(e[0] for e in events if e[2] == image_topic)
+        names = ("k", "d", "r", "p") if ros2 else ("K", "D", "R", "P")
+        p = np.zeros(12)
+        p[:3], p[4:7], p[8:11] = np.asarray(k)[0], np.asarray(k)[1], np.asarray(k)[2]
+        fields = dict(zip(names, (np.asarray(k, np.float64).reshape(9), np.asarray(d, np.float64),
+                                  np.eye(3).reshape(9), p)))
+        roi = T["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
+        msg = T["sensor_msgs/msg/CameraInfo"](header=header(first, frame_id), height=h, width=w,
+                                               distortion_model="plumb_bob", binning_x=0, binning_y=0, roi=roi,
+                                               **fields)
+        events.append((first, -1, camera_info_topic, msg, CAMERA_INFO_TYPE))
+    events.sort(key=lambda e: (e[0], e[1]))
+    if ros2:
+        from rosbags.rosbag2 import Writer
+
+        writer = Writer(path, version=8)
+    else:
+        from rosbags.rosbag1 import Writer
+
+        writer = Writer(path)
+    with writer:
+        conns = {}
+        for _, _, topic, _, msgtype in events:
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
+        for stamp, _, topic, msg, msgtype in events:
+            writer.write(conns[topic], stamp, serialize(msg, msgtype))
+    return path
