@@ -139,21 +139,22 @@ def _scan_bag(path: Path, image_topic: str, odometry_topic: str, camera_info_top
         conns = image_conns + odom_conns + info_conns
         n_total = sum(reader.topics[t].msgcount for t in {c.topic for c in conns})
         try:
-            for conn, timestamp, raw in tqdm(reader.messages(connections=conns), total=n_total, unit="msg",
-                                             desc=f"scan {path.name}", leave=False, disable=not progress):
-                if conn.topic == image_topic:
-                    same = same + 1 if timestamp == last_ts else 0
-                    last_ts = timestamp
-                    msg = reader.deserialize(raw, conn.msgtype)
-                    img_stamps.append(_stamp(msg))
-                    img_refs.append(FrameRef(str(path), image_topic, int(timestamp), same))
-                elif conn.topic == odometry_topic:
-                    msg = reader.deserialize(raw, conn.msgtype)
-                    odom_stamps.append(_stamp(msg))
-                    p = msg.pose.pose.position
-                    odom_xy.append((float(p.x), float(p.y)))
-                elif info is None:
-                    info = reader.deserialize(raw, conn.msgtype)
+            with tqdm(total=n_total, unit="msg", desc=f"scan {path.name}", leave=False, disable=not progress) as bar:
+                for conn, timestamp, raw in reader.messages(connections=conns):  # streamed: bags can be large
+                    bar.update()
+                    if conn.topic == image_topic:
+                        same = same + 1 if timestamp == last_ts else 0
+                        last_ts = timestamp
+                        msg = reader.deserialize(raw, conn.msgtype)
+                        img_stamps.append(_stamp(msg))
+                        img_refs.append(FrameRef(str(path), image_topic, int(timestamp), same))
+                    elif conn.topic == odometry_topic:
+                        msg = reader.deserialize(raw, conn.msgtype)
+                        odom_stamps.append(_stamp(msg))
+                        p = msg.pose.pose.position
+                        odom_xy.append((float(p.x), float(p.y)))
+                    elif info is None:
+                        info = reader.deserialize(raw, conn.msgtype)
         except DataError:
             raise
         except Exception as exc:  # noqa: BLE001 - a chunk or message that cannot be read: the bag is damaged
@@ -304,8 +305,11 @@ def load_rosbag(
     if not place_spacing_m > 0:
         raise DataError(f"{root}: place_spacing_m must be positive, got {place_spacing_m}")
     bags = bag_paths(root)
-    travs = [_scan_bag(p, image_topic, odometry_topic, camera_info_topic, place_spacing_m, progress)
-             for p in tqdm(bags, desc=f"{name}: bags", unit="bag", disable=not progress or len(bags) < 2)]
+    travs = []
+    with tqdm(total=len(bags), desc=f"{name}: bags", unit="bag", disable=not progress or len(bags) < 2) as bar:
+        for p in bags:
+            travs.append(_scan_bag(p, image_topic, odometry_topic, camera_info_topic, place_spacing_m, progress))
+            bar.update()
     names = [t.name for t in travs]
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
@@ -389,13 +393,14 @@ def write_bag(path: str | Path, images, odometry, *, image_topic: str = "/camera
 
     ``images``: iterable of (stamp_ns, H x W x 3 uint8 RGB) or (stamp_ns, image, receive_ns); raw messages are
     ``rgb8``, compressed ones JPEG.
-    ``odometry``: iterable of (stamp_ns, x, y, yaw). ``camera_info``: (camera_matrix 3x3, distortion, (w, h)),
+    ``odometry``: iterable of (stamp_ns, x, y, yaw) or (stamp_ns, x, y, yaw, receive_ns). ``camera_info``: (camera_matrix 3x3, distortion, (w, h)),
     published once at the first image's stamp on ``camera_info_topic``. Messages go in stamp order; the bag's
     receive time is the stamp unless given.
     """
     from rosbags.typesys import Stores, get_typestore
 
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     store = get_typestore(Stores.ROS2_HUMBLE if ros2 else Stores.ROS1_NOETIC)
     T = store.types
     Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
@@ -422,7 +427,7 @@ def write_bag(path: str | Path, images, odometry, *, image_topic: str = "/camera
             msg = T["sensor_msgs/msg/Image"](header=header(stamp, frame_id), height=h, width=w, encoding="rgb8",
                                               is_bigendian=0, step=3 * w, data=np.ascontiguousarray(img).reshape(-1))
             events.append((receive, 1, image_topic, msg, "sensor_msgs/msg/Image"))
-    for stamp, x, y, yaw in odometry:
+    for stamp, x, y, yaw, *received in odometry:
         qx, qy, qz, qw = _quaternion_z(float(yaw))
         G = T
         pose = G["geometry_msgs/msg/PoseWithCovariance"](
@@ -435,7 +440,7 @@ def write_bag(path: str | Path, images, odometry, *, image_topic: str = "/camera
             covariance=np.zeros(36))
         msg = G["nav_msgs/msg/Odometry"](header=header(stamp, "odom"), child_frame_id="base_link", pose=pose,
                                          twist=twist)
-        events.append((int(stamp), 0, odometry_topic, msg, ODOMETRY_TYPE))
+        events.append((int(received[0]) if received else int(stamp), 0, odometry_topic, msg, ODOMETRY_TYPE))
     if camera_info is not None and camera_info_topic and events:
         k, d, (w, h) = camera_info
         first = min(e[0] for e in events if e[2] == image_topic)
