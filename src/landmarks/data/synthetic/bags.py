@@ -32,8 +32,12 @@ def write_synthetic_bags(ds: Dataset, out_dir: str | Path, *, ros2: bool = False
                          frames_per_place: int = 2, odometry_per_place: int = 4, map_traversal: int = 0,
                          ground_truth: bool = True, camera_info: bool = False,
                          image_topic: str = "/camera/image_raw", odometry_topic: str = "/odom",
-                         camera_info_topic: str = "/camera/camera_info", jpeg_quality: int = 95) -> list[Path]:
-    """Write one bag per traversal of the synthetic ``ds`` into ``out_dir`` (see the module docstring)."""
+                         camera_info_topic: str = "/camera/camera_info", jpeg_quality: int = 95,
+                         frame_cache: dict | None = None) -> list[Path]:
+    """Write one bag per traversal of the synthetic ``ds`` into ``out_dir`` (see the module docstring).
+
+    ``frame_cache``: a dict that keeps the rendered in-between frames, for writing the same traversals again
+    (in another format) without rendering them twice."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     renderer = ds.read_image.__self__  # the dataset's SyntheticRenderer: world, camera, noise seed
@@ -49,7 +53,12 @@ def write_synthetic_bags(ds: Dataset, out_dir: str | Path, *, ros2: bool = False
         poses = np.array([ds.meta["poses"][r.image_id] for r in recs])
         images = []
         for i, rec in enumerate(recs):
-            images.append((_ns(rec.time), ds.read_image(rec.image_id)))
+            img = None if frame_cache is None else frame_cache.get(rec.image_id)
+            if img is None:
+                img = ds.read_image(rec.image_id)
+                if frame_cache is not None:
+                    frame_cache[rec.image_id] = img
+            images.append((_ns(rec.time), img))
             if i + 1 == len(recs):
                 break
             for f in range(1, frames_per_place):
@@ -57,9 +66,15 @@ def write_synthetic_bags(ds: Dataset, out_dir: str | Path, *, ros2: bool = False
                 x, y = (1 - a) * poses[i, :2] + a * poses[i + 1, :2]
                 h = poses[i, 2] + a * wrap_angle(poses[i + 1, 2] - poses[i, 2])
                 tf = (1 - a) * t[i] + a * t[i + 1]
-                seed = None if renderer.noise_seed is None else noise_seed_for(renderer.noise_seed, f"{rec.image_id}+{f}")
-                images.append((_ns(tf), render(renderer.world, Pose(float(x), float(y), float(h)), float(tf),
-                                               renderer.camera, seed)[0]))
+                key = f"{rec.image_id}+{f}"
+                img = None if frame_cache is None else frame_cache.get(key)
+                if img is None:
+                    seed = None if renderer.noise_seed is None else noise_seed_for(renderer.noise_seed, key)
+                    img = render(renderer.world, Pose(float(x), float(y), float(h)), float(tf), renderer.camera,
+                                 seed)[0]
+                    if frame_cache is not None:
+                        frame_cache[key] = img
+                images.append((_ns(tf), img))
         taught = np.unwrap([ds.meta["taught_poses"][i][2] for i in places])
         ds_m = spacing / odometry_per_place
         n_odom = (len(places) - 1) * odometry_per_place + odometry_per_place // 2  # runs on past the last place
