@@ -64,7 +64,7 @@ def _outline(image: np.ndarray, masks: np.ndarray | None) -> np.ndarray:
 def _vline(img: np.ndarray, x: float, colour, thickness: int = 1) -> None:
     xi = int(round(x))
     if 0 <= xi < img.shape[1]:
-        cv2.line(img, (xi, 0), (xi, img.shape[0] - 1), colour, thickness, cv2.LINE_AA)
+        cv2.line(img, (xi, 0), (xi, img.shape[0] - 1), colour, thickness, cv2.LINE_8)
 
 
 def _arrow(strip: np.ndarray, x0: float, x1: float, y: int, colour) -> None:
