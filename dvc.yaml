@@ -258,6 +258,9 @@ stages:
         - stages/report.py
         - stages/report_failures.py
         - stages/detections_io.py
+        - src/landmarks/data/imageio.py
+        - src/landmarks/detect/detections.py
+        - src/landmarks/detect/rle.py
         - src/landmarks/data/records.py
         - stages/common.py
         - stages/rectified.py
