@@ -8,7 +8,7 @@ with ``frames-per-place`` camera frames and ``odometry-per-place`` odometry mess
 and 20 Hz odometry by default), then for each format prints:
 
 - scan: the loader's pass over the bags (every image and odometry message deserialised, places sampled), in
-  milliseconds per 1000 messages;
+  milliseconds per 1000 messages (median of ``--repeat`` scans, after a warm-up that pays the imports);
 - read: decoding the sampled place images from the bags, in milliseconds per image (and per 1000 images);
 - round trip against the direct synthetic loader: records (places, traversals, times) equal, pairs' ground-truth
   shifts equal, images bit-identical (raw) or the codec's error (JPEG: mean and max absolute error, PSNR).
@@ -49,10 +49,17 @@ def main() -> None:
     ap.add_argument("--odometry-per-place", type=int, default=20)
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=320)
+    ap.add_argument("--repeat", type=int, default=3, help="scans per format; the median is printed")
     args = ap.parse_args()
     ds = synthetic_dataset(n_places=args.places, n_traversals=args.traversals, width=args.width, height=args.height,
                            closed=True)
     cache: dict = {}
+    warm = Path(tempfile.mkdtemp(prefix="bench_rosbag_warm_"))
+    for ros2 in (False, True):  # imports and rosbags' per-type code generation, once, outside the timings
+        write_synthetic_bags(synthetic_dataset(n_places=2, n_traversals=1, width=64, height=32, closed=True),
+                             warm / str(ros2), ros2=ros2, frames_per_place=1, odometry_per_place=2)
+        load_rosbag(warm / str(ros2), "/camera/image_raw", "/odom", progress=False)
+    shutil.rmtree(warm, ignore_errors=True)
     tmp = Path(tempfile.mkdtemp(prefix="bench_rosbag_"))
     print(f"synthetic world: {args.places} places x {args.traversals} traversals at {args.width}x{args.height}, "
           f"{args.frames_per_place} frames and {args.odometry_per_place} odometry messages per metre")
@@ -68,11 +75,14 @@ def main() -> None:
                                      odometry_per_place=args.odometry_per_place, frame_cache=cache)
                 n_msg = message_count(out)
                 size_mb = sum(f.stat().st_size for f in out.rglob("*") if f.is_file()) / 2**20
-                t0 = time.perf_counter()
-                with warnings.catch_warnings():
-                    warnings.simplefilter("error")  # the round trip must not leave a gap
-                    bag = load_rosbag(out, "/camera/image_raw", "/odom", progress=False)
-                scan = time.perf_counter() - t0
+                scans = []
+                for _ in range(args.repeat):
+                    t0 = time.perf_counter()
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("error")  # the round trip must not leave a gap
+                        bag = load_rosbag(out, "/camera/image_raw", "/odom", progress=False)
+                    scans.append(time.perf_counter() - t0)
+                scan = float(np.median(scans))
                 t0 = time.perf_counter()
                 images = {r.image_id: bag.read_image(r.image_id) for r in bag.records}
                 read = (time.perf_counter() - t0) / len(images)

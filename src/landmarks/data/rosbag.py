@@ -249,6 +249,19 @@ class BagImageReader:
         state["_readers"] = OrderedDict()
         return state
 
+    def close(self) -> None:
+        """Close the bags this process opened (they reopen on the next read)."""
+        readers = self.__dict__.get("_readers") or {}
+        while readers:
+            _, reader = readers.popitem()
+            try:
+                reader.close()
+            except Exception:  # noqa: BLE001 - closing a damaged bag must not hide the error that matters
+                pass
+
+    def __del__(self) -> None:
+        self.close()
+
     def _reader(self, bag: str):
         reader = self._readers.get(bag)
         if reader is None:
