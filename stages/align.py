@@ -72,6 +72,10 @@ def run_combination(cfg: DictConfig, layout: Layout, rect: Rectified, combo: Com
     out = layout.alignment_csv(combo.method, combo.aligner)
     write_csv_atomic(out, frame)
     undecided = int((~frame["ok"]).sum())
+    if len(frame) and frame["gt_px"].isna().all():
+        print(f"{combo.name}: {len(frame)} pairs aligned ({undecided} undecided), no ground truth: not scored, "
+              f"{frame['seconds'].mean() * 1e3:.1f} ms/pair -> {out}")
+        return frame
     print(f"{combo.name}: mean error {frame['error_px'].mean():.2f} px, median {frame['error_px'].median():.2f} px "
           f"over {len(frame)} pairs ({undecided} undecided), {frame['seconds'].mean() * 1e3:.1f} ms/pair -> {out}")
     return frame

@@ -47,11 +47,16 @@ def failure_sections(cfg, layout, rect, frames: dict, combinations: list[str], f
     dataset's results folder)."""
     viewer = cfg.report.viewer
     width = int(rect.meta["eval_width"])
-    lines = ["## Failure viewer", "",
-             f"Per representative: the {viewer.largest} pairs with the largest errors and {viewer.typical} typical "
-             f"pairs (sampled between the error quartiles), map | query at {width} px wide. White: a reference "
-             "column of the map image; green: where it truly is in the query (ground truth); red: where the aligner "
-             "put it. Detections are outlined.", ""]
+    if rect.meta.get("has_ground_truth", True):
+        intro = (f"Per representative: the {viewer.largest} pairs with the largest errors and {viewer.typical} "
+                 f"typical pairs (sampled between the error quartiles), map | query at {width} px wide. White: a "
+                 "reference column of the map image; green: where it truly is in the query (ground truth); red: "
+                 "where the aligner put it. Detections are outlined.")
+    else:
+        intro = (f"No ground truth, so no errors: a sample of {viewer.typical} pairs per combination shown, map | "
+                 f"query at {width} px wide. White: a reference column of the map image; red: where the aligner put "
+                 "it in the query. Detections are outlined.")
+    lines = ["## Failure viewer", "", intro, ""]
     images: dict[str, np.ndarray] = {}
     for combo in combinations:
         frame = frames[combo].reset_index(drop=True)
