@@ -253,8 +253,14 @@ stages:
         - ${results}/${item}/${layout.masks}
         - ${results}/${item}/${layout.models}
         - ${results}/${item}/${layout.detections}
+        - ${results}/${item}/${layout.rectified}
         - src/landmarks/evaluate
         - stages/report.py
+        - stages/report_failures.py
+        - stages/detections_io.py
+        - src/landmarks/data/imageio.py
+        - src/landmarks/detect/detections.py
+        - src/landmarks/detect/rle.py
         - src/landmarks/data/records.py
         - stages/common.py
         - stages/rectified.py
@@ -265,6 +271,7 @@ stages:
         - stages/summary.py
       params:
         - conf/score.yaml:
+        - conf/report.yaml:
       outs:
         - ${results}/${item}/${layout.report}
         - ${results}/${item}/report.html
