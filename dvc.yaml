@@ -86,11 +86,13 @@ stages:
     outs:
       - ${results}/${item.dataset}/${layout.masks}/${item.method}
 
+  # Training seeds (pipeline.yaml `seeds`) multiply train -> infer -> align; the masks and the world stay fixed.
   train:
     matrix:
       dataset: ${datasets}
       method: ${methods}
-    cmd: python -m stages.train dataset=${item.dataset} +method=${item.method}
+      seed: ${seeds}
+    cmd: python -m stages.train dataset=${item.dataset} +method=${item.method} seed=${item.seed}
     deps:
       - ${results}/${item.dataset}/${layout.rectified}
       - ${results}/${item.dataset}/${layout.masks}/${item.method}
@@ -109,12 +111,11 @@ stages:
       - conf/model/mobilenet.yaml:
       - conf/model/resnet50.yaml:
       - conf/config.yaml:
-          - seed
           - defaults
     outs:
-      - ${results}/${item.dataset}/${layout.models}/${item.method}
+      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.models}/${item.method}
     plots:
-      - ${results}/${item.dataset}/training/${item.method}:
+      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.training}/${item.method}:
           cache: false
           x: step
 
@@ -125,7 +126,7 @@ stages:
       cmd: python -m stages.collect_metrics dataset=${item}
       deps:
         - ${results}/${item}/${layout.masks}
-        - ${results}/${item}/${layout.models}
+        - ${results}/${item}/${layout.seeds}
         - stages/collect_metrics.py
         - stages/combos.py
         - stages/common.py
@@ -137,10 +138,11 @@ stages:
     matrix:
       dataset: ${datasets}
       method: ${methods}
-    cmd: python -m stages.infer dataset=${item.dataset} +method=${item.method}
+      seed: ${seeds}
+    cmd: python -m stages.infer dataset=${item.dataset} +method=${item.method} seed=${item.seed}
     deps:
       - ${results}/${item.dataset}/${layout.rectified}
-      - ${results}/${item.dataset}/${layout.models}/${item.method}
+      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.models}/${item.method}
       - src/landmarks/detect
       - stages/infer.py
       - src/landmarks/data/imageio.py
@@ -159,17 +161,18 @@ stages:
       - conf/config.yaml:
           - defaults
     outs:
-      - ${results}/${item.dataset}/${layout.detections}/${item.method}
+      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.detections}/${item.method}
 
   align:
     matrix:
       dataset: ${datasets}
       method: ${methods}
       aligner: ${aligners}
-    cmd: python -m stages.align dataset=${item.dataset} +method=${item.method} +aligner=${item.aligner}
+      seed: ${seeds}
+    cmd: python -m stages.align dataset=${item.dataset} +method=${item.method} +aligner=${item.aligner} seed=${item.seed}
     deps:
       - ${results}/${item.dataset}/${layout.rectified}
-      - ${results}/${item.dataset}/${layout.detections}/${item.method}
+      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.detections}/${item.method}
       - src/landmarks/align
       - stages/align.py
       - src/landmarks/data/imageio.py
@@ -188,17 +191,18 @@ stages:
       - conf/rectify.yaml:
           - reference_width
     outs:
-      - ${results}/${item.dataset}/${layout.alignment}/${item.method}-${item.aligner}.csv
+      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.alignment}/${item.method}-${item.aligner}.csv
 
   align_extra:
     matrix:
       dataset: ${datasets}
       method: ${methods}
       aligner: ${extra_aligners}
-    cmd: python -m stages.align dataset=${item.dataset} +method=${item.method} +aligner=${item.aligner}
+      seed: ${seeds}
+    cmd: python -m stages.align dataset=${item.dataset} +method=${item.method} +aligner=${item.aligner} seed=${item.seed}
     deps:
       - ${results}/${item.dataset}/${layout.rectified}
-      - ${results}/${item.dataset}/${layout.detections}/${item.method}
+      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.detections}/${item.method}
       - src/landmarks/align
       - stages/align.py
       - src/landmarks/data/imageio.py
@@ -216,22 +220,30 @@ stages:
       - conf/rectify.yaml:
           - reference_width
     outs:
-      - ${results}/${item.dataset}/${layout.alignment}/${item.method}-${item.aligner}.csv
+      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.alignment}/${item.method}-${item.aligner}.csv
 
   score:
     foreach: ${datasets}
     do:
       cmd: python -m stages.score dataset=${item}
       deps:
+        - ${results}/${item}/${layout.rectified}
         - ${results}/${item}/${layout.alignment}
-        - src/landmarks/evaluate/errors.py
+        - ${results}/${item}/${layout.seeds}
+        - src/landmarks/evaluate
         - stages/score.py
+        - stages/alignments.py
         - src/landmarks/data/records.py
+        - src/landmarks/data/imageio.py
+        - src/landmarks/data/rectify.py
+        - src/landmarks/data/split.py
         - stages/combos.py
         - stages/common.py
         - stages/rectified.py
       params:
         - conf/score.yaml:
+        - conf/pipeline.yaml:
+            - seeds
       metrics:
         - ${results}/${item}/${layout.scores}:
             cache: false
@@ -251,20 +263,21 @@ stages:
         - ${results}/${item}/${layout.scores}
         - ${results}/${item}/${layout.alignment}
         - ${results}/${item}/${layout.masks}
-        - ${results}/${item}/${layout.models}
-        - ${results}/${item}/${layout.detections}
+        - ${results}/${item}/${layout.seeds}
         - src/landmarks/evaluate
         - stages/report.py
         - src/landmarks/data/records.py
         - stages/common.py
         - stages/rectified.py
-        - stages/score.py
+        - stages/alignments.py
         - stages/combos.py
         - stages/report_masks.py
         - stages/html_report.py
         - stages/summary.py
       params:
         - conf/score.yaml:
+        - conf/pipeline.yaml:
+            - seeds
       outs:
         - ${results}/${item}/${layout.report}
         - ${results}/${item}/report.html
@@ -277,7 +290,7 @@ stages:
   navigate:
     cmd: python -m stages.navigate dataset=synthetic
     deps:
-      - ${results}/synthetic/${layout.models}
+      - ${results}/synthetic/${layout.seeds}
       - ${results}/synthetic/stats.json
       - ${results}/synthetic/${layout.scores}
       - src/landmarks/data/synthetic

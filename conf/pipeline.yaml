@@ -10,7 +10,13 @@ extra_aligners: [fused]
 baseline:
   method: none
   aligner: sift
+# Training seeds: each one multiplies train -> infer -> align (the masks and the world stay fixed); score and report
+# aggregate over them (mean +- sd over seeds, representatives on the seed-averaged errors). The three-seed study:
+#   dvc exp run -S 'conf/pipeline.yaml:seeds=[0,1,2]'
+seeds: [0]
 layout:
+  seeds: seeds            # per-seed artifacts: <dataset>/seeds/<seed>/{models,training,detections,alignment}
+  training: training
   rectified: rectified
   masks: masks
   models: models

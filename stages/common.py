@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import json
 import os
@@ -82,16 +83,26 @@ def resolve_path(path: str | os.PathLike) -> Path:
 
 @dataclass(frozen=True)
 class Layout:
-    """The results layout of one dataset, from ``pipeline.results`` and ``pipeline.layout`` (also read by dvc.yaml)."""
+    """The results layout of one dataset, from ``pipeline.results`` and ``pipeline.layout`` (also read by dvc.yaml).
+
+    What depends on the training seed (models, training curves, detections, the landmark combinations' alignments)
+    lives under ``<dataset>/seeds/<seed>/``; the seed-independent rest (rectified images, masks, the baseline's
+    alignment, scores and reports over every seed) directly under ``<dataset>/``. ``seed`` is the run's ``cfg.seed``
+    unless given; :meth:`for_seed` gives another seed's layout.
+    """
 
     root: Path
     names: dict
+    seed: int
+    baseline_method: str
 
     @classmethod
-    def of(cls, cfg: DictConfig, dataset: str | None = None) -> "Layout":
+    def of(cls, cfg: DictConfig, dataset: str | None = None, seed: int | None = None) -> "Layout":
         dataset = dataset or cfg.dataset.name
         root = resolve_path(cfg.pipeline.results) / dataset
-        return cls(root, OmegaConf.to_container(cfg.pipeline.layout, resolve=True))
+        seed = cfg.seed if seed is None else seed
+        return cls(root, OmegaConf.to_container(cfg.pipeline.layout, resolve=True), int(seed),
+                   str(cfg.pipeline.baseline.method))
 
     def __getattr__(self, key: str) -> Path:
         try:
@@ -99,17 +110,29 @@ class Layout:
         except KeyError:
             raise AttributeError(key) from None
 
+    def for_seed(self, seed: int) -> "Layout":
+        return dataclasses.replace(self, seed=int(seed))
+
+    @property
+    def seed_root(self) -> Path:
+        return self.root / self.names["seeds"] / str(self.seed)
+
     def masks_of(self, method: str) -> Path:
         return self.masks / method
 
     def model_of(self, method: str) -> Path:
-        return self.models / method
+        return self.seed_root / self.names["models"] / method
+
+    def training_of(self, method: str) -> Path:
+        return self.seed_root / self.names["training"] / method
 
     def detections_of(self, method: str) -> Path:
-        return self.detections / method
+        return self.seed_root / self.names["detections"] / method
 
     def alignment_csv(self, method: str, aligner: str) -> Path:
-        return self.alignment / f"{method}-{aligner}.csv"
+        """The baseline method's alignments use no detections, so no seed: they stay under ``<dataset>/``."""
+        base = self.root if method == self.baseline_method else self.seed_root
+        return base / self.names["alignment"] / f"{method}-{aligner}.csv"
 
 
 def require(path: Path, produced_by: str) -> Path:

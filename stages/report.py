@@ -7,6 +7,7 @@ the hash of the composed parameters and the git revision that produced it.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import io
 import json
@@ -18,14 +19,15 @@ matplotlib.use("Agg")
 
 from omegaconf import DictConfig, OmegaConf
 
-from landmarks.evaluate.errors import Scores
+from landmarks.evaluate.analysis import analyse, cdf_bands
+from landmarks.evaluate.errors import Scores, cdf_grid
 from landmarks.evaluate.figures import plot_cdf_grid, plot_error_distribution
-from landmarks.evaluate.stats import difference_test, meaningfulness_tests, rank_aligners
-from landmarks.evaluate.tables import error_table, meaningfulness_table, scores_table, timing_table, to_markdown
+from landmarks.evaluate.tables import scores_table, statistics_markdown, to_markdown, verdict_markdown
 
 from stages.common import PROJECT_ROOT, Layout, StageError, require, stage_main, write_bytes_atomic, write_json_atomic, write_text_atomic
 from stages.rectified import Rectified
-from stages.score import load_alignments
+from stages.alignments import load_runs
+from stages.combos import all_combinations
 from stages.html_report import markdown_to_html
 from stages.report_masks import mask_sections
 from stages.summary import write_summary
@@ -58,27 +60,33 @@ def run(cfg: DictConfig) -> None:
     layout = Layout.of(cfg)
     rect = Rectified.open(layout.rectified)
     require(layout.scores, "python -m stages.score")
-    scores = {k: Scores.from_dict(v) for k, v in json.loads(layout.scores.read_text()).items()}
-    frames = {k: f for k, f in load_alignments(cfg, layout).items() if k in scores}
-    if not frames:
+    score_dicts = json.loads(layout.scores.read_text())
+    scores = {k: Scores.from_dict(v) for k, v in score_dicts.items()}
+    s = cfg.score
+    runs = load_runs(cfg, layout, rect).with_constant(s.reference.name, s.reference.shift_px)
+    runs = dataclasses.replace(runs, estimate={k: v for k, v in runs.estimate.items() if k in scores})
+    if not runs.estimate:
         raise StageError(f"{layout.alignment}: no alignment results for the scored combinations")
     width = float(rect.meta["eval_width"])
-    scaling = dict(threshold_px=cfg.score.failure_px, width=width, reference_width=cfg.score.reference_width)
-    errors = {k: (f["estimate_px"] - f["gt_px"]).abs().to_numpy() for k, f in frames.items()}
+    scaling = dict(threshold_px=s.failure_px, width=width, reference_width=s.reference_width)
+    errors = {k: runs.errors(k).ravel() for k in runs.estimate}
     baseline = f"{cfg.pipeline.baseline.method}-{cfg.pipeline.baseline.aligner}"
     # Representatives come from the study's combinations; extra aligners (fused) are scored but not ranked, so the
     # study's tables keep their 29 combinations.
-    extras = set(cfg.pipeline.extra_aligners)
-    study = {k: e for k, e in errors.items() if k.split("-", 1)[1] not in extras}
-    ranking = rank_aligners(study, tolerance=cfg.score.tie_tolerance, baseline=baseline if baseline in errors else None, **scaling)
-    reps = ranking.loc[ranking["representative"], "combination"].tolist()
-    meaning = meaningfulness_tests({k: (frames[k]["estimate_px"].to_numpy(), frames[k]["gt_px"].to_numpy()) for k in reps},
-                                   alpha=cfg.score.alpha, include=reps, **scaling)
-    passed = [k for k, m in meaning.items() if m.passed]
-    kruskal = difference_test(errors, include=passed, alpha=cfg.score.alpha)
+    boot = dict(n_resamples=s.bootstrap.resamples, seed=s.bootstrap.seed, level=s.bootstrap.level)
+    analysis = analyse(runs, study=[c.name for c in all_combinations(cfg, extras=False)], baseline=baseline,
+                       reference=s.reference.name, tie_tolerance=s.tie_tolerance, alpha=s.alpha,
+                       n_permutations=s.permutations, **boot, **scaling)
+    reps = analysis.representatives
+    grid = cdf_grid(s.cdf_max_px, s.cdf_step_px, width=width, reference_width=s.reference_width)
+    band = cdf_bands(dataclasses.replace(runs, estimate={k: runs.estimate[k] for k in reps + [s.reference.name]}),
+                     grid, **boot)
+    bands = {k: (g["error_px"].to_numpy(), g["cdf_low"].to_numpy(), g["cdf_high"].to_numpy())
+             for k, g in band.groupby("combination", sort=False)}
 
     figures = {}
     figures["figures/cdf_grid.png"] = figure_png(plot_cdf_grid(errors, representatives=reps, baseline=baseline,
+                                                               references=[s.reference.name], bands=bands,
                                                                title=f"{rect.meta['dataset']}: error CDFs", **scaling))
     figures["figures/errors_representatives.png"] = figure_png(
         plot_error_distribution({k: errors[k] for k in reps}, title="absolute error per representative", **scaling))
@@ -94,27 +102,20 @@ def run(cfg: DictConfig) -> None:
         f"- failure threshold: {cfg.score.failure_px:g} px at {cfg.score.reference_width} px wide "
         f"({scaling['threshold_px'] * width / cfg.score.reference_width:g} px here)",
         f"- parameters hash: {params_hash(cfg)}; git revision: {git_revision()}",
+        f"- training seeds: {', '.join(str(k) for k in analysis.seeds)} (`pipeline.seeds`); statistical units: "
+        "places (a pair's place is its map image's place)",
+        "",
+        verdict_markdown(analysis),
         "",
         "## Error CDFs",
         "",
+        f"Bands: {100 * s.bootstrap.level:g} % pointwise bootstrap intervals (places resampled), representatives panel; "
+        f"dotted grey: the no-information reference ({s.reference.name}, shift {s.reference.shift_px:g} px).",
+        "",
         "![error CDFs](figures/cdf_grid.png)",
         "",
-        "## Table 1: is the estimate meaningful? (OLS of estimate on ground truth, failures removed, Šidák level)",
-        "",
-        to_markdown(meaningfulness_table(meaning)),
-        "",
-        f"Kruskal-Wallis across the {len(passed)} meaningful representatives: "
-        + (f"H = {kruskal.h:.3f}, p = {kruskal.p_value:.3g}" if kruskal.note == "" else kruskal.note),
-        "",
-        "## Table 2: mean absolute error per representative",
-        "",
-        to_markdown(error_table(scores, reps)),
-        "",
+        *statistics_markdown(analysis, scores, score_dicts),
         "![errors per representative](figures/errors_representatives.png)",
-        "",
-        "## Table 3: seconds per pair and frames per second per representative",
-        "",
-        to_markdown(timing_table(scores, reps)),
         "",
         "## All combinations",
         "",
@@ -132,11 +133,7 @@ def run(cfg: DictConfig) -> None:
     md = "\n".join(lines)
     write_text_atomic(layout.report, md)
     write_text_atomic(layout.report.with_suffix(".html"), markdown_to_html(md, figures, f"report {meta['dataset']}"))
-    write_json_atomic(layout.root / "stats.json", {
-        "representatives": reps,
-        "meaningfulness": {k: m.to_dict() for k, m in meaning.items()},
-        "kruskal_wallis": kruskal.to_dict(),
-    })
+    write_json_atomic(layout.root / "stats.json", analysis.to_dict())
     write_summary(cfg)
     print(f"report -> {layout.report} (+ .html); representatives: {', '.join(reps)}")
 

@@ -1,69 +1,46 @@
-"""Stage `score`: errors, CDFs, failure rates and timings of every combination aligned on a dataset.
+"""Stage `score`: errors, CDFs, failure rates, intervals and timings of every combination aligned on a dataset.
 
-Reads ``<results>/<dataset>/alignment/*.csv`` for the pipeline's combinations and writes ``scores.json`` (keyed by
-``<method>-<aligner>``; DVC metrics) and ``cdf.csv`` (long format: combination, error_px, cdf; a DVC plot).
+Reads the alignment CSVs of every seed of ``pipeline.seeds`` (``<results>/<dataset>/seeds/<seed>/alignment/*.csv``,
+the baseline's ``<results>/<dataset>/alignment/``) and scores each combination and the no-information reference
+(``score.reference``: a constant estimate) with the seeds' pairs pooled. Writes ``scores.json`` (keyed by
+``<method>-<aligner>``; DVC metrics: the scores, bootstrap intervals over places, per-seed numbers and timings) and
+``cdf.csv`` (long format: combination, error_px, cdf, cdf_low, cdf_high; a DVC plot).
 """
 
 from __future__ import annotations
 
-import numpy as np
-import pandas as pd
 from omegaconf import DictConfig
 
-from landmarks.evaluate.errors import cdf_on_grid, score
+from landmarks.evaluate.analysis import cdf_bands, score_runs
+from landmarks.evaluate.errors import cdf_grid
 
-from stages.combos import all_combinations, selected_combinations
-from stages.common import Layout, StageError, stage_main, write_csv_atomic, write_json_atomic
+from stages.alignments import load_runs
+from stages.common import Layout, stage_main, write_csv_atomic, write_json_atomic
 from stages.rectified import Rectified
 
 CDF_CSV = "cdf.csv"
-
-
-def load_alignments(cfg: DictConfig, layout: Layout) -> dict[str, pd.DataFrame]:
-    """Alignment frames of the pipeline's combinations that exist, keyed by combination name, pipeline order.
-
-    A combination picked on the command line (``+aligner=sift_study``) is included too, when it has a file."""
-    combos = list(dict.fromkeys(all_combinations(cfg) + selected_combinations(cfg)))
-    frames = {}
-    for combo in combos:
-        path = layout.alignment_csv(combo.method, combo.aligner)
-        if path.is_file():
-            frames[combo.name] = pd.read_csv(path, dtype={"map_image": str, "query_image": str})
-    return frames
-
-
-def check_same_pairs(frames: dict[str, pd.DataFrame], expected: list[int]) -> None:
-    """Every combination must be scored on exactly the dataset's evaluation pairs (no silently partial file)."""
-    for name, frame in frames.items():
-        if sorted(frame["pair_id"].tolist()) != sorted(expected):
-            raise StageError(f"alignment of {name}: {len(frame)} rows for {len(expected)} evaluation pairs; re-run align")
 
 
 def run(cfg: DictConfig) -> None:
     layout = Layout.of(cfg)
     rect = Rectified.open(layout.rectified)
     width = float(rect.meta["eval_width"])
-    frames = load_alignments(cfg, layout)
-    if not frames:
-        raise StageError(f"{layout.alignment}: no alignment results; run `python -m stages.align` first")
-    check_same_pairs(frames, [p.pair_id for p in rect.eval_pairs])
-    scaling = dict(threshold_px=cfg.score.failure_px, width=width, reference_width=cfg.score.reference_width)
-    scores = {}
-    cdf_rows = []
-    for name, f in frames.items():
-        s = score(f["estimate_px"], f["gt_px"], combination=name, ok=f["ok"].astype(bool),
-                  detection_s=f["detect_s"], matching_s=f["match_s"], **scaling)
-        d = s.to_dict()
+    s = cfg.score
+    runs = load_runs(cfg, layout, rect).with_constant(s.reference.name, s.reference.shift_px)
+    boot = dict(n_resamples=s.bootstrap.resamples, seed=s.bootstrap.seed, level=s.bootstrap.level)
+    scores = score_runs(runs, threshold_px=s.failure_px, width=width, reference_width=s.reference_width, **boot)
+    for d in scores.values():
         d["mean_error_fraction"] = None if d["mean_error_px"] is None else d["mean_error_px"] / width
         d["median_error_fraction"] = None if d["median_error_px"] is None else d["median_error_px"] / width
-        scores[name] = d
-        grid, cdf = cdf_on_grid(np.abs(f["estimate_px"] - f["gt_px"]), max_t_px=cfg.score.cdf_max_px,
-                                step_px=cfg.score.cdf_step_px, width=width, reference_width=cfg.score.reference_width)
-        cdf_rows += [{"combination": name, "error_px": float(t), "cdf": float(c)} for t, c in zip(grid, cdf)]
-        print(f"{name:28s} mean {s.mean_error_px:7.2f} px  median {s.median_error_px:6.2f} px  "
-              f"failures {100 * s.failure_rate:5.1f} %  {1e3 * s.total_s:7.1f} ms/pair")
+    grid = cdf_grid(s.cdf_max_px, s.cdf_step_px, width=width, reference_width=s.reference_width)
+    cdf = cdf_bands(runs, grid, **boot)
+    for name, d in scores.items():
+        lo, hi = d["mean_error_ci"]
+        per_pair = d["per_pair_s"] if d["per_pair_s"] is not None else d["total_s"]
+        print(f"{name:28s} mean {d['mean_error_px']:7.2f} px [{lo:.2f}, {hi:.2f}]  median {d['median_error_px']:6.2f} px  "
+              f"failures {100 * d['failure_rate']:5.1f} %  {1e3 * (per_pair or 0.0):7.1f} ms/pair")
     write_json_atomic(layout.scores, scores)
-    write_csv_atomic(layout.root / CDF_CSV, pd.DataFrame(cdf_rows))
+    write_csv_atomic(layout.root / CDF_CSV, cdf)
 
 
 main = stage_main(run)

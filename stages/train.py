@@ -109,7 +109,7 @@ def train_fold(cfg: DictConfig, layout: Layout, rect: Rectified, name: str, fold
     model = build_model(cfg)
     ckpt = CHECKPOINTS / rect.meta["dataset"] / name / f"fold{fold.index}-{training_key(cfg, masks_file, fold.index)}.pt"
     resume = load_checkpoint(ckpt)
-    live_dir = layout.root / "training" / name / f"fold{fold.index}"
+    live_dir = layout.training_of(name) / f"fold{fold.index}"
     live = Live(dir=str(live_dir), save_dvc_exp=False, dvcyaml=None, report=None)
     for past in (resume or {}).get("history", []):  # replay a resumed run's epochs so the curves are whole
         _log_epoch(live, past)

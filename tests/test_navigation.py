@@ -292,7 +292,7 @@ def hydra_cfg():
 def layout_at(root):
     from stages.common import Layout
 
-    return Layout(root, {"scores": "scores.json", "models": "models"})
+    return Layout(root, {"scores": "scores.json", "models": "models", "seeds": "seeds"}, 0, "none")
 
 
 def test_combinations_expand_from_the_report_and_missing_artifacts_stop_in_one_line(hydra_cfg, tmp_path):

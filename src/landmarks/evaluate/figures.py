@@ -31,6 +31,9 @@ from landmarks.evaluate.stats import select_representatives
 #: The ``gid`` of the vertical line marking the failure threshold (lets callers and tests tell it from data).
 THRESHOLD_GID = "failure-threshold"
 _BASELINE_STYLE = dict(color="black", linestyle="--", linewidth=1.4)
+_REFERENCE_STYLE = dict(color="0.5", linestyle=":", linewidth=1.6)
+#: The ``gid`` of a bootstrap band (a filled area around a CDF).
+BAND_GID = "bootstrap-band"
 
 
 def _new_figure(figsize: tuple[float, float]) -> Figure:
@@ -83,6 +86,8 @@ def plot_cdf(
     title: str | None = None,
     colors: Mapping[str, object] | None = None,
     linewidths: Mapping[str, float] | None = None,
+    dotted: Iterable[str] = (),
+    bands: Mapping[str, tuple] | None = None,
 ) -> Figure:
     """Empirical CDFs of absolute errors, one line per series, with the failure threshold marked.
 
@@ -104,6 +109,11 @@ def plot_cdf(
     title : str, optional
     colors, linewidths : mapping of str, optional
         Per-series colour and line width (defaults: a tab10 colour, 1.6).
+    dotted : iterable of str
+        Series drawn grey and dotted (the no-information reference).
+    bands : mapping of str to (t, low, high), optional
+        Per series, a band (e.g. the pointwise bootstrap interval of F) drawn as a filled area with ``gid``
+        BAND_GID, in the series' colour.
 
     Returns
     -------
@@ -111,18 +121,26 @@ def plot_cdf(
         The figure of ``ax`` (or the new one). Its axes hold one line per non-empty series plus the threshold.
     """
     errs = errors_by_combination(errors)
-    dashed = set(dashed)
+    dashed, dotted, bands = set(dashed), set(dotted), bands or {}
     threshold = scale_px(threshold_px, width, reference_width)
     t_max = scale_px(2 * threshold_px if max_t_px is None else max_t_px, width, reference_width)
     if ax is None:
         ax = _new_figure((6.0, 4.0)).add_subplot()
-    colors = {**_palette(n for n in errs if n not in dashed), **(colors or {})}
+    colors = {**_palette(n for n in errs if n not in dashed | dotted), **(colors or {})}
     linewidths = linewidths or {}
     for name, e in errs.items():
-        style = dict(_BASELINE_STYLE) if name in dashed else dict(color=colors[name], linewidth=1.6)
+        if name in dashed:
+            style = dict(_BASELINE_STYLE)
+        elif name in dotted:
+            style = dict(_REFERENCE_STYLE)
+        else:
+            style = dict(color=colors[name], linewidth=1.6)
         if name in linewidths:
             style["linewidth"] = linewidths[name]
         _draw_ecdf(ax, e, t_max, label=name, **style)
+        if name in bands:
+            bt, lo, hi = (np.asarray(x, dtype=float) for x in bands[name])
+            ax.fill_between(bt, lo, hi, step="post", color=style["color"], alpha=0.18, linewidth=0, gid=BAND_GID)
     _finish_cdf_axes(ax, threshold, t_max, width, title)
     return ax.figure
 
@@ -139,6 +157,8 @@ def plot_cdf_grid(
     ncols: int = 3,
     panel_size: tuple[float, float] = (4.6, 3.4),
     title: str | None = None,
+    references: Iterable[str] = (),
+    bands: Mapping[str, tuple] | None = None,
 ) -> Figure:
     """The study's Figure 18: one CDF panel per mask method, then one comparing the representatives.
 
@@ -162,6 +182,11 @@ def plot_cdf_grid(
         Inches per panel.
     title : str, optional
         Figure title (e.g. the dataset).
+    references : iterable of str
+        Series drawn grey and dotted in every panel (the no-information reference); they get no panel and are not
+        representatives.
+    bands : mapping of str to (t, low, high), optional
+        Bands drawn around the representatives' (and references') CDFs in the last panel (bootstrap intervals).
 
     Returns
     -------
@@ -169,6 +194,7 @@ def plot_cdf_grid(
         With ``n_methods + 1`` axes, in order of the methods' first appearance.
     """
     errs = errors_by_combination(errors)
+    refs = {n: errs.pop(n) for n in list(references) if n in errs}
     scaling = dict(threshold_px=threshold_px, width=width, reference_width=reference_width)
     kw = dict(scaling, max_t_px=max_t_px)
     if representatives is None:
@@ -199,9 +225,11 @@ def plot_cdf_grid(
             series[label], colors[label] = errs[n], aligner_colors[split_combination(n)[1]]
             widths[label] = 2.6 if n in reps else 1.4
         panel = f"mask: {method}"
-        plot_cdf({**series, **base}, ax=ax, dashed=base, title=panel, colors=colors, linewidths=widths, **kw)
+        plot_cdf({**series, **base, **refs}, ax=ax, dashed=base, dotted=refs, title=panel, colors=colors,
+                 linewidths=widths, **kw)
     ax = axes[len(panels)]
-    plot_cdf({n: errs[n] for n in reps if n in errs}, ax=ax, dashed=[baseline], title="representatives", **kw)
+    plot_cdf({**{n: errs[n] for n in reps if n in errs}, **refs}, ax=ax, dashed=[baseline], dotted=refs,
+             bands=bands, title="representatives", **kw)
     if title:
         fig.suptitle(title)
     return fig

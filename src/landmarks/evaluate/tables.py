@@ -189,3 +189,212 @@ def to_markdown(df: pd.DataFrame, *, floatfmt: str = ".4g", index: bool = True, 
 
     rule = "| " + " | ".join("-" * (w - 1) + ":" if r else "-" * w for w, r in zip(widths, numeric)) + " |"
     return "\n".join([line(header, numeric), rule] + [line(r, numeric) for r in body]) + "\n"
+
+
+# --------------------------------------------------------------------------------------------------------------
+# The report's tables with the calibrated statistics (landmarks.evaluate.analysis)
+
+
+def _ci(interval, fmt: str = ".2f", scale: float = 1.0) -> str:
+    if interval is None or not (math.isfinite(interval.low) and math.isfinite(interval.high)):
+        return "n/a"
+    return f"[{format(interval.low * scale, fmt)}, {format(interval.high * scale, fmt)}]"
+
+
+def calibrated_meaningfulness_table(analysis) -> pd.DataFrame:
+    """Table 1: per representative, then the no-information reference, the calibrated test beside the study's.
+
+    Columns: ``undecided`` (share of pairs), the screen against the constant (``vs constant: diff [px]`` per-place
+    mean error difference, its Holm ``p``), the calibrated test (``rho``, ``p``, ``alpha_S``, ``meaningful``) and the
+    study's (``study: slope``, ``study: p``, ``study: meaningful``; OLS within the threshold, two-sided, first seed).
+    """
+    rows = []
+    for name in list(analysis.representatives) + [analysis.reference]:
+        cal = analysis.meaningfulness.get(name, analysis.reference_meaningfulness if name == analysis.reference else None)
+        study = analysis.study_meaningfulness.get(name)
+        inf = analysis.informative.get(name)
+        rows.append({
+            "combination": name + (" (no-information reference)" if name == analysis.reference else ""),
+            "undecided": analysis.undecided[name],
+            "vs constant: diff [px]": inf.mean_difference_px if inf else math.nan,
+            "vs constant: p (Holm)": inf.p_adjusted if inf else math.nan,
+            "rho": cal.rho,
+            "p": cal.p_value,
+            "alpha_S": cal.alpha,
+            "meaningful": cal.passed,
+            "study: slope": study.slope if study else math.nan,
+            "study: p": study.p_value if study else math.nan,
+            "study: meaningful": study.passed if study else False,
+            "note": cal.note or (study.note if study else ""),
+        })
+    return pd.DataFrame(rows).set_index("combination")
+
+
+def interval_error_table(analysis, scores: Mapping[str, Scores]) -> pd.DataFrame:
+    """Table 2: representatives and the no-information reference, ascending mean error, with bootstrap intervals.
+
+    With several seeds, ``sd over seeds [px]`` is the standard deviation of the seeds' mean errors.
+    """
+    level = None
+    rows = []
+    for name in list(analysis.representatives) + [analysis.reference]:
+        iv = analysis.intervals[name]
+        level = iv["mean_error_px"].level
+        s = scores[name]
+        row = {
+            "combination": name + (" (no-information reference)" if name == analysis.reference else ""),
+            "mean error [px]": iv["mean_error_px"].estimate,
+            "mean CI [px]": _ci(iv["mean_error_px"]),
+            "median error [px]": s.median_error_px,
+            "failure rate": iv["failure_rate"].estimate,
+            "failure CI": _ci(iv["failure_rate"], ".3f"),
+            "undecided": analysis.undecided[name],
+            "pairs": s.n_pairs // max(1, len(analysis.seeds)),
+        }
+        if len(analysis.seeds) > 1 and name in analysis.seed_table.index:
+            row["sd over seeds [px]"] = analysis.seed_table.loc[name, "sd over seeds [px]"]
+        rows.append(row)
+    df = pd.DataFrame(rows).set_index("combination").sort_values("mean error [px]", kind="stable")
+    df.attrs["level"] = level
+    return df
+
+
+def paired_tests_table(analysis) -> pd.DataFrame:
+    """Each meaningful representative against the baseline: per-place mean difference, Wilcoxon p, Holm p."""
+    rows = [{"combination": t.combination, "places": t.n_places, "diff vs baseline [px]": t.mean_difference_px,
+             "W": t.statistic, "p": t.p_value, "p (Holm)": t.p_adjusted, "differs": t.significant, "note": t.note}
+            for t in analysis.vs_baseline.values()]
+    cols = ["combination", "places", "diff vs baseline [px]", "W", "p", "p (Holm)", "differs", "note"]
+    return pd.DataFrame(rows, columns=cols).set_index("combination")
+
+
+def fair_timing_table(scores: Mapping[str, Mapping], representatives: Iterable[str]) -> pd.DataFrame:
+    """Table 3 from ``scores.json`` entries: the per-pair figure (``seconds``: the query side only; every method's
+    map side, SIFT's keypoints and descriptors too, is computed once at teach time) and beside it the per-call
+    figure (``seconds + map_s``: both sides, as one call of the aligner would take; n/a when the alignment files
+    carry no ``map_s``)."""
+    rows = []
+    for name in representatives:
+        d = scores[name]
+        nan = lambda k: math.nan if d.get(k) is None else float(d[k])  # noqa: E731
+        per_pair = nan("per_pair_s")
+        if math.isnan(per_pair):
+            per_pair = nan("total_s")
+        rows.append({
+            "combination": name,
+            "detection [s]": nan("detection_s"),
+            "matching [s]": nan("matching_s"),
+            "per pair [s]": per_pair,
+            "FPS": 1.0 / per_pair if per_pair > 0 else math.nan,
+            "map side [s]": nan("map_s"),
+            "per call [s]": nan("per_call_s"),
+        })
+    cols = ["combination", "detection [s]", "matching [s]", "per pair [s]", "FPS", "map side [s]", "per call [s]"]
+    return pd.DataFrame(rows, columns=cols).set_index("combination")
+
+
+def verdict_markdown(analysis) -> str:
+    """The report's opening paragraph: the best combination, its difference from the baseline with the interval and
+    the paired test's p-value, per condition when the pairs carry one, and whether it holds across seeds."""
+    v = analysis.verdict
+    if v.best is None or v.compared is None:
+        return f"Verdict: no conclusion: {v.note}."
+    iv = v.difference
+    level = f"{100 * iv.level:g} %"
+    lead = (f"Verdict: the best combination is {v.best}" if v.best == v.compared else
+            f"Verdict: the best combination is the baseline {v.best}; the best landmark combination is {v.compared}")
+    sign = "lower" if iv.estimate < 0 else "higher"
+    p = "n/a" if not math.isfinite(v.p_value) else format(v.p_value, ".3g")
+    established = (iv.high < 0 or iv.low > 0) and math.isfinite(v.p_value) and v.p_value <= analysis.alpha
+    text = (f"{lead}: its mean error is {abs(iv.estimate):.2f} px {sign} than {v.baseline}'s (difference "
+            f"{iv.estimate:+.2f} px, {level} bootstrap interval {_ci(iv)} px, places resampled; Wilcoxon signed-rank "
+            f"test on per-place mean errors, Holm-adjusted p = {p}): the difference is "
+            + ("established" if established else "not established") + f" at the {analysis.alpha:g} level.")
+    if v.n_seeds > 1:
+        text += (f" Across the {v.n_seeds} training seeds it is lower than {v.baseline} in {v.seeds_better} and the "
+                 f"best meaningful representative in {v.seeds_best}; it "
+                 + ("holds across seeds." if v.seeds_better == (v.n_seeds if iv.estimate < 0 else 0)
+                    else "does not hold in every seed."))
+    else:
+        text += " One training seed only: whether it holds across seeds is not measured (`pipeline.seeds`)."
+    for cond, c in v.by_condition.items():
+        d = c["difference"]
+        text += (f" On {cond} pairs ({c['n_pairs']}): best {c['best']}; {c['compared']} - {v.baseline} "
+                 f"{d['estimate']:+.2f} px [{d['low']:.2f}, {d['high']:.2f}], Wilcoxon p = "
+                 + ("n/a" if c["p_value"] is None else f"{c['p_value']:.3g}") + " (uncorrected).")
+    return text
+
+
+def statistics_markdown(analysis, scores: Mapping[str, Scores], score_dicts: Mapping[str, Mapping]) -> list[str]:
+    """The report's statistics sections as markdown lines: Table 1 (both meaningfulness tests), the tests of
+    difference, Table 2 with intervals, Table 3 (fair timing), and the seeds.
+
+    ``scores`` are the :class:`Scores` of ``scores.json`` and ``score_dicts`` its raw entries (timings).
+    """
+    a = analysis
+    level = next(iter(a.intervals.values()))["mean_error_px"].level if a.intervals else 0.95
+    pct = f"{100 * level:g} %"
+    n_reps = len(a.representatives)
+    units = "places (a pair's place is its map image's place; a place's mean error over its pairs and the seeds)"
+    kw = a.kruskal
+    kw_text = f"H = {kw.h:.3f}, p = {kw.p_value:.3g}" if kw.note == "" else kw.note
+    fr = a.friedman
+    fr_text = f"Q = {fr.statistic:.3f}, p = {fr.p_value:.3g}" if fr.note == "" else fr.note
+    not_informative = [n for n, t in a.informative.items() if not t.significant]
+    lines = [
+        f"## Table 1: is the estimate meaningful? ({n_reps} representatives, Šidák level over {n_reps})",
+        "",
+        "`meaningful` is the calibrated test: one-sided Spearman rank correlation of estimate and ground truth on all "
+        "pairs, p-value from permutations of the ground truth that move whole places (exact whatever the failures "
+        "look like). `study:` columns are the study's test, kept for comparison: OLS of estimate on ground truth "
+        "after removing the pairs beyond the failure threshold, two-sided F-test (on the first seed) - it selects "
+        "pairs on the outcome and passes estimates that carry no information (benchmarks/calibration.py). "
+        "`vs constant`: per-place mean error minus the constant estimate's (shift "
+        f"0, the last row), one-sided Wilcoxon on {units}, Holm over all combinations; `undecided`: share of pairs "
+        "the aligner could not decide (scored at 0).",
+        "",
+        to_markdown(calibrated_meaningfulness_table(a)),
+        "",
+        "Carrying no information (not better than the constant estimate; never representatives): "
+        + (", ".join(not_informative) if not_informative else "none") + ".",
+        "",
+        "## Tests of difference",
+        "",
+        f"- Study's Kruskal-Wallis on the pairs' absolute errors (first seed) across the {len(kw.groups)} "
+        f"representatives that pass the study's test: {kw_text}",
+        f"- Friedman test across the {len(fr.groups)} meaningful representatives, on {units}: {fr_text}",
+        f"- Wilcoxon signed-rank test of each meaningful representative against {a.baseline}, two-sided, on "
+        "per-place mean errors, Holm-corrected over the family:",
+        "",
+        to_markdown(paired_tests_table(a)) if a.vs_baseline else "(no representative to compare)\n",
+        "",
+        f"## Table 2: mean absolute error per representative ({pct} bootstrap intervals, places resampled)",
+        "",
+        to_markdown(interval_error_table(a, scores)),
+        "",
+        "## Table 3: seconds per pair and frames per second per representative",
+        "",
+        "Every method's map side (landmark detections, and SIFT's keypoints and descriptors too) is computed once "
+        "at teach time, as a robot stores it: `per pair` is the query side only (the `seconds` column of the "
+        "alignment files: the query's network and the matching), and FPS is its inverse. `per call` adds the map "
+        "image's teach-time seconds (`map_s`), the cost of one aligner call with nothing stored (n/a when the "
+        "alignment files carry no `map_s`).",
+        "",
+        to_markdown(fair_timing_table(score_dicts, a.representatives)),
+        "",
+    ]
+    if len(a.seeds) > 1:
+        seeds = ", ".join(str(s) for s in a.seeds)
+        lines += [
+            f"## Seeds: {len(a.seeds)} trainings (seeds {seeds})",
+            "",
+            "Mean error and failure rate per combination as mean and sd over the seeds; the representatives above "
+            "are picked on the seed-averaged F(T) and area under F. How often each aligner is its method's "
+            "representative when each seed is ranked alone:",
+            "",
+            to_markdown(a.representative_counts, index=False),
+            "",
+            to_markdown(a.seed_table),
+            "",
+        ]
+    return lines

@@ -1,0 +1,82 @@
+"""Reading the align stage's results: one seed's alignment frames, or every seed's as one ``Runs``.
+
+Shared by the score and report stages (a helper module, like combos.py: no stage imports another stage).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig
+
+from landmarks.evaluate.analysis import Runs
+
+from stages.combos import all_combinations, selected_combinations
+from stages.common import Layout, StageError
+from stages.rectified import PAIRS_CSV, Rectified
+
+TIMING_COLUMNS = ("detect_s", "match_s", "seconds", "map_s")
+
+
+def load_alignments(cfg: DictConfig, layout: Layout) -> dict[str, pd.DataFrame]:
+    """Alignment frames of the pipeline's combinations that exist for ``layout``'s seed, keyed by combination name,
+    pipeline order. A combination picked on the command line (``+aligner=sift_study``) is included too, when it has
+    a file."""
+    combos = list(dict.fromkeys(all_combinations(cfg) + selected_combinations(cfg)))
+    frames = {}
+    for combo in combos:
+        path = layout.alignment_csv(combo.method, combo.aligner)
+        if path.is_file():
+            frames[combo.name] = pd.read_csv(path, dtype={"map_image": str, "query_image": str})
+    return frames
+
+
+def check_same_pairs(frames: dict[str, pd.DataFrame], expected: list[int]) -> None:
+    """Every combination must be scored on exactly the dataset's evaluation pairs (no silently partial file)."""
+    for name, frame in frames.items():
+        if sorted(frame["pair_id"].tolist()) != sorted(expected):
+            raise StageError(f"alignment of {name}: {len(frame)} rows for {len(expected)} evaluation pairs; re-run align")
+
+
+def load_runs(cfg: DictConfig, layout: Layout, rect: Rectified) -> Runs:
+    """Every combination aligned for every seed of ``pipeline.seeds``, rows in seed order, pairs in pair order.
+
+    A pair's place is its map image's place (``Rectified.records``). A combination missing for some seed is left
+    out (with a note). Per-pair ``condition`` labels are taken from ``pairs.csv`` or, failing that, from the
+    alignment files, when either has such a column.
+    """
+    seeds = [int(s) for s in cfg.pipeline.seeds]
+    pairs = rect.eval_pairs
+    ids = [p.pair_id for p in pairs]
+    per_seed = []
+    for seed in seeds:
+        frames = load_alignments(cfg, layout.for_seed(seed))
+        check_same_pairs(frames, ids)
+        per_seed.append({k: f.set_index("pair_id").loc[ids] for k, f in frames.items()})
+    names = [n for n in per_seed[0] if all(n in f for f in per_seed)] if per_seed else []
+    for n in dict.fromkeys(n for f in per_seed for n in f):
+        if n not in names:
+            print(f"note: {n} is not aligned for every seed of pipeline.seeds {seeds}; left out")
+    if not names:
+        raise StageError(f"{layout.root}: no alignment results for seeds {seeds}; run `python -m stages.align` first")
+
+    def stack(name: str, col: str) -> np.ndarray:
+        return np.stack([f[name][col].to_numpy() for f in per_seed])
+
+    seconds = {n: {c: stack(n, c).astype(float) for c in TIMING_COLUMNS if all(c in f[n] for f in per_seed)}
+               for n in names}
+    conditions = None
+    table = pd.read_csv(rect.root / PAIRS_CSV)
+    if "condition" in table.columns:
+        conditions = table.set_index("pair_id").loc[ids, "condition"].astype(str).to_numpy()
+    elif "condition" in per_seed[0][names[0]].columns:
+        conditions = per_seed[0][names[0]]["condition"].astype(str).to_numpy()
+    return Runs(
+        seeds=seeds,
+        gt=np.array([p.gt_px for p in pairs], dtype=float),
+        places=np.array([rect.record_by_id[p.map_id].place for p in pairs]),
+        estimate={n: stack(n, "estimate_px").astype(float) for n in names},
+        ok={n: stack(n, "ok").astype(bool) for n in names},
+        seconds=seconds,
+        conditions=conditions,
+    )
