@@ -94,11 +94,11 @@ def one_line_error(proc: subprocess.CompletedProcess, *parts: str) -> None:
 def test_corrupt_model_file_names_it_and_keeps_the_detections(tiny, tmp_path):
     results = tmp_path / "results"
     shutil.copytree(tiny, results)
-    model = results / "synthetic" / "models" / "optflow" / "fold0.pt"
+    model = results / "synthetic" / "seeds" / "0" / "models" / "optflow" / "fold0.pt"
     model.write_bytes(model.read_bytes()[:1000])
-    before = tree(results / "synthetic" / "detections")
+    before = tree(results / "synthetic" / "seeds" / "0" / "detections")
     one_line_error(run_stage("infer", results, "+method=optflow", check=False), str(model))
-    assert tree(results / "synthetic" / "detections") == before
+    assert tree(results / "synthetic" / "seeds" / "0" / "detections") == before
 
 
 @pytest.mark.parametrize("damage", ["truncated", "unknown_image", "wrong_size"])
@@ -118,22 +118,22 @@ def test_mask_file_that_does_not_match_its_images(tiny, tmp_path, damage):
         doc["images"][0]["width"] *= 2
         masks.write_text(json.dumps(doc))
         message = ""
-    before = tree(results / "synthetic" / "models")
+    before = tree(results / "synthetic" / "seeds" / "0" / "models")
     one_line_error(run_stage("train", results, "+method=optflow", check=False), str(masks), message)
-    assert tree(results / "synthetic" / "models") == before
+    assert tree(results / "synthetic" / "seeds" / "0" / "models") == before
 
 
 def test_detections_that_do_not_match_the_images(tiny, tmp_path):
     results = tmp_path / "results"
     shutil.copytree(tiny, results)
-    path = results / "synthetic" / "detections" / "optflow" / "fold0.json"
+    path = results / "synthetic" / "seeds" / "0" / "detections" / "optflow" / "fold0.json"
     doc = json.loads(path.read_text())
     dropped = sorted(doc)[0]
     del doc[dropped]
     path.write_text(json.dumps(doc))
     proc = run_stage("align", results, "+method=optflow", "+aligner=position", check=False)
     one_line_error(proc, str(path), "no detections")
-    assert not (results / "synthetic" / "alignment" / "optflow-position.csv").exists()
+    assert not (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").exists()
 
 
 def test_corrupt_checkpoint_is_reported_and_training_starts_over(tiny, tmp_path):
@@ -143,7 +143,7 @@ def test_corrupt_checkpoint_is_reported_and_training_starts_over(tiny, tmp_path)
 
     results = tmp_path / "results"
     shutil.copytree(tiny, results)
-    reference = (tiny / "synthetic" / "models" / "optflow" / "fold0.pt").read_bytes()
+    reference = (tiny / "synthetic" / "seeds" / "0" / "models" / "optflow" / "fold0.pt").read_bytes()
     # the stage names its checkpoint by a hash of its inputs: find it by making one first (interrupting is
     # the test_faults job; here we plant a damaged file under every name the stage could look for)
     folder = CHECKPOINTS / "synthetic" / "optflow"
@@ -155,8 +155,8 @@ def test_corrupt_checkpoint_is_reported_and_training_starts_over(tiny, tmp_path)
     assert f"warning: {planted}: unreadable checkpoint" in proc.stderr
     import torch
 
-    got = torch.load(results / "synthetic" / "models" / "optflow" / "fold0.pt", weights_only=True)
-    want = torch.load(tiny / "synthetic" / "models" / "optflow" / "fold0.pt", weights_only=True)
+    got = torch.load(results / "synthetic" / "seeds" / "0" / "models" / "optflow" / "fold0.pt", weights_only=True)
+    want = torch.load(tiny / "synthetic" / "seeds" / "0" / "models" / "optflow" / "fold0.pt", weights_only=True)
     assert reference and all(torch.equal(got[k], want[k]) for k in want)
     assert not planted.exists()
 

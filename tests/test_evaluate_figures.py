@@ -83,3 +83,20 @@ def test_error_distribution(kind):
 def test_error_distribution_rejects_unknown_kind():
     with pytest.raises(ValueError):
         plot_error_distribution(ERRS, kind="bar")
+
+
+def test_cdf_grid_draws_references_dotted_everywhere_and_bands_in_the_representatives_panel():
+    from landmarks.evaluate.figures import BAND_GID
+
+    t = np.array([0.0, 50.0, 100.0])
+    bands = {"m1-template": (t, [0.0, 0.5, 0.9], [0.1, 0.9, 1.0]), "none-constant": (t, [0.0, 0.2, 0.5], [0.0, 0.6, 0.9])}
+    fig = plot_cdf_grid({**ERRS, "none-constant": [5.0, 50.0, 60.0]}, ncols=2, references=["none-constant"],
+                        bands=bands)
+    assert [ax.get_title() for ax in fig.axes] == ["mask: m1", "mask: m2", "representatives"]  # no "none" panel
+    for ax in fig.axes:
+        ref = [ln for ln in _data_lines(ax) if ln.get_label() == "none-constant"]
+        assert len(ref) == 1 and ref[0].get_linestyle() == ":"
+    reps = fig.axes[-1]
+    assert "none-constant" not in [ln.get_label() for ln in _data_lines(reps)][:-1]  # drawn last, not a rep
+    assert len([c for c in reps.collections if c.get_gid() == BAND_GID]) == 2
+    assert not [c for c in fig.axes[0].collections if c.get_gid() == BAND_GID]

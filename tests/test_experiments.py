@@ -33,7 +33,7 @@ def make_project(root: Path, tiny: Path) -> Path:
     sh(project, "git", "config", "user.email", "ci@example.org")
     sh(project, "git", "config", "user.name", "ci")
     sh(project, "dvc", "init", "-q")
-    for part in ("rectified", "detections/optflow"):
+    for part in ("rectified", "seeds/0/detections/optflow"):
         shutil.copytree(tiny / "synthetic" / part, project / R / part)
 
     def cmd(stage: str, *extra: str) -> str:
@@ -44,17 +44,17 @@ def make_project(root: Path, tiny: Path) -> Path:
     stages = {
         "align": {"cmd": cmd("align", "+method=optflow", "+aligner=template",
                              "aligner.impl.vertical_slack_px=${template.vertical_slack_px}"),
-                  "deps": [f"{R}/rectified", f"{R}/detections/optflow"],
+                  "deps": [f"{R}/rectified", f"{R}/seeds/0/detections/optflow"],
                   "params": ["template.vertical_slack_px"],
-                  "outs": [f"{R}/alignment/optflow-template.csv"]},
+                  "outs": [f"{R}/seeds/0/alignment/optflow-template.csv"]},
         "score": {"cmd": cmd("score", "+method=optflow", "+aligner=template"),
-                  "deps": [f"{R}/alignment"],
+                  "deps": [f"{R}/seeds/0/alignment"],
                   "metrics": [{f"{R}/scores.json": {"cache": False}}],
                   "plots": [{f"{R}/cdf.csv": {"cache": False, "x": "error_px", "y": "cdf"}}]},
     }
     (project / "dvc.yaml").write_text(yaml.safe_dump({"stages": stages}, sort_keys=False))
     (project / "params.yaml").write_text("template:\n  vertical_slack_px: 30.0\n")
-    sh(project, "dvc", "add", "-q", f"{R}/rectified", f"{R}/detections/optflow")
+    sh(project, "dvc", "add", "-q", f"{R}/rectified", f"{R}/seeds/0/detections/optflow")
     sh(project, "dvc", "repro", "-q")
     sh(project, "git", "add", "-A")
     sh(project, "git", "commit", "-q", "-m", "baseline")

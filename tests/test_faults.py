@@ -29,12 +29,13 @@ from tiny import TIMING_COLUMNS, TINY
 
 KILLS = 10
 R = "results/synthetic"
+S = f"{R}/seeds/0"  # the default training seed's artifacts
 OUTPUTS = {  # stage -> its one output, compared by `same_output`
     "masks": f"{R}/masks/optflow/fold0.json",
-    "train": f"{R}/models/optflow/fold0.pt",
-    "align": f"{R}/alignment/optflow-sift_masked.csv",
+    "train": f"{S}/models/optflow/fold0.pt",
+    "align": f"{S}/alignment/optflow-sift_masked.csv",
 }
-DECLARED = {"masks": f"{R}/masks/optflow", "train": f"{R}/models/optflow", "align": OUTPUTS["align"]}  # dvc.yaml outs
+DECLARED = {"masks": f"{R}/masks/optflow", "train": f"{S}/models/optflow", "align": OUTPUTS["align"]}  # dvc.yaml outs
 
 
 def dvc(project: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -60,10 +61,10 @@ def make_project(root: Path) -> Path:
         "masks": {"cmd": cmd("generate_masks", method), "deps": [f"{R}/rectified"], "outs": [DECLARED["masks"]]},
         "train": {"cmd": cmd("train", method, "train.epochs=2"), "deps": [f"{R}/rectified", f"{R}/masks/optflow"],
                   "outs": [DECLARED["train"]]},
-        "infer": {"cmd": cmd("infer", method), "deps": [f"{R}/rectified", f"{R}/models/optflow"],
-                  "outs": [f"{R}/detections/optflow"]},
+        "infer": {"cmd": cmd("infer", method), "deps": [f"{R}/rectified", f"{S}/models/optflow"],
+                  "outs": [f"{S}/detections/optflow"]},
         "align": {"cmd": cmd("align", method, "+aligner=sift_masked"),
-                  "deps": [f"{R}/rectified", f"{R}/detections/optflow"], "outs": [DECLARED["align"]]},
+                  "deps": [f"{R}/rectified", f"{S}/detections/optflow"], "outs": [DECLARED["align"]]},
     }
     (project / "dvc.yaml").write_text(yaml.safe_dump({"stages": stages}, sort_keys=False))
     return project

@@ -34,7 +34,7 @@ def test_parallel_sweep_equals_serial_sweep(tiny, tmp_path):
         shutil.copytree(tiny, results)
         run_stage("align", results, "+method=optflow", f"+aligner={','.join(ALIGNERS)}", *extra,
                   f"hydra.sweep.dir={tmp_path / launcher / 'multirun'}", flags=("-m",))
-        outputs[launcher] = {a: pd.read_csv(results / "synthetic" / "alignment" / f"optflow-{a}.csv")
+        outputs[launcher] = {a: pd.read_csv(results / "synthetic" / "seeds" / "0" / "alignment" / f"optflow-{a}.csv")
                              .drop(columns=TIMING_COLUMNS) for a in ALIGNERS}
     for aligner in ALIGNERS:
         pd.testing.assert_frame_equal(outputs["parallel"][aligner], outputs["serial"][aligner])

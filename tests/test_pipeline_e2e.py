@@ -31,8 +31,9 @@ def test_every_combination_end_to_end(tmp_path):
     place0 = records[records["place"] == 0].sort_values("traversal")["time"].to_numpy()
     assert (place0[1:] - place0[:-1] == 7200.0).all()
     n_eval = json.loads((root / "rectified" / "meta.json").read_text())["n_eval_pairs"]
+    seed0 = root / "seeds" / "0"  # the default training seed's artifacts; the baseline's alignment is seed-free
     for name in expected:
-        frame = pd.read_csv(root / "alignment" / f"{name}.csv")
+        frame = pd.read_csv((root if name == "none-sift" else seed0) / "alignment" / f"{name}.csv")
         assert len(frame) == n_eval == 6
         assert set(frame["pair_id"]) <= set(pairs["pair_id"])
         assert (frame["error_px"] - (frame["estimate_px"] - frame["gt_px"]).abs()).abs().max() < 1e-6
@@ -44,14 +45,14 @@ def test_every_combination_end_to_end(tmp_path):
     assert set(collected["masks"]) == set(collected["detector"]) == set(methods)
     assert all(0 <= collected["masks"][m]["precision"] <= 1 for m in methods)
     for method in methods:
-        assert (root / "masks" / method / "fold0.json").is_file() and (root / "models" / method / "fold0.pt").is_file()
+        assert (root / "masks" / method / "fold0.json").is_file() and (seed0 / "models" / method / "fold0.pt").is_file()
     # a second run with the same inputs gives the same estimates (timings aside) and byte-identical masks
     timing = TIMING_COLUMNS
-    before = pd.read_csv(root / "alignment" / "optflow-template.csv").drop(columns=timing)
+    before = pd.read_csv(seed0 / "alignment" / "optflow-template.csv").drop(columns=timing)
     masks_before = (root / "masks" / "optflow" / "fold0.json").read_bytes()
     stage("generate_masks", results, "+method=optflow")
     stage("align", results, "+method=optflow", "+aligner=template")
-    pd.testing.assert_frame_equal(pd.read_csv(root / "alignment" / "optflow-template.csv").drop(columns=timing), before)
+    pd.testing.assert_frame_equal(pd.read_csv(seed0 / "alignment" / "optflow-template.csv").drop(columns=timing), before)
     assert (root / "masks" / "optflow" / "fold0.json").read_bytes() == masks_before
 
     # the robot drives the tiny loop with the representatives' trained detectors (issue 7's real detectors)
