@@ -3,7 +3,11 @@
 Pure functions: arrays, DataFrames and dataclasses in, the same (or matplotlib Figures) out; no file I/O.
 
 - :mod:`~landmarks.evaluate.errors`: absolute errors, empirical CDF, failure rate, timing, :class:`Scores`.
-- :mod:`~landmarks.evaluate.stats`: representatives, meaningfulness (OLS + Šidák), Kruskal-Wallis.
+- :mod:`~landmarks.evaluate.stats`: representatives, the study's meaningfulness test (OLS + Šidák), Kruskal-Wallis.
+- :mod:`~landmarks.evaluate.inference`: the calibrated meaningfulness test (rank correlation, place-block
+  permutations), Wilcoxon and Friedman on per-place mean errors, bootstrap intervals over places.
+- :mod:`~landmarks.evaluate.analysis`: the score and report stages' statistics over every training seed (``Runs``,
+  :func:`score_runs`, :func:`analyse`, the verdict).
 - :mod:`~landmarks.evaluate.tables`: Tables 1-3, all combinations, cross-dataset summary, markdown.
 - :mod:`~landmarks.evaluate.figures`: CDF grid (Figure 18), error distributions (Figure 19), one CDF plot.
 """
