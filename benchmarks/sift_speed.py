@@ -3,13 +3,15 @@
     PYTHONPATH=src python benchmarks/sift_speed.py [--data ../shared/data] [--synthetic results/synthetic/rectified]
                                                    [--levers default,band,...] [--threads 2] [--profile-only]
 
-1. Profile (stromovka's first 40 images): per number of octave layers, at contrast threshold 0, the keypoints per
-   image and the milliseconds of detection, descriptors, matching (dense matrix and banded) and voting.
+1. Profile (stromovka's first 40 images): per number of octave layers, at contrast threshold 0, with and without a
+   budget, the keypoints per image and the milliseconds of detection (``detect``), descriptors (``descr``:
+   ``compute`` on the detected keypoints, which rebuilds the Gaussian pyramid, a few ms), matching (the dense
+   matrix and the banded matcher) and voting, and the share of keypoints from OpenCV's 2x upsampled first octave.
 2. Levers: each row changes one thing against the old default (5 octave layers, no budget, the dense distance
    matrix) or against its neighbour, so the table reads as an ablation. For every lever, each image's features are
    extracted once (as a robot stores its map features at teach time) and every pair is matched and voted:
-   ``ms/pair teach`` = query extraction + matching + voting (map features from teach time), ``ms/call`` = both
-   extractions + matching + voting (``SiftAligner.__call__``). Accuracy: mean / median absolute error (px at 320
+   ``teach`` = query extraction + matching + voting (map features from teach time), ``call`` = both
+   extractions + matching + voting (``SiftAligner.__call__``); ``keypts`` and ``extract``: per query image. Accuracy: mean / median absolute error (px at 320
    wide) and failure rate (error > 70 px), per evaluation group:
    - planetarium places 1-3 and stromovka places 0-50: the pairs the default was tuned on (``tune``);
    - planetarium places 4-5, stromovka places 51-100: held out from the tuning (``held``);
@@ -75,6 +77,9 @@ LEVERS: dict[str, tuple[dict, str]] = {
     "band-layers3-kpx20": (dict(OLD, n_octave_layers=3, keypoints_per_kpx=20), "band"),
     "band-layers3-kpx13": (dict(OLD, n_octave_layers=3, keypoints_per_kpx=13), "band"),
     "band-layers3-kpx8": (dict(OLD, n_octave_layers=3, keypoints_per_kpx=8), "band"),
+    # A budget on the query side only: the map keeps every keypoint (stored at teach time, free per pair).
+    "band-query-kpx26": (dict(OLD, query=dict(keypoints_per_kpx=26)), "band"),
+    "band-query-kpx13": (dict(OLD, query=dict(keypoints_per_kpx=13)), "band"),
     "new-default": ({}, "band"),  # SiftAligner()'s own defaults
     "new-default-float16": ({}, "float16"),
     "new-default-flann": ({}, "flann"),
@@ -123,10 +128,14 @@ def synthetic_group(rectified: Path, traversals: tuple[int, ...] = (4, 5, 11, 12
     return Group("synthetic", images, pairs, {"day-vs-night": day, "night-vs-night": ~day})
 
 
-def make_aligner(kwargs: dict) -> SiftAligner:
+def make_aligners(kwargs: dict) -> tuple[SiftAligner, SiftAligner]:
+    """(map-side aligner, query-side aligner): the same one unless ``query`` overrides the query's extraction."""
     kwargs = dict(kwargs)
-    return SiftAligner.study(**{k: v for k, v in kwargs.items() if k != "study"}) if kwargs.pop("study", False) \
-        else SiftAligner(**kwargs)
+    query = kwargs.pop("query", None)
+    if kwargs.pop("study", False):
+        return SiftAligner.study(**kwargs), SiftAligner.study(**kwargs)
+    aligner = SiftAligner(**kwargs)
+    return aligner, (SiftAligner(**{**kwargs, **query}) if query else aligner)
 
 
 def flann_dx(aligner: SiftAligner, m: SiftFeatures, q: SiftFeatures, width: int) -> np.ndarray:
@@ -154,18 +163,25 @@ def dense_dx(aligner: SiftAligner, m: SiftFeatures, q: SiftFeatures, width: int)
     return match_positions(m.xy, q.xy, dist, aligner.matcher, aligner.ratio, max_dy, aligner.vertical == "guided")
 
 
-def run_lever(aligner: SiftAligner, matching: str, group: Group) -> dict:
-    feats, extract_s = {}, []
-    for image_id, img in group.images.items():
+def extract(aligner: SiftAligner, images: dict, ids: set, matching: str) -> tuple[dict, list[float]]:
+    feats, seconds = {}, []
+    for image_id in sorted(ids):
         t0 = time.perf_counter()
-        f = aligner.features(img)
-        extract_s.append(time.perf_counter() - t0)
+        f = aligner.features(images[image_id])
+        seconds.append(time.perf_counter() - t0)
         if matching == "float16":  # descriptors stored as float16 (half the memory), matched in float32
             f = SiftFeatures(f.xy, f.desc.astype(np.float16))
         feats[image_id] = f
+    return feats, seconds
+
+
+def run_lever(aligners: tuple[SiftAligner, SiftAligner], matching: str, group: Group) -> dict:
+    aligner, query_aligner = aligners
+    map_feats, map_s = extract(aligner, group.images, {m for m, _, _ in group.pairs}, matching)
+    query_feats, query_s = extract(query_aligner, group.images, {q for _, q, _ in group.pairs}, matching)
     est, gt, match_s = [], [], []
     for map_id, query_id, g in group.pairs:
-        m, q, width = feats[map_id], feats[query_id], group.images[query_id].shape[1]
+        m, q, width = map_feats[map_id], query_feats[query_id], group.images[query_id].shape[1]
         if matching == "float16":
             m, q = SiftFeatures(m.xy, m.desc.astype(np.float32)), SiftFeatures(q.xy, q.desc.astype(np.float32))
         t0 = time.perf_counter()
@@ -178,11 +194,10 @@ def run_lever(aligner: SiftAligner, matching: str, group: Group) -> dict:
         est.append(aligner.vote(dx, width).shift_px)
         match_s.append(time.perf_counter() - t0)
         gt.append(g)
-    extract = float(np.mean(extract_s))
-    match = float(np.mean(match_s))
-    return {"err": np.abs(np.array(est) - np.array(gt)), "extract_ms": 1e3 * extract, "match_ms": 1e3 * match,
-            "teach_ms": 1e3 * (extract + match), "call_ms": 1e3 * (2 * extract + match),
-            "keypoints": float(np.mean([len(f) for f in feats.values()]))}
+    query, map_side, match = float(np.mean(query_s)), float(np.mean(map_s)), float(np.mean(match_s))
+    return {"err": np.abs(np.array(est) - np.array(gt)), "extract_ms": 1e3 * query, "match_ms": 1e3 * match,
+            "teach_ms": 1e3 * (query + match), "call_ms": 1e3 * (map_side + query + match),
+            "keypoints": float(np.mean([len(f) for f in query_feats.values()]))}
 
 
 def profile(images: list[np.ndarray]) -> None:
@@ -258,8 +273,8 @@ def main() -> None:
     table = {}
     for lever in args.levers.split(","):
         kwargs, matching = LEVERS[lever]
-        aligner = make_aligner(kwargs)
-        results = {g.name: run_lever(aligner, matching, g) for g in groups}
+        aligners = make_aligners(kwargs)
+        results = {g.name: run_lever(aligners, matching, g) for g in groups}
         # Timings over the real sets' pairs (the robot's images, 320 x 120); accuracy per group.
         real = [results[g.name] for g in groups if g.name != "synthetic"]
         timing = {k: float(np.mean([r[k] for r in real])) for k in ("keypoints", "extract_ms", "match_ms",

@@ -54,6 +54,20 @@ class TaughtMap:
     detections: Detections | None
 
 
+class TeachRepeat:
+    """Mixin for aligners that split their work into a map side, done once at teach time (``teach(map_img,
+    map_det)``), and a per-frame side (``repeat(taught, query_img, query_det)``): a whole call is the two in turn."""
+
+    def __call__(
+        self,
+        map_img: np.ndarray,
+        query_img: np.ndarray,
+        map_det: Detections | None = None,
+        query_det: Detections | None = None,
+    ) -> Alignment:
+        return self.repeat(self.teach(map_img, map_det), query_img, query_det)
+
+
 def teach(aligner: Aligner, map_img: np.ndarray, map_det: Detections | None) -> object:
     """The map side of ``aligner``'s work on one map image, done once when the path is taught (SIFT: the map's
     keypoints and descriptors, as a robot stores them). Aligners without a ``teach`` method keep the image."""

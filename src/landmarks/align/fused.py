@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from landmarks.align.base import Aligner, Alignment, repeat, teach
+from landmarks.align.base import Aligner, Alignment, TeachRepeat, repeat, teach
 from landmarks.align.regions import scale
 from landmarks.align.sift import SiftAligner
 from landmarks.detect.detections import Detections
 
 
-class FusedAligner:
+class FusedAligner(TeachRepeat):
     """Fused aligner. Detections are passed through to ``coarse`` (hence ``uses_detections``, as a landmark
     aligner; SIFT itself ignores them).
 
@@ -67,12 +67,3 @@ class FusedAligner:
         if not refined.ok or refined.votes < self.min_votes:
             return coarse
         return refined
-
-    def __call__(
-        self,
-        map_img: np.ndarray,
-        query_img: np.ndarray,
-        map_det: Detections | None,
-        query_det: Detections | None,
-    ) -> Alignment:
-        return self.repeat(self.teach(map_img, map_det), query_img, query_det)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from landmarks.align.base import Alignment
+from landmarks.align.base import Alignment, TeachRepeat
 from landmarks.align.matching import check_matcher, match_in_band
 from landmarks.align.regions import gray, scale
 from landmarks.align.voting import histogram_vote
@@ -140,7 +140,7 @@ def match_features(
     return query_f.xy[qi, 0].astype(np.float64) - map_f.xy[mi, 0]
 
 
-class SiftAligner:
+class SiftAligner(TeachRepeat):
     """SIFT baseline: ``aligner(map_img, query_img, None, None) -> Alignment``; detections are ignored.
 
     Pixel parameters (``max_dy_px``, ``bin_px``, ``window_px``) are given at ``reference_width`` and scale with
@@ -228,12 +228,3 @@ class SiftAligner:
         """Align a query image with a map image whose features ``teach`` computed."""
         width = query_img.shape[1]
         return self.vote(self.match(taught, self.features(query_img), width), width)
-
-    def __call__(
-        self,
-        map_img: np.ndarray,
-        query_img: np.ndarray,
-        map_det: Detections | None = None,
-        query_det: Detections | None = None,
-    ) -> Alignment:
-        return self.repeat(self.teach(map_img, map_det), query_img, query_det)

@@ -35,12 +35,3 @@ class SiftMaskedAligner(SiftAligner):
         query_f = self.features(query_img, union_mask(query_det, query_img.shape[:2]))
         width = query_img.shape[1]
         return self.vote(self.match(taught, query_f, width), width)
-
-    def __call__(
-        self,
-        map_img: np.ndarray,
-        query_img: np.ndarray,
-        map_det: Detections | None,
-        query_det: Detections | None,
-    ) -> Alignment:
-        return self.repeat(self.teach(map_img, map_det), query_img, query_det)
