@@ -10,7 +10,8 @@ from landmarks.data.records import DataError, Dataset
 from landmarks.data.synthetic import (DYNAMIC, GROUND, SKY, SKYLINE, START_TIME, Camera, Pose, gt_shift_px,
                                       is_dynamic, is_static, make_route, make_world, pairs_from_ids, render,
                                       synthetic_dataset, wrap_angle)
-from landmarks.data.synthetic.shapes import POLE, WALL
+from landmarks.data.synthetic.renderer import noise_seed_for
+from landmarks.data.synthetic.shapes import LAMP, POLE, WALL
 
 SMALL = Camera(160, 80)
 NOON = START_TIME + 8 * 3600  # 12:00 local solar time
@@ -159,7 +160,7 @@ def test_day_is_much_brighter_than_night_and_windows_light_up(world):
         same = on_building & (labels == other_labels)  # nothing moved in front of these pixels
         lit_sets.append((same & (grey > 140), same & (other > 140)))
     assert np.mean(day_mean) > 2.0 * np.mean(night_mean)
-    assert lit > 20 and max(dark) < 60
+    assert lit > 20 and np.median(dark) < 60  # a facade in a street lamp's pool of light may be brighter
     assert any(not np.array_equal(a, b) for a, b in lit_sets)  # each night lights different windows
 
 
@@ -252,3 +253,84 @@ def test_day_images_have_hundreds_of_sift_keypoints():
         small = cv2.resize(ds.read_image(image_id), (320, 160), interpolation=cv2.INTER_AREA)
         counts.append(len(sift.detect(cv2.cvtColor(small, cv2.COLOR_RGB2GRAY))))
     assert min(counts) >= 150
+
+
+def _lamp_pixels(world, labels: np.ndarray) -> np.ndarray:
+    """Pixels of street-lamp posts (pole and head share a label)."""
+    groups = world.static.groups()
+    lamp_labels = np.concatenate([g.label[g.material == LAMP] for g in groups])
+    return np.isin(labels, lamp_labels)
+
+
+def test_night_is_darker_noisier_and_lit_by_lamps_as_the_camera_model_says(world):
+    """The same pose at noon and at midnight: the night image is darker, its sensor noise (two noise draws of the
+    same scene) is several times the day's, the lamp heads are the brightest things in view and bloom into their
+    surroundings, and the night's exposure is long (gain, exposure time and sensor gain at their limits)."""
+    from landmarks.data.synthetic.lighting import MAX_EXPOSURE_TIME, MAX_ISO_GAIN
+
+    day_l, night_l = world.lighting_at(NOON), world.lighting_at(MIDNIGHT)
+    assert day_l.gain < 2.0 and night_l.exposure_time == MAX_EXPOSURE_TIME and night_l.iso_gain == MAX_ISO_GAIN
+    noise_day, noise_night, lamp_seen = [], [], 0
+    for s in (15.0, 35.0, 55.0):
+        pose = taught_pose(world, s)
+        day, _ = render(world, pose, NOON, SMALL, noise_seed=1)
+        day2, _ = render(world, pose, NOON, SMALL, noise_seed=2)
+        night, labels = render(world, pose, MIDNIGHT, SMALL, noise_seed=1)
+        night2, _ = render(world, pose, MIDNIGHT, SMALL, noise_seed=2)
+        assert night.mean() < 0.7 * day.mean()
+        noise_day.append(np.std(day.astype(float) - day2))
+        noise_night.append(np.std(night.astype(float) - night2))
+        lamp = _lamp_pixels(world, labels)
+        if lamp.sum() >= 4:
+            lamp_seen += 1
+            grey = night.mean(axis=2)
+            assert np.percentile(grey[lamp], 95) > 240 > np.median(grey)  # lamp heads saturate, the scene does not
+            near = cv2.dilate(lamp.astype(np.uint8), np.ones((7, 7), np.uint8)).astype(bool) & ~lamp
+            assert grey[near].mean() > np.median(grey)  # the glow around them
+    assert lamp_seen >= 1
+    assert np.mean(noise_night) > 3.0 * np.mean(noise_day)
+
+
+def test_night_rendering_is_deterministic_per_seed(world):
+    pose = taught_pose(world, 25.0)
+    a, _ = render(world, pose, MIDNIGHT, SMALL, noise_seed=noise_seed_for(3, "x"))
+    b, _ = render(make_world(seed=3, length_m=70.0), pose, MIDNIGHT, SMALL, noise_seed=noise_seed_for(3, "x"))
+    assert a.tobytes() == b.tobytes()
+    c, _ = render(world, pose, MIDNIGHT, SMALL, noise_seed=noise_seed_for(3, "y"))
+    assert a.tobytes() != c.tobytes()
+
+
+def test_sun_shadows_move_with_the_sun_and_vanish_at_night(world):
+    morning, afternoon = NOON - 3 * 3600, NOON + 3 * 3600
+    a = world.sun_shadow(morning, world.lighting_at(morning).sun_dir)
+    b = world.sun_shadow(afternoon, world.lighting_at(afternoon).sun_dir)
+    assert a is not None and b is not None and 0.01 < a.mean() < 0.5 and 0.01 < b.mean() < 0.5
+    assert np.abs(a - b).mean() > 0.5 * min(a.mean(), b.mean())  # not the same shadows
+    assert world.sun_shadow(MIDNIGHT, world.lighting_at(MIDNIGHT).sun_dir) is None
+    # The rendered ground shows them. At 09:00 and 15:00 the sun is equally high, so without cast shadows the
+    # (flat, sun-lit) ground would look the same; with them, a good share of it differs.
+    pose = taught_pose(world, 35.0)
+    im_a, lab = render(world, pose, morning, SMALL)
+    im_b, _ = render(world, pose, afternoon, SMALL)
+    ground = lab == GROUND
+    diff = np.abs(im_a.mean(axis=2) - im_b.mean(axis=2))[ground]
+    assert np.mean(diff > 15) > 0.05
+
+
+def test_a_rainy_day_is_wet_darker_and_flatter(world):
+    """World seed 3: the first day is dry, the fourth (cloudiness 0.84) rainy: its ground shows less texture (local
+    contrast; the auto exposure makes up for the darker ground and the missing sun, so it is not darker in the
+    image), and the image as a whole has lower contrast (haze, no sun)."""
+    dry, wet = NOON, NOON + 3 * 86400
+    assert world.lighting_at(dry).wetness == 0.0 and world.lighting_at(wet).wetness > 0.9
+    pose = taught_pose(world, 35.0)
+    a, lab = render(world, pose, dry, SMALL)
+    b, _ = render(world, pose, wet, SMALL)
+    ga, gb = a.mean(axis=2), b.mean(axis=2)
+    ground = lab == GROUND
+    assert gb.std() < ga.std()
+
+    def texture(g):
+        return np.abs(g - cv2.GaussianBlur(g, (0, 0), 1.5))[ground].mean()
+
+    assert texture(gb) < 0.8 * texture(ga)

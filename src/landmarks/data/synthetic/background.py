@@ -50,7 +50,9 @@ def _sky(ctx: Context, cos_b, sin_b, elev, time: float) -> np.ndarray:
     v = sin_b * reach + np.float32((WIND_MPS[1] * time) % period)
     n = noise(ctx, u, v, CLOUD_TEXEL_M, 11)
     thresh = 0.9 - 1.5 * light.cloudiness
-    cover = (smoothstep(thresh, thresh + 0.6, n[:, 1] + 0.5 * n[:, 0]) * smoothstep(0.0, 0.08, elev))[:, None]
+    # At night the clouds are as dark as the sky: no texture the camera can see (fade them out with the daylight).
+    cover = (smoothstep(thresh, thresh + 0.6, n[:, 1] + 0.5 * n[:, 0]) * smoothstep(0.0, 0.08, elev)
+             * np.float32(light.daylight))[:, None]
     cloud = (1.5 * light.ambient_rgb + 0.55 * light.sun_rgb + 0.03 * light.daylight + 0.004).astype(np.float32)
     rgb += (cloud * (0.8 + 0.2 * n[:, 2:3]) - rgb) * cover
 
@@ -64,10 +66,11 @@ def _sky(ctx: Context, cos_b, sin_b, elev, time: float) -> np.ndarray:
 
 
 def _skyline(ctx: Context, skyline: Skyline, bearing, elev, bins) -> np.ndarray:
-    """Hazy distant blocks, a little darker than the horizon sky, with a grid of windows lit at night."""
+    """Hazy distant blocks, a little darker than the horizon sky by day, with a grid of windows lit at night."""
     light = ctx.light
     block = skyline.block[bins]
-    tone = (0.55 + 0.3 * hash_unit(ctx.seed, block, 21)).astype(np.float32)
+    # By night the blocks melt into the dark sky: only their lit windows show.
+    tone = (1.0 - (0.45 - 0.3 * hash_unit(ctx.seed, block, 21)) * light.daylight).astype(np.float32)
     rgb = light.horizon_rgb.astype(np.float32) * tone[:, None] * np.float32([0.92, 0.95, 1.0])
     u = np.mod(bearing, 2 * np.pi) * SKYLINE_DISTANCE_M / 2.4
     v = elev * SKYLINE_DISTANCE_M / 3.2
@@ -76,19 +79,22 @@ def _skyline(ctx: Context, skyline: Skyline, bearing, elev, bins) -> np.ndarray:
               & (elev < skyline.top[bins] - 0.004))
     if window.any():
         rgb[window] *= 0.85
-        h = hash_unit(ctx.seed, block[window], iu[window].astype(np.int64), iv[window].astype(np.int64),
-                      light.night)
-        lit = h < 0.7 * light.lit_fraction
+        # The distant city's lights: the same windows every night (offices, stairwells), on while the lamps are.
+        h = hash_unit(ctx.seed, block[window], iu[window].astype(np.int64), iv[window].astype(np.int64))
+        lit = h < 0.5 * light.lamp_level
         glow = np.zeros((window.sum(), 3), np.float32)
-        glow[lit] = WARM_WINDOW * (0.3 * (1.0 - 0.95 * light.daylight))
+        glow[lit] = WARM_WINDOW * (0.5 * (1.0 - 0.95 * light.daylight))
         rgb[window] += glow
     return rgb
 
 
-def shade_ground(ctx: Context, grid: GroundGrid, x, y, lod) -> np.ndarray:
+def shade_ground(ctx: Context, grid: GroundGrid, x, y, lod, grazing=None) -> np.ndarray:
     """Lit linear RGB (n, 3) of the ground at points (x, y).
 
     ``lod(feature_m)``: per point, how visible (0..1) a texture feature of that size is (see shading.detail).
+    ``grazing`` (n,): tangent of the viewing ray's angle below the horizon (for wet ground's reflection).
+    Structures' shadows fall on it by day (``Context.sunlit``). On a wet day the ground is darker, its texture
+    weaker, and it reflects the sky, more so at grazing angles (far away).
     The road: asphalt with cracks, stains and repairs, dashed lane lines 1.7 m either side of the route and
     solid edge lines; a kerb; paving tiles on the pavement; grass with tufts and bare patches beyond.
     """
@@ -131,4 +137,14 @@ def shade_ground(ctx: Context, grid: GroundGrid, x, y, lod) -> np.ndarray:
         dirt = np.float32([0.30, 0.24, 0.16]) * (0.85 + 0.2 * fn)[:, None]
         bare = smoothstep(0.6, 1.0, c[:, 3])[:, None]
         albedo[grass] = green * (1.0 - bare) + dirt * bare
-    return illuminate(ctx, albedo, x, y, np.zeros_like(x), nz=1.0)
+    wet = ctx.light.wetness
+    if wet > 0:  # water fills the texture's pores: darker and flatter
+        mean = albedo.mean(axis=0, keepdims=True)
+        albedo += (mean - albedo) * np.float32(0.45 * wet)
+        albedo *= np.float32(1.0 - 0.45 * wet)
+    rgb = illuminate(ctx, albedo, x, y, np.zeros_like(x), nz=1.0, sunlit=ctx.sunlit(x, y))
+    if wet > 0 and grazing is not None:  # a Fresnel-like sky reflection, stronger towards grazing angles
+        fresnel = (0.05 + 0.5 * np.exp(-grazing * np.float32(6.0))) * np.float32(wet)
+        sky = (0.5 * ctx.light.horizon_rgb + 0.5 * ctx.light.zenith_rgb).astype(np.float32)
+        rgb += fresnel[:, None] * sky
+    return rgb

@@ -3,7 +3,16 @@
 Time is UNIX seconds; the world's local solar time is UTC + ``utc_offset_h`` (default 0). The sun follows the
 standard solar-geometry formulas for the world's latitude and the day of the year, so dawn, day, dusk and night
 come at plausible hours and the sun's azimuth moves east -> south -> west, shading building faces differently
-through the day. Colours are linear RGB in [0, 1] before the camera's gain and gamma.
+through the day (and casting shadows that move with it, see world.World.sun_shadow). Colours are linear RGB in
+[0, 1] before the camera.
+
+The camera (renderer.finish) is modelled as a camera sees the night: the scene's light level falls about a hundred
+times from day to night, auto exposure first lengthens the exposure (up to ``MAX_EXPOSURE_TIME`` times the day's:
+motion blur) then raises the sensor gain (up to ``MAX_ISO_GAIN``: photon shot noise and read noise grow with it),
+and what it cannot make up stays dark. Street lamps and lit windows are then the brightest things in view.
+
+Weather is drawn per calendar day from the world seed: ``cloudiness`` (0 clear .. 1 overcast) and, on the most
+overcast days, rain: ``wetness`` > 0 makes the ground darker and reflective and the air hazier.
 """
 
 from __future__ import annotations
@@ -15,6 +24,12 @@ from datetime import datetime, timezone
 import numpy as np
 
 from landmarks.data.synthetic.texture import hash_unit, smoothstep
+
+# The camera's auto exposure: the scene level it exposes for (a clear day's) and how far it can open up.
+DAY_LEVEL = 0.6
+MAX_EXPOSURE_TIME = 4.0  # x the day's exposure time (longer: motion blur)
+MAX_ISO_GAIN = 8.0  # x the base sensor gain (higher: more noise)
+RAIN_CLOUD = 0.6  # days more overcast than this are rainy
 
 # Fraction of windows lit at night by local hour: busy evenings, a few night owls, an early-morning rise.
 _LIT_HOURS = np.array([0.0, 3.0, 5.0, 7.0, 9.0, 17.0, 20.0, 23.0, 24.0])
@@ -30,7 +45,9 @@ class Lighting:
     sun_rgb / ambient_rgb: direct and diffuse light; zenith_rgb / horizon_rgb: sky colours.
     cloudiness: 0 clear .. 1 overcast (constant for a calendar day, drawn from the world seed).
     lit_fraction: fraction of windows lit; lamp_level: street lamps 0 (off) .. 1 (on).
-    gain: camera exposure multiplier (auto exposure opens up at night); noise_std: sensor noise, 8-bit units.
+    gain: the camera's total exposure multiplier (exposure_time x iso_gain); exposure_time: relative to the day's
+    (1 .. MAX_EXPOSURE_TIME); iso_gain: sensor gain (1 .. MAX_ISO_GAIN).
+    wetness: 0 dry .. 1 a wet (rainy) day.
     night: index of the night (changes at local noon), so each night lights a different set of windows.
     """
 
@@ -45,7 +62,9 @@ class Lighting:
     lit_fraction: float
     lamp_level: float
     gain: float
-    noise_std: float
+    exposure_time: float
+    iso_gain: float
+    wetness: float
     night: int
 
 
@@ -64,7 +83,7 @@ def lighting_at(time: float, seed: int = 0, utc_offset_h: float = 0.0, latitude_
     clear_zenith, grey = np.array([0.16, 0.34, 0.78]), np.array([0.55, 0.58, 0.62])
     day_zenith = _mix(clear_zenith, grey * 0.9, cloud)
     day_horizon = _mix(np.array([0.62, 0.74, 0.90]), grey, cloud)
-    night_zenith, night_horizon = np.array([0.002, 0.003, 0.008]), np.array([0.011, 0.010, 0.012])
+    night_zenith, night_horizon = np.array([0.0006, 0.0008, 0.0018]), np.array([0.0016, 0.0015, 0.0014])
     dusk = np.array([0.95, 0.52, 0.28])
 
     zenith = _mix(night_zenith, day_zenith, daylight)
@@ -73,15 +92,21 @@ def lighting_at(time: float, seed: int = 0, utc_offset_h: float = 0.0, latitude_
 
     sun_strength = float(smoothstep(-0.02, 0.2, sin_elev)) * (1.0 - 0.75 * cloud)
     sun_colour = _mix(np.array([1.0, 0.96, 0.88]), np.array([1.0, 0.62, 0.35]), twilight)
-    ambient = (0.006 + 0.42 * daylight) * _mix(np.array([0.75, 0.85, 1.0]), np.ones(3), 0.5 + 0.5 * cloud)
+    ambient = (0.001 + 0.42 * daylight) * _mix(np.array([0.75, 0.85, 1.0]), np.ones(3), 0.5 + 0.5 * cloud)
 
     lamp_level = 1.0 - float(smoothstep(-0.06, 0.06, sin_elev))
     lit = float(np.interp(hour, _LIT_HOURS, _LIT_FRACTION))
-    gain = 1.0 / (0.45 + 0.55 * daylight)  # auto exposure opens up, at most ~2.2x, at night
+    sun_rgb = sun_colour * 0.95 * sun_strength
+    # Auto exposure for the scene's light level (ambient and some sun; the lamps are local and do not count).
+    level = float(np.mean(ambient)) + 0.3 * float(np.mean(sun_rgb))
+    gain = float(np.clip(DAY_LEVEL / level, 1.0, MAX_EXPOSURE_TIME * MAX_ISO_GAIN))
+    exposure_time = min(gain, MAX_EXPOSURE_TIME)
+    wet = float(smoothstep(RAIN_CLOUD, RAIN_CLOUD + 0.15, cloud))
     return Lighting(
-        hour=hour, sun_dir=sun, daylight=daylight, sun_rgb=sun_colour * 0.95 * sun_strength, ambient_rgb=ambient,
+        hour=hour, sun_dir=sun, daylight=daylight, sun_rgb=sun_rgb, ambient_rgb=ambient,
         zenith_rgb=zenith, horizon_rgb=horizon, cloudiness=cloud, lit_fraction=lit, lamp_level=lamp_level,
-        gain=gain, noise_std=1.5 * gain, night=math.floor(local / 86400.0 - 0.5),
+        gain=gain, exposure_time=exposure_time, iso_gain=gain / exposure_time, wetness=wet,
+        night=math.floor(local / 86400.0 - 0.5),
     )
 
 

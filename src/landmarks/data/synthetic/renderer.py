@@ -21,10 +21,20 @@ from landmarks.data.synthetic.labels import GROUND, SKY, SKYLINE
 from landmarks.data.synthetic.raycast import Hits, cast, paint
 from landmarks.data.synthetic.shading import Context, Surface, detail, shade
 from landmarks.data.synthetic.shapes import Group, Shapes
-from landmarks.data.synthetic.world import World
+from landmarks.data.synthetic.lighting import Lighting
+from landmarks.data.synthetic.world import SHADOW_CELL_M, World
 
 MAX_RANGE_M = 150.0  # beyond this primitives are not drawn (the haze has all but hidden them)
-HAZE_M = 350.0  # distance over which contrast falls by 1/e
+HAZE_M = 350.0  # distance over which contrast falls by 1/e (on a dry day; rain shortens it)
+RAIN_HAZE = 3.0  # a wet day's haze distance is HAZE_M / (1 + RAIN_HAZE)
+
+# The camera (see lighting's docstring): sensor full well and read noise in electrons at the base gain, motion blur
+# per unit of extra exposure time (px at 640 wide: the robot drives and yaws during the exposure), bloom.
+FULL_WELL_E = 4000.0
+READ_NOISE_E = 6.0
+BLUR_PX = 1.6
+BLOOM = 0.12  # share of the light above saturation that spreads into a halo
+BLOOM_SIGMA_PX = 6.0  # at 640 wide
 
 
 def render(world: World, pose, time: float, camera: Camera = Camera(), noise_seed: int | None = None):
@@ -42,14 +52,16 @@ def render(world: World, pose, time: float, camera: Camera = Camera(), noise_see
     layer = paint(hits, camera)
 
     lamps = _nearest_lamps(world.lamps, pose, light.lamp_level)
-    ctx = Context(world.tile, world.cells, light, lamps, world.seed)
+    shadow = world.sun_shadow(time, light.sun_dir) if light.sun_rgb.max() > 0 else None
+    ctx = Context(world.tile, world.cells, light, lamps, world.seed, shadow,
+                  (float(world.ground.origin[0]), float(world.ground.origin[1])), SHADOW_CELL_M)
     H, W = camera.height, camera.width
     rgb = np.empty((H * W, 3), np.float32)
     labels = np.empty(H * W, np.int32)
     flat = layer.ravel()
     _background(world, ctx, np.flatnonzero(flat < 0), pose, bearings, camera, time, rgb, labels)
     _surfaces(ctx, shapes.attributes(), hits, flat, pose, bearings, camera, rgb, labels)
-    return finish(rgb.reshape(H, W, 3), light.gain, light.noise_std, noise_seed), labels.reshape(H, W)
+    return finish(rgb.reshape(H, W, 3), light, noise_seed), labels.reshape(H, W)
 
 
 def _nearest_lamps(lamps: np.ndarray, pose: Pose, level: float, n: int = 4, reach_m: float = 30.0) -> np.ndarray:
@@ -106,8 +118,9 @@ def _background(world: World, ctx: Context, idx, pose: Pose, bearings, camera: C
     x, y = np.float32(pose.x) + r * cos_b[c_], np.float32(pose.y) + r * sin_b[c_]
     # A ground pixel is r / fv wide and r^2 / (fv h) deep; fade texture detail by a size between the two.
     fp_row = dist_row / np.float32(fv) * np.sqrt(np.maximum(dist_row / np.float32(camera.height_m), 1.0))
-    shaded = shade_ground(ctx, world.ground, x, y, lambda feature_m: detail(feature_m, fp_row)[r_])
-    rgb[g_idx] = _haze(ctx, shaded, np.exp(-dist_row / np.float32(HAZE_M))[r_])
+    grazing = (np.float32(camera.height_m) / np.minimum(dist_row, np.float32(1e6)))[r_]
+    shaded = shade_ground(ctx, world.ground, x, y, lambda feature_m: detail(feature_m, fp_row)[r_], grazing)
+    rgb[g_idx] = _haze(ctx, shaded, np.exp(-dist_row / np.float32(_haze_m(ctx.light)))[r_])
     labels[g_idx] = GROUND
 
 
@@ -130,12 +143,16 @@ def _surfaces(ctx: Context, attrs: Group, hits: Hits, flat, pose: Pose, bearings
     x, y = np.float32(pose.x) + t * cos_b[col], np.float32(pose.y) + t * sin_b[col]
     surf = Surface(prim, t, hits.s.ravel()[h], z, hits.nx.ravel()[h], hits.ny.ravel()[h], x, y,
                    t * np.float32(1.0 / camera.fv))
-    fade = np.exp(-hits.t.ravel() / np.float32(HAZE_M))  # per hit, not per pixel
+    fade = np.exp(-hits.t.ravel() / np.float32(_haze_m(ctx.light)))  # per hit, not per pixel
     bounds = np.flatnonzero(np.diff(material)) + 1
     for lo, hi in zip(np.concatenate([[0], bounds]), np.concatenate([bounds, [len(idx)]])):
         part = Surface(*(getattr(surf, f)[lo:hi] for f in Surface.__dataclass_fields__))
         rgb[idx[lo:hi]] = _haze(ctx, shade(int(material[lo]), part, attrs, ctx), fade[h[lo:hi]])
     labels[idx] = attrs.label[prim]
+
+
+def _haze_m(light: Lighting) -> float:
+    return HAZE_M / (1.0 + RAIN_HAZE * light.wetness)
 
 
 def _haze(ctx: Context, rgb, fade):
@@ -147,17 +164,37 @@ def _haze(ctx: Context, rgb, fade):
     return rgb
 
 
-def finish(rgb_linear: np.ndarray, gain: float, noise_std: float, noise_seed: int | None) -> np.ndarray:
-    """Camera response: exposure gain, gamma 1/2.2, optional sensor noise (std in 8-bit units), uint8."""
-    out = rgb_linear * np.float32(gain)
+def finish(rgb_linear: np.ndarray, light: Lighting, noise_seed: int | None) -> np.ndarray:
+    """The camera: exposure (``light.gain``), motion blur over the exposure time, bloom around what saturates,
+    photon shot noise and read noise amplified by the sensor gain, gamma 1/2.2, uint8.
+
+    Everything but the noise is deterministic; by day (no blur, no bloom) rotating the camera by whole pixels
+    shifts the image by exactly as many columns. ``noise_seed`` None: no sensor noise.
+    """
+    H, W = rgb_linear.shape[:2]
+    out = rgb_linear * np.float32(light.gain)
+    blur = int(round(1.0 + BLUR_PX * (light.exposure_time - 1.0) * W / 640.0))
+    if blur > 1:  # the robot drives and yaws during a long exposure: a horizontal smear
+        cv2.blur(out, (blur, 1), dst=out, borderType=cv2.BORDER_REFLECT)
+    if light.lamp_level > 0 and out.max() > 1.0:  # glare: the night's lights spread into halos (lamp heads, windows)
+        excess = np.minimum(np.maximum(out - 1.0, 0.0), 8.0)
+        small = cv2.resize(excess, (max(1, W // 4), max(1, H // 4)), interpolation=cv2.INTER_AREA)
+        small = cv2.GaussianBlur(small, (0, 0), BLOOM_SIGMA_PX * W / 640.0 / 4.0)
+        out += np.float32(BLOOM) * cv2.resize(small, (W, H), interpolation=cv2.INTER_LINEAR)
     np.clip(out, 0.0, 1.0, out=out)
-    np.power(out, np.float32(1 / 2.2), out=out)
     if noise_seed is not None:
-        # Uniform noise from random bytes (std 73.9 per byte): much cheaper than drawing normals.
+        # Shot noise (variance proportional to the signal) and read noise, in electrons of a FULL_WELL_E sensor
+        # whose gain divides its effective full well. Uniform noise from random bytes (std 73.9 per byte) with
+        # that std: much cheaper than drawing normals.
+        g = light.iso_gain / FULL_WELL_E
+        std = out * np.float32(g)
+        std += np.float32((READ_NOISE_E * g) ** 2)
+        np.sqrt(std, out=std)
         noise = np.frombuffer(np.random.default_rng(noise_seed).bytes(out.size), np.int8).astype(np.float32)
-        noise *= np.float32(noise_std / 73.9 / 255.0)
-        out += noise.reshape(out.shape)
-        np.maximum(out, 0.0, out=out)
+        noise *= np.float32(1.0 / 73.9)
+        out += noise.reshape(out.shape) * std
+        np.clip(out, 0.0, 1.0, out=out)
+    np.power(out, np.float32(1 / 2.2), out=out)
     return cv2.convertScaleAbs(out, alpha=255.0)  # x 255, round, saturate to uint8 in one pass
 
 

@@ -16,23 +16,38 @@ import numpy as np
 from landmarks.data.synthetic.lighting import Lighting
 from landmarks.data.synthetic.shapes import (BRICK, CAR_BODY, CAR_GLASS, CROWN, HEAD, HEDGE, LAMP, PANEL,
                                              PERSON, PLASTER, POLE, SIGN, TRUNK, WALL, Group)
-from landmarks.data.synthetic.texture import decode, lattice, sample, smoothstep
+from landmarks.data.synthetic.texture import decode, lattice, sample, smoothstep  # noqa: F401 (sample: Context)
 
 LAMP_RGB = np.array([1.0, 0.72, 0.42], np.float32)
 WARM_WINDOW = np.array([1.0, 0.78, 0.45], np.float32)
 COOL_WINDOW = np.array([0.80, 0.85, 1.0], np.float32)
+LAMP_POWER = 0.66  # street-lamp light (linear units before the camera's gain)
+LAMP_REACH_M = 9.0  # horizontal scale of a lamp's pool of light
 
 
 @dataclass
 class Context:
-    """What every shader may read: the noise tile (uint8), the lattice table, the light, nearby lamps (L, 3)
-    and the world seed."""
+    """What every shader may read: the noise tile (uint8), the lattice table, the light, nearby lamps (L, 3),
+    the world seed, and the sun's shadow on the ground (``World.sun_shadow``: a raster with its origin (x, y)
+    and cell size in metres; None when the sun is down)."""
 
     tile: np.ndarray
     cells: np.ndarray
     light: Lighting
     lamps: np.ndarray
     seed: int
+    shadow: np.ndarray | None = None
+    shadow_origin: tuple[float, float] = (0.0, 0.0)
+    shadow_cell: float = 1.0
+
+    def sunlit(self, x, y) -> np.ndarray | None:
+        """1 where the ground point (x, y) is in the sun, 0 in a structure's shadow; None: no shadows now."""
+        if self.shadow is None:
+            return None
+        inv = 1.0 / self.shadow_cell
+        s = sample(self.shadow, (x - self.shadow_origin[0]) * inv - 0.5, (y - self.shadow_origin[1]) * inv - 0.5,
+                   wrap=False)[:, 0]
+        return 1.0 - s
 
 
 @dataclass
@@ -61,18 +76,20 @@ def shade(material: int, surf: Surface, attrs: Group, ctx: Context) -> np.ndarra
     return rgb
 
 
-def illuminate(ctx: Context, albedo, x, y, z, nx=0.0, ny=0.0, nz=None) -> np.ndarray:
+def illuminate(ctx: Context, albedo, x, y, z, nx=0.0, ny=0.0, nz=None, sunlit=None) -> np.ndarray:
     """albedo (n, 3) x (sky ambient + sun + street lamps) on surfaces of normal (nx, ny, nz); modifies albedo.
 
     nz None: vertical surfaces with horizontal normal (nx, ny) arrays; nz a number: one normal for all pixels
     (the ground: nz = 1); nz an array: normals tilted up by nz (nx, ny then give the horizontal direction).
-    Upward-facing surfaces see more of the sky: ambient x (0.75 + 0.25 nz).
+    Upward-facing surfaces see more of the sky: ambient x (0.75 + 0.25 nz). ``sunlit`` (n,) 0..1: the share of
+    the sun reaching each point (cast shadows; scalar-nz surfaces only), None: all of it.
     """
     light = ctx.light
     sx, sy, sz = (float(v) for v in light.sun_dir)
     amb, sun = light.ambient_rgb.astype(np.float32), light.sun_rgb.astype(np.float32)
     if np.isscalar(nz):
-        e = amb * np.float32(0.75 + 0.25 * nz) + sun * np.float32(max(0.0, nx * sx + ny * sy + nz * sz))
+        direct = sun * np.float32(max(0.0, nx * sx + ny * sy + nz * sz))
+        e = amb * np.float32(0.75 + 0.25 * nz) + (direct if sunlit is None else sunlit[:, None] * direct)
     elif nz is None:
         e = np.maximum(nx * sx + ny * sy, 0.0)[:, None] * sun
         e += amb * np.float32(0.75)
@@ -81,13 +98,15 @@ def illuminate(ctx: Context, albedo, x, y, z, nx=0.0, ny=0.0, nz=None) -> np.nda
         e = np.maximum((nx * sx + ny * sy) * nh + nz * sz, 0.0)[:, None] * sun
         e += amb * (0.75 + 0.25 * nz)[:, None]
     if light.lamp_level > 0 and len(ctx.lamps):
-        # Street lamps shine downwards: inverse-square falloff times the cosine from the vertical.
+        # Street lamps shine downwards: a pool of light under each, inverse-square falloff times the cosine from
+        # the vertical, and a shade that cuts the light off sideways (LAMP_REACH_M).
         glow = np.zeros_like(x, dtype=np.float32)
         for lx, ly, lz in ctx.lamps.tolist():  # python floats keep the arithmetic float32
             below = np.maximum(lz - z, 0.0)
-            d2 = (x - lx) ** 2 + (y - ly) ** 2 + below * below + 0.01
-            glow += 6.0 * below / ((6.0 + d2) * np.sqrt(d2))
-        e = e + (0.35 * light.lamp_level) * glow[:, None] * LAMP_RGB
+            h2 = (x - lx) ** 2 + (y - ly) ** 2
+            d2 = h2 + below * below + 0.01
+            glow += below / ((1.0 + d2) * np.sqrt(d2)) * np.exp(h2 * np.float32(-1.0 / LAMP_REACH_M ** 2))
+        e = e + (LAMP_POWER * light.lamp_level) * glow[:, None] * LAMP_RGB
     albedo *= e
     return albedo
 
@@ -177,7 +196,7 @@ def _wall(surf: Surface, attrs: Group, ctx: Context):
 
 def _glass(ctx: Context, glass, key, ci, fl, wz, n):
     """Window panes: a reflection of the sky whose brightness varies per window, blinds in some, and at night
-    (a different draw each night) a warm or cool lit interior."""
+    a warm or cool lit interior (windows keep their habits, with a little change from night to night)."""
     light = ctx.light
     ci, fl = ci.astype(np.int64), fl.astype(np.int64)
     sky = (0.6 * light.horizon_rgb + 0.4 * light.zenith_rgb).astype(np.float32)
@@ -185,7 +204,10 @@ def _glass(ctx: Context, glass, key, ci, fl, wz, n):
     blinds = (lattice(ctx.cells, ci, fl, key, 4) < 0.3) & (np.mod(wz, 0.1) < 0.05)
     tone[blinds] += 0.25
     out = sky * tone[:, None]
-    lit = glass & (lattice(ctx.cells, ci, fl, key + ctx.seed, light.night) < light.lit_fraction)
+    # Each window has its habit (how early its light goes on, how late it goes off), and each night changes it a
+    # little: the windows lit at 04:00 are mostly among those lit at 22:00, and mostly the same every night.
+    habit = 0.75 * lattice(ctx.cells, ci, fl, key + ctx.seed, 5) + 0.25 * lattice(ctx.cells, ci, fl, key + ctx.seed, light.night)
+    lit = glass & (habit < light.lit_fraction)
     if lit.any():
         warmth = lattice(ctx.cells, ci[lit], fl[lit], key[lit], 7)
         tint = np.where((warmth < 0.75)[:, None], WARM_WINDOW, COOL_WINDOW)
