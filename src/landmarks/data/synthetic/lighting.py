@@ -77,13 +77,13 @@ def lighting_at(time: float, seed: int = 0, utc_offset_h: float = 0.0, latitude_
     sin_elev = float(sun[2])
 
     daylight = float(smoothstep(-0.10, 0.15, sin_elev))  # civil twilight (-6 deg) .. about +9 deg
-    twilight = math.exp(-((math.degrees(math.asin(sin_elev)) - 1.0) / 6.0) ** 2)
+    twilight = math.exp(-((math.degrees(math.asin(sin_elev)) - 1.0) / 4.0) ** 2)
     cloud = float(hash_unit(seed, day, 0xC10D)) ** 1.5  # clear days more common than overcast ones
 
     clear_zenith, grey = np.array([0.16, 0.34, 0.78]), np.array([0.55, 0.58, 0.62])
     day_zenith = _mix(clear_zenith, grey * 0.9, cloud)
     day_horizon = _mix(np.array([0.62, 0.74, 0.90]), grey, cloud)
-    night_zenith, night_horizon = np.array([0.0006, 0.0008, 0.0018]), np.array([0.0016, 0.0015, 0.0014])
+    night_zenith, night_horizon = np.array([0.00015, 0.0002, 0.0004]), np.array([0.0005, 0.00045, 0.00045])
     dusk = np.array([0.95, 0.52, 0.28])
 
     zenith = _mix(night_zenith, day_zenith, daylight)

@@ -31,8 +31,8 @@ RAIN_HAZE = 3.0  # a wet day's haze distance is HAZE_M / (1 + RAIN_HAZE)
 # The camera (see lighting's docstring): sensor full well and read noise in electrons at the base gain, motion blur
 # per unit of extra exposure time (px at 640 wide: the robot drives and yaws during the exposure), bloom.
 FULL_WELL_E = 4000.0
-READ_NOISE_E = 6.0
-BLUR_PX = 1.6
+READ_NOISE_E = 4.0
+BLUR_PX = 2.5
 BLOOM = 0.12  # share of the light above saturation that spreads into a halo
 BLOOM_SIGMA_PX = 6.0  # at 640 wide
 

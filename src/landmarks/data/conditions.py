@@ -1,0 +1,67 @@
+"""Condition labels of images and pairs: what the light (or the season) was when an image was taken.
+
+The study's question is about alignment *across* conditions (a daylight repeat of a night map). Every image gets
+a condition label and every pair ``"<map condition>-<query condition>"``; a pair is cross-condition when the two
+differ.
+
+- By sun elevation (the synthetic world, or any recording with a time and a place on Earth): ``day`` above the
+  horizon, ``twilight`` between 0 and -6 degrees (civil twilight), ``night`` below.
+- By season (the real sets, visited over months): meteorological seasons of the month (northern hemisphere).
+"""
+
+from __future__ import annotations
+
+import math
+from datetime import datetime, timedelta, timezone
+
+DAY, TWILIGHT, NIGHT = "day", "twilight", "night"
+TWILIGHT_DEG = -6.0  # civil twilight ends at this sun elevation
+SEASONS = {12: "winter", 1: "winter", 2: "winter", 3: "spring", 4: "spring", 5: "spring",
+           6: "summer", 7: "summer", 8: "summer", 9: "autumn", 10: "autumn", 11: "autumn"}
+
+
+def condition_of_elevation(elevation_deg: float) -> str:
+    """``day`` (sun above the horizon), ``twilight`` (0 .. -6 degrees) or ``night``."""
+    if elevation_deg > 0.0:
+        return DAY
+    if elevation_deg > TWILIGHT_DEG:
+        return TWILIGHT
+    return NIGHT
+
+
+def sun_elevation_deg(time: float, latitude_deg: float, utc_offset_h: float = 0.0) -> float:
+    """Sun elevation (degrees) at UNIX ``time`` for a place at ``latitude_deg`` whose local solar time is
+    UTC + ``utc_offset_h`` (the same simple solar geometry as the synthetic world's sun)."""
+    doy = datetime.fromtimestamp(time, tz=timezone.utc).timetuple().tm_yday
+    decl = math.radians(23.44) * math.sin(2 * math.pi * (284 + doy) / 365.0)
+    hour_angle = math.radians(15.0 * (((time / 3600.0 + utc_offset_h) % 24.0) - 12.0))
+    lat = math.radians(latitude_deg)
+    up = math.sin(lat) * math.sin(decl) + math.cos(lat) * math.cos(decl) * math.cos(hour_angle)
+    return math.degrees(math.asin(max(-1.0, min(1.0, up))))
+
+
+def condition_at(time: float, latitude_deg: float, utc_offset_h: float = 0.0) -> str:
+    """The light condition at UNIX ``time`` at a place on Earth (see ``sun_elevation_deg``)."""
+    return condition_of_elevation(sun_elevation_deg(time, latitude_deg, utc_offset_h))
+
+
+def season_of_month(month: int) -> str:
+    """Meteorological season of a month 1-12 (northern hemisphere)."""
+    if month not in SEASONS:
+        raise ValueError(f"month must be 1-12, got {month}")
+    return SEASONS[month]
+
+
+def season_at(time: float, utc_offset_h: float = 0.0) -> str:
+    """The season of UNIX ``time``."""
+    return season_of_month((datetime.fromtimestamp(time, tz=timezone.utc) + timedelta(hours=utc_offset_h)).month)
+
+
+def pair_condition(map_condition: str, query_condition: str) -> str:
+    """``"<map>-<query>"``, the pair's condition label."""
+    return f"{map_condition}-{query_condition}"
+
+
+def is_cross(map_condition: str, query_condition: str) -> bool:
+    """A pair is cross-condition when its map and query conditions differ."""
+    return map_condition != query_condition
