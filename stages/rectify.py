@@ -2,6 +2,9 @@
 
 Writes ``<results>/<dataset>/rectified/``: images/<id>.png (working resolution), labels/<id>.png (ground-truth
 object labels, synthetic world only), records.csv, pairs.csv (gt_px at the evaluation width), folds.json, meta.json.
+Where the dataset's images have condition labels (the loader's own, or ``dataset.conditions``: a rule of the time,
+see landmarks.data.conditions), records.csv gets a ``condition`` column and pairs.csv ``map_condition``,
+``query_condition``, ``condition`` ("<map>-<query>", e.g. night-day) and ``cross`` (the two differ).
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from joblib import Parallel, delayed
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from landmarks.data.conditions import image_conditions, pair_conditions
 from landmarks.data.imageio import encode_png
 from landmarks.data.rectify import Calibration, eval_scale, rectify_image, working_size
 from landmarks.data.records import Dataset
@@ -56,6 +60,8 @@ def run(cfg: DictConfig) -> None:
     calibration = Calibration(**cfg.dataset.calibration) if cfg.dataset.get("calibration") else None
     scale = eval_scale(dataset.width, size[0], cfg.rectify.pyramid_levels)
     layout = Layout.of(cfg)
+    rule = cfg.dataset.get("conditions")
+    conditions = image_conditions(dataset, instantiate(rule) if rule else None)
 
     # Chunks by place keep a synthetic place's scenery cached in one worker.
     by_place: dict[int, list[str]] = {}
@@ -66,10 +72,15 @@ def run(cfg: DictConfig) -> None:
         with tqdm(total=len(dataset.records), desc=f"rectify {dataset.name}", unit="img") as bar:
             for n in Parallel(n_jobs=cfg.n_jobs, return_as="generator")(jobs):
                 bar.update(n)
-        write_csv_atomic(out / RECORDS_CSV, pd.DataFrame([r.__dict__ for r in dataset.records]))
+        records = pd.DataFrame([r.__dict__ for r in dataset.records])
         pairs = pd.DataFrame([p.__dict__ for p in dataset.pairs], columns=["pair_id", "map_id", "query_id", "gt_px"])
         pairs["gt_source_px"] = pairs["gt_px"]
         pairs["gt_px"] = pairs["gt_source_px"] * scale
+        if conditions is not None:  # per image, and per pair "<map>-<query>" (score and report break down by it)
+            records["condition"] = [conditions[r.image_id] for r in dataset.records]
+            m, q, label, cross = pair_conditions(dataset.pairs, conditions)
+            pairs["map_condition"], pairs["query_condition"], pairs["condition"], pairs["cross"] = m, q, label, cross
+        write_csv_atomic(out / RECORDS_CSV, records)
         write_csv_atomic(out / PAIRS_CSV, pairs)
         write_json_atomic(out / FOLDS_JSON, [
             {"index": f.index, "train_ids": list(f.train_ids), "eval_pair_ids": list(f.eval_pair_ids)} for f in folds

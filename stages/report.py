@@ -14,6 +14,7 @@ import json
 import subprocess
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 
@@ -21,8 +22,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from landmarks.evaluate.analysis import analyse, cdf_bands
 from landmarks.evaluate.errors import Scores, cdf_grid
-from landmarks.evaluate.figures import plot_cdf_grid, plot_error_distribution
-from landmarks.evaluate.tables import scores_table, statistics_markdown, to_markdown, verdict_markdown
+from landmarks.evaluate.figures import plot_cdf_grid, plot_error_by_hour, plot_error_distribution
+from landmarks.evaluate.tables import (condition_table, scores_table, statistics_markdown, to_markdown,
+                                       verdict_markdown)
 
 from stages.common import PROJECT_ROOT, Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_json_atomic, write_text_atomic
 from stages.rectified import Rectified
@@ -55,6 +57,33 @@ def figure_png(fig) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     return buf.getvalue()
+
+
+def condition_sections(rect, runs, errors, reps, baseline, reference, scaling, figures) -> list[str]:
+    """The report's "By condition" section (pairs labelled by rectify: "<map>-<query>" conditions): errors and
+    failure rates per condition of the representatives and the baseline, a CDF grid per condition, and the error
+    against the query's hour per representative. Adds its figures to ``figures``; [] without labels."""
+    if runs.conditions is None:
+        return []
+    cond = np.asarray(runs.conditions).astype(str)
+    shown = list(dict.fromkeys(reps + [baseline]))
+    shown = [k for k in shown if k in errors]
+    threshold = scaling["threshold_px"] * scaling["width"] / scaling["reference_width"]
+    lines = ["## By condition", "",
+             "Pairs labelled by the conditions of their map and query (`<map>-<query>`; day / twilight / night by the "
+             "sun's elevation, seasons on the real sets); representatives and the baseline:", "",
+             to_markdown(condition_table({k: runs.errors(k) for k in shown}, cond, shown, threshold)), ""]
+    for label in dict.fromkeys(cond.tolist()):
+        name = f"figures/cdf_grid_{''.join(c if c.isalnum() or c in '-_' else '_' for c in label)}.png"
+        sub = {k: runs.errors(k)[:, cond == label].ravel() for k in runs.estimate}
+        figures[name] = figure_png(plot_cdf_grid(sub, representatives=reps, baseline=baseline, references=[reference],
+                                                 title=f"{rect.meta['dataset']}: error CDFs, {label}", **scaling))
+        lines += [f"![error CDFs {label}]({name})", ""]
+    hours = np.array([rect.record_by_id[p.query_id].time / 3600.0 % 24.0 for p in rect.eval_pairs])
+    figures["figures/error_by_hour.png"] = figure_png(
+        plot_error_by_hour({k: runs.errors(k) for k in shown}, hours, conditions=cond, **scaling))
+    lines += ["![error against the query's hour](figures/error_by_hour.png)", ""]
+    return lines
 
 
 def run(cfg: DictConfig) -> None:
@@ -96,6 +125,7 @@ def run(cfg: DictConfig) -> None:
                                                                title=f"{rect.meta['dataset']}: error CDFs", **scaling))
     figures["figures/errors_representatives.png"] = figure_png(
         plot_error_distribution({k: errors[k] for k in reps}, title="absolute error per representative", **scaling))
+    by_condition = condition_sections(rect, runs, errors, reps, baseline, s.reference.name, scaling, figures)
     for name, data in figures.items():
         write_bytes_atomic(layout.root / name, data)
 
@@ -121,6 +151,7 @@ def run(cfg: DictConfig) -> None:
         "![error CDFs](figures/cdf_grid.png)",
         "",
         *statistics_markdown(analysis, scores, score_dicts),
+        *by_condition,
         "![errors per representative](figures/errors_representatives.png)",
         "",
         "## All combinations",

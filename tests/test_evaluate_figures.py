@@ -100,3 +100,15 @@ def test_cdf_grid_draws_references_dotted_everywhere_and_bands_in_the_representa
     assert "none-constant" not in [ln.get_label() for ln in _data_lines(reps)][:-1]  # drawn last, not a rep
     assert len([c for c in reps.collections if c.get_gid() == BAND_GID]) == 2
     assert not [c for c in fig.axes[0].collections if c.get_gid() == BAND_GID]
+
+
+def test_error_by_hour_has_a_panel_per_combination_and_a_point_per_hour():
+    from landmarks.evaluate.figures import plot_error_by_hour
+
+    hours = np.array([6.0, 6.0, 12.0, 22.0])
+    fig = plot_error_by_hour({"a": np.array([1.0, 3.0, 5.0, 9.0]), "b": np.ones(4)}, hours,
+                             conditions=["night-day", "night-day", "night-day", "night-night"])
+    axes = fig.get_axes()
+    assert len(axes) == 2
+    mean_line = axes[0].get_lines()[0]
+    assert list(mean_line.get_xdata()) == [6.0, 12.0, 22.0] and list(mean_line.get_ydata()) == [2.0, 5.0, 9.0]

@@ -93,3 +93,14 @@ def test_to_markdown_options_and_multiindex(scores):
     assert first.startswith("| d1 / mean_error_px") and "combination" not in first
     assert "26.50" in md
     assert len(md.splitlines()) == 2 + len(scores)
+
+
+def test_condition_table_splits_errors_by_pair_condition():
+    from landmarks.evaluate.tables import condition_table
+
+    errors = {"a": np.array([[1.0, 2.0, 100.0, 4.0]]), "b": np.array([1.0, 1.0, 1.0, 1.0])}
+    cond = ["night-night", "night-night", "night-day", "night-day"]
+    t = condition_table(errors, cond, ["a", "b"], threshold_px=70.0)
+    assert t.loc[("a", "night-night"), "mean_error_px"] == 1.5
+    assert t.loc[("a", "night-day"), "failure_rate"] == 0.5 and t.loc[("a", "night-night"), "failure_rate"] == 0.0
+    assert t.loc[("a", "all"), "n_pairs"] == 4 and t.loc[("b", "night-day"), "median_error_px"] == 1.0

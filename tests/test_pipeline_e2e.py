@@ -30,6 +30,10 @@ def test_every_combination_end_to_end(tmp_path):
     records = pd.read_csv(root / "rectified" / "records.csv")
     place0 = records[records["place"] == 0].sort_values("traversal")["time"].to_numpy()
     assert (place0[1:] - place0[:-1] == 7200.0).all()
+    # condition labels: the 04:00 map is night, the tiny world's held-out traversal (12:00) day
+    assert set(pairs["map_condition"]) == {"night"} and set(records["condition"]) >= {"day", "night"}
+    assert (pairs["condition"] == pairs["map_condition"] + "-" + pairs["query_condition"]).all()
+    assert (pairs["cross"] == (pairs["map_condition"] != pairs["query_condition"])).all()
     n_eval = json.loads((root / "rectified" / "meta.json").read_text())["n_eval_pairs"]
     seed0 = root / "seeds" / "0"  # the default training seed's artifacts; the baseline's alignment is seed-free
     for name in expected:

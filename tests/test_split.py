@@ -50,3 +50,33 @@ def test_check_folds_catches_a_leak():
     leaky = type(fold)(0, fold.train_ids + (ds.pairs[fold.eval_pair_ids[0]].query_id,), fold.eval_pair_ids)
     with pytest.raises(DataError, match="trains on evaluation query"):
         check_folds(ds, [leaky])
+
+
+def test_default_synthetic_protocol_holds_out_daylight_and_night_after_the_cut_and_never_trains_on_them():
+    """conf/dataset/synthetic.yaml's schedule and split: the 04:00 night map, the last 8 traversals held out (both
+    daylight and night queries among them), no held-out image in training, every held-out pair evaluated."""
+    from pathlib import Path
+
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    from landmarks.data.split import check_folds
+
+    conf = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf/dataset/synthetic.yaml")
+    loader = OmegaConf.to_container(conf.loader, resolve=True)
+    ds = instantiate({**loader, "n_places": 3})
+    folds = instantiate(conf.split)(ds)
+    check_folds(ds, folds)
+    (fold,) = folds
+    n = loader["n_traversals"]
+    held = set(range(n - conf.split.n_eval_traversals, n))
+    assert not {ds.record(i).traversal for i in fold.train_ids} & held
+    assert {ds.record(i).traversal for i in fold.train_ids} == set(range(n)) - held
+    cond = ds.meta["conditions"]
+    by_id = {p.pair_id: p for p in ds.pairs}
+    eval_pairs = [by_id[i] for i in fold.eval_pair_ids]
+    assert {ds.record(p.query_id).traversal for p in eval_pairs} == held
+    assert {cond[p.map_id] for p in eval_pairs} == {"night"}  # the map: Saturday 04:00
+    assert {cond[p.query_id] for p in eval_pairs} >= {"day", "night"}  # both groups
+    hours = {round(ds.record(p.query_id).time / 3600.0 % 24) for p in eval_pairs if cond[p.query_id] == "day"}
+    assert {6, 8} <= hours  # Monday morning after the study's cut (Monday 05:00)

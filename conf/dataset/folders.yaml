@@ -12,6 +12,9 @@ split:
   n_eval_traversals: 1
 # Optional pinhole calibration at the source resolution:
 #   calibration: {camera_matrix: [[fx,0,cx],[0,fy,cy],[0,0,1]], distortion: [k1,k2,p1,p2,k3]}
+# Condition labels: a `condition` column in times.csv wins; else set a rule of the time, e.g.
+#   conditions: {_target_: landmarks.data.conditions.SunConditions, latitude_deg: 50.1, utc_offset_h: 1.0}
+conditions: null
 calibration: null
 # Masks and training use at most this many training images per fold (null: all).
 max_train_images: null

@@ -12,6 +12,9 @@ loader:
 split:
   _target_: landmarks.data.split.PlaceFolds
   n_folds: 2
+# Condition labels: the season of each visit's time (the study's real sets: visits over months)
+conditions:
+  _target_: landmarks.data.conditions.SeasonConditions
 calibration: null
 # Masks and training use at most this many training images per fold (null: all).
 max_train_images: null

@@ -9,7 +9,8 @@ impl:
   n_features: 1500          # more candidates: most do not survive the day-night change
   ratio: 0.8
   max_dy: 10
-  reference: 4              # tracked traversal: the synthetic default's first at noon (traversal 0, 04:00, is dark
+  reference: 4              # tracked traversal: the synthetic default's first at noon, Saturday 12:00 on the study's
+                            # schedule (conf/dataset/synthetic.yaml; traversal 0, 04:00, is dark
                             # and has few features to track); null: each place's first (docs/tuning/README.md)
   min_visibility: 0.1
   longest_period: 86400

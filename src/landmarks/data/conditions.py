@@ -65,3 +65,47 @@ def pair_condition(map_condition: str, query_condition: str) -> str:
 def is_cross(map_condition: str, query_condition: str) -> bool:
     """A pair is cross-condition when its map and query conditions differ."""
     return map_condition != query_condition
+
+
+class SunConditions:
+    """Label by the sun's elevation at the image's time at ``latitude_deg`` (local solar time UTC +
+    ``utc_offset_h``): day / twilight / night. For a user's recordings with times but no labels."""
+
+    def __init__(self, latitude_deg: float, utc_offset_h: float = 0.0) -> None:
+        self.latitude_deg, self.utc_offset_h = float(latitude_deg), float(utc_offset_h)
+
+    def __call__(self, time: float) -> str:
+        return condition_at(time, self.latitude_deg, self.utc_offset_h)
+
+
+class SeasonConditions:
+    """Label by the season of the image's time (the real sets, visited over months)."""
+
+    def __init__(self, utc_offset_h: float = 0.0) -> None:
+        self.utc_offset_h = float(utc_offset_h)
+
+    def __call__(self, time: float) -> str:
+        return season_at(time, self.utc_offset_h)
+
+
+def image_conditions(dataset, rule=None) -> dict[str, str] | None:
+    """{image_id: condition} of a ``Dataset``: the loader's own labels (``meta["conditions"]``: the synthetic
+    world's sun, a ``condition`` column of a user's times.csv) where it has them, else ``rule(time)`` per image
+    (``SunConditions``, ``SeasonConditions``), else None (no labels)."""
+    given = dataset.meta.get("conditions")
+    if given:
+        missing = [r.image_id for r in dataset.records if r.image_id not in given]
+        if missing:
+            raise ValueError(f"{dataset.name}: no condition for {len(missing)} images, e.g. {missing[0]}")
+        return {r.image_id: str(given[r.image_id]) for r in dataset.records}
+    if rule is None:
+        return None
+    return {r.image_id: rule(r.time) for r in dataset.records}
+
+
+def pair_conditions(pairs, conditions: dict[str, str]) -> tuple[list[str], list[str], list[str], list[bool]]:
+    """(map conditions, query conditions, pair labels "<map>-<query>", cross flags) of ``pairs``
+    (objects with ``map_id`` and ``query_id``)."""
+    m = [conditions[p.map_id] for p in pairs]
+    q = [conditions[p.query_id] for p in pairs]
+    return m, q, [pair_condition(a, b) for a, b in zip(m, q)], [is_cross(a, b) for a, b in zip(m, q)]

@@ -170,7 +170,7 @@ def load_folders(
 ) -> Dataset:
     """A user's own recordings (layout documented in README.md)::
 
-        root/times.csv          traversal,time         (folder name, UNIX seconds of the traversal)
+        root/times.csv          traversal,time[,condition]   (folder name, UNIX seconds, optional label)
         root/<traversal>/<place>.png                    place = a number, e.g. metres along the path
         root/ground_truth.csv   traversal,place,shift_px   (optional) shift relative to the map traversal
 
@@ -185,7 +185,7 @@ def load_folders(
         raise DataError(f"{times_path}: times file is missing (columns: traversal,time)")
     with times_path.open(newline="") as fh:
         rows = list(csv.DictReader(fh))
-    times = {}
+    times, labels = {}, {}
     for lineno, row in enumerate(rows, start=2):
         try:
             trav, t = row["traversal"].strip(), float(row["time"])
@@ -194,6 +194,10 @@ def load_folders(
         if trav in times:
             raise DataError(f"{times_path}:{lineno}: traversal {trav!r} listed twice")
         times[trav] = t
+        if (row.get("condition") or "").strip():  # optional column: the traversal's condition (e.g. day, night)
+            labels[trav] = row["condition"].strip()
+    if labels and len(labels) != len(times):
+        raise DataError(f"{times_path}: the condition column is filled for some traversals only")
     if len(set(times.values())) != len(times):
         raise DataError(f"{times_path}: two traversals share the same time")
     order = sorted(times, key=times.get)
@@ -220,7 +224,8 @@ def load_folders(
     pairs = _folder_pairs(root / ground_truth_file, ids, order, map_traversal or order[0])
     size = _probe_size(paths[records[0].image_id])
     return Dataset(name, tuple(records), tuple(pairs), size[0], size[1], _file_reader(paths, size),
-                   meta={"source": str(root), "format": "folders", "places": places, "traversals": order})
+                   meta={"source": str(root), "format": "folders", "places": places, "traversals": order,
+                         "conditions": {r.image_id: labels[order[r.traversal]] for r in records} if labels else None})
 
 
 def _place_key_in(path: Path) -> float:

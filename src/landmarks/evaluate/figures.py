@@ -1,4 +1,5 @@
-"""The report's figures: CDFs of absolute errors (the study's Figure 18) and their distributions (Figure 19).
+"""The report's figures: CDFs of absolute errors (the study's Figure 18) and their distributions (Figure 19), and
+the error against the query's hour (per condition).
 
 Every function returns a :class:`matplotlib.figure.Figure` on an Agg canvas, built without ``pyplot``, so no
 global figure registry holds on to it and nothing needs a display; save it with ``fig.savefig(path)``.
@@ -300,4 +301,57 @@ def plot_error_distribution(
     ax.grid(axis="y", alpha=0.3)
     if title:
         ax.set_title(title)
+    return fig
+
+
+def plot_error_by_hour(
+    errors,
+    hours,
+    *,
+    conditions=None,
+    threshold_px: float | None = FAILURE_THRESHOLD_PX,
+    width: float = REFERENCE_WIDTH_PX,
+    reference_width: float = REFERENCE_WIDTH_PX,
+    title: str | None = "Error against the query's hour",
+) -> Figure:
+    """Mean and median absolute error against the query's local hour, one panel per combination.
+
+    ``errors``: combination -> (S, N) or (N,) absolute errors; ``hours``: (N,) the query's hour of day (0-24);
+    ``conditions`` (N,) optional labels: each hour's marker is coloured by its most common label.
+    """
+    errs = {k: np.atleast_2d(np.asarray(v, dtype=float)) for k, v in errors.items()}
+    hours = np.asarray(hours, dtype=float)
+    slots = np.unique(np.round(hours, 1))
+    n = max(1, len(errs))
+    cols = min(3, n)
+    rows = -(-n // cols)
+    fig = _new_figure((4.2 * cols, 3.2 * rows))
+    colours = _palette(sorted(set(np.asarray(conditions).astype(str)))) if conditions is not None else {}
+    for k, (name, e) in enumerate(errs.items()):
+        ax = fig.add_subplot(rows, cols, k + 1)
+        mean = [e[:, np.round(hours, 1) == h].mean() for h in slots]
+        median = [np.median(e[:, np.round(hours, 1) == h]) for h in slots]
+        ax.plot(slots, mean, "-", color="0.3", label="mean")
+        ax.plot(slots, median, "--", color="0.6", label="median")
+        if conditions is not None:
+            cond = np.asarray(conditions).astype(str)
+            for h, m in zip(slots, mean):
+                labels, counts = np.unique(cond[np.round(hours, 1) == h], return_counts=True)
+                ax.plot([h], [m], "o", color=colours[labels[np.argmax(counts)]])
+            for label, colour in colours.items():
+                ax.plot([], [], "o", color=colour, label=label)
+        if threshold_px is not None:
+            ax.axhline(scale_px(threshold_px, width, reference_width), color="0.45", linestyle=":",
+                       linewidth=1.0, gid=THRESHOLD_GID)
+        ax.set_title(name, fontsize="medium")
+        ax.set_xlim(0, 24)
+        ax.set_xticks(range(0, 25, 4))
+        ax.set_ylim(bottom=0)
+        ax.set_xlabel("query hour (local)")
+        ax.set_ylabel(f"abs. error [px at {width:g}]")
+        ax.grid(alpha=0.3)
+        if k == 0:
+            ax.legend(fontsize="x-small")
+    if title:
+        fig.suptitle(title)
     return fig

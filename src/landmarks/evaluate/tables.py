@@ -398,3 +398,23 @@ def statistics_markdown(analysis, scores: Mapping[str, Scores], score_dicts: Map
             "",
         ]
     return lines
+
+
+def condition_table(errors: Mapping[str, np.ndarray], conditions, names: Iterable[str], threshold_px: float) -> pd.DataFrame:
+    """Per combination and pair condition: pairs, mean and median absolute error, failure rate (error above
+    ``threshold_px``, in the errors' pixels).
+
+    ``errors``: combination -> (S, N) or (N,) absolute errors (rows: seeds); ``conditions``: (N,) labels per pair
+    (e.g. "night-day"). Rows (combination, condition), conditions in order of appearance, then "all".
+    """
+    conditions = np.asarray(conditions).astype(str)
+    labels = list(dict.fromkeys(conditions.tolist()))
+    rows = []
+    for name in names:
+        e = np.atleast_2d(np.asarray(errors[name], dtype=float))
+        for label in labels + ["all"]:
+            sub = e if label == "all" else e[:, conditions == label]
+            rows.append({"combination": name, "condition": label, "n_pairs": sub.shape[1],
+                         "mean_error_px": float(sub.mean()), "median_error_px": float(np.median(sub)),
+                         "failure_rate": float(np.mean(sub > threshold_px))})
+    return pd.DataFrame(rows).set_index(["combination", "condition"])

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from landmarks.data.conditions import condition_of_elevation
 from landmarks.data.records import DataError, Dataset, ImageRecord, Pair
 from landmarks.data.synthetic.camera import Camera, Pose, wrap_angle
 from landmarks.data.synthetic.renderer import noise_seed_for, render
@@ -38,7 +39,8 @@ def synthetic_dataset(name: str = "synthetic", seed: int = 0, n_places: int = 60
     place (``gt_shift_px`` as ground truth), as a robot repeating the taught path would see it. None: no pairs.
 
     ``meta`` holds: poses {image_id: (x, y, heading)}, taught_poses {place: (x, y, heading)}, px_per_rad,
-    hfov_deg, camera (Camera), world (World), seed, place_spacing_m, closed.
+    hfov_deg, camera (Camera), world (World), seed, place_spacing_m, closed, conditions {image_id: day / twilight /
+    night by the world's sun elevation}.
     """
     if n_places < 1 or n_traversals < 1:
         raise DataError(f"{name}: need at least one place and one traversal, got {n_places} x {n_traversals}")
@@ -73,6 +75,11 @@ def synthetic_dataset(name: str = "synthetic", seed: int = 0, n_places: int = 60
     tx, ty, th = route.pose(s_places)
     taught = {i: (float(tx[i]), float(ty[i]), float(th[i])) for i in range(n_places)}
     renderer = SyntheticRenderer(world, camera, poses, times, seed if noise else None)
+    # Each image's light condition from the world's sun (day / twilight / night, see landmarks.data.conditions).
+    conditions = {}
+    for r in records:
+        elev = float(np.degrees(np.arcsin(np.clip(world.lighting_at(r.time).sun_dir[2], -1.0, 1.0))))
+        conditions[r.image_id] = condition_of_elevation(elev)
     state = {"poses": poses, "px_per_rad": camera.px_per_rad}
     pairs = ()
     if map_traversal is not None:
@@ -86,7 +93,7 @@ def synthetic_dataset(name: str = "synthetic", seed: int = 0, n_places: int = 60
         read_labels=renderer.labels,
         meta={"poses": poses, "taught_poses": taught, "px_per_rad": camera.px_per_rad, "hfov_deg": hfov_deg,
               "camera": camera, "world": world, "seed": seed, "place_spacing_m": place_spacing_m,
-              "closed": closed},
+              "closed": closed, "conditions": conditions},
     )
 
 
