@@ -19,11 +19,19 @@ repeat:
   dt_s: 0.05                # control step (the pose integrates exact arcs, so this only quantises timing)
   camera_hz: 0.5            # most measurements per second (a view every 2 m at 1 m/s)
   gain: 0.5                 # 1/s: omega -= gain * shift_px / px_per_rad (stable to ~1.5 s latency at 0.5-5 Hz)
-  latency_s: null           # null: each measurement's measured compute time; a number: that for all; scores:
-                            # each combination's seconds per pair from scores.json (both reproducible)
+  latency_s: fixed          # fixed: navigate.latencies below (reproducible on any machine); measured: each
+                            # measurement's measured compute time (depends on the machine's load); a number: that
+                            # for all; scores: each combination's seconds per pair from scores.json
   along_search: 0           # >0: also compare with this many map images each side, correct the distance
   along_gain: 0.5
   abort_m: 3.0              # a run more than this far off the path is lost and stops
+# Fixed latencies (seconds from a view to its correction), per combination: an entry by name wins, else `sift` for
+# the SIFT-only combinations (none-*) and `landmark` for the others; perfect and none 0. Set once from measured
+# runs on 2 idle cores (README, bench_realtime: SIFT with teach-time map features 77 ms per pair; the detector
+# 98-109 ms per frame in bfloat16 plus matching ~50 ms).
+latencies:
+  sift: 0.08
+  landmark: 0.16
 odometry:
   gyro_bias_rad_s: 0.005    # 0.29 deg/s: uncorrected, 0.3 rad of heading error per minute
   slip_std: 0.05            # multiplicative error on v and omega (Gauss-Markov, correlation time slip_tau_s)

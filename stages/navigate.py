@@ -16,9 +16,12 @@ Cost model (wall time; 2 shared cores): each measurement renders one 640x320 vie
 method also detects the map images it uses (~40 of 60, once). Frames per run = laps x 60 m x camera_hz /
 speed_mps. The defaults (1 m/s, a view every 2 m, 3 laps in the afternoon + 1 at night: 120 frames a run) take
 ~50 s for perfect, none and SIFT together, and ~75 s per landmark combination at those costs; a loaded machine
-is slower, since every second of sensor time is a real second. Measured latency (the default) makes a run depend
-on the machine's speed, as a robot's would; ``navigate.repeat.latency_s=<seconds>`` or ``=scores`` (each
-combination's seconds per pair from scores.json) make runs bit-reproducible.
+is slower, since every second of sensor time is a real second. The default, ``navigate.repeat.latency_s=fixed``,
+takes each combination's latency from ``navigate.latencies`` (set once from measured runs), so the trajectories
+are the same on any machine with the same detector precision; ``=measured`` uses each frame's measured compute
+time (a run then depends on the machine's speed and load, as a robot's would), ``=<seconds>`` one value for all,
+``=scores`` each combination's seconds per pair from scores.json. The report header records the detector
+precision, device, commit and configuration hash.
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ from landmarks.navigation import (AlignerSensor, Frame, NoCorrection, OdometryEr
 from stages.common import (Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_csv_atomic,
                            write_json_atomic, write_text_atomic)
 from stages.html_report import markdown_to_html
+from stages.runinfo import git_revision, params_hash
 
 NAV_DIR = "navigation"
 REFERENCES = ("perfect", "none")
@@ -62,7 +66,14 @@ def navigation_report(summary: dict, table: str) -> list[str]:
     odo, rep = s["odometry"], s["repeat"]
     conditions = ", ".join(f"{c['name']} ({c['time']}, {c.get('laps', 1)} lap{'s' if c.get('laps', 1) > 1 else ''})"
                            for c in s["conditions"])
-    latency = "measured per frame" if rep["latency_s"] is None else f"fixed {rep['latency_s']:g} s"
+    per = summary.get("latencies", {})
+    if rep["latency_s"] in (None, "measured"):
+        latency = "measured per frame"
+    elif rep["latency_s"] in ("fixed", "scores"):
+        latency = f"{rep['latency_s']} per combination (" + ", ".join(f"{k} {v:g} s" for k, v in per.items()) + ")"
+    else:
+        latency = f"fixed {float(rep['latency_s']):g} s"
+    prov = summary.get("provenance", {})
     lines = [
         "# Navigation in simulation: does the robot get home?",
         "",
@@ -74,6 +85,9 @@ def navigation_report(summary: dict, table: str) -> list[str]:
         f"- correction: omega -= {rep['gain']:g} x shift / px_per_rad, at most {rep['camera_hz']:g} measurements "
         f"per second, latency {latency}; corridor ±{s['corridor_m']:g} m, a run beyond {rep['abort_m']:g} m is lost",
         f"- perfect: the exact shift of a landmark {s['perfect_depth_m']:g} m ahead; none: odometry only",
+        f"- detector precision: {prov.get('precision', 'n/a')} (infer.precision {prov.get('precision_setting', 'n/a')}), "
+        f"device: {prov.get('device', 'n/a')}, commit: {prov.get('commit', 'n/a')}, "
+        f"config hash: {prov.get('config_hash', 'n/a')}",
         "",
     ]
     lines += [table.rstrip("\n"), ""]
@@ -161,13 +175,42 @@ def resolve_combinations(cfg: DictConfig, layout: Layout) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+def fixed_latencies(table, names: list[str]) -> dict[str, float]:
+    """``navigate.latencies``: a combination's own entry, else ``sift`` for the SIFT-only combinations
+    (``none-*``), ``landmark`` for the others; the references (perfect, none) 0."""
+    out = {}
+    for name in names:
+        if name in table:
+            out[name] = float(table[name])
+        elif name in REFERENCES:
+            out[name] = 0.0
+        else:
+            out[name] = float(table["sift"] if name.startswith("none-") else table["landmark"])
+    return out
+
+
+def provenance(cfg: DictConfig) -> dict:
+    """What the trajectories depend on besides the config: the detector precision actually used, the device, the
+    code's commit and the configuration's hash."""
+    import platform
+
+    from landmarks.detect.precision import resolve_precision
+
+    return {"precision": resolve_precision(str(cfg.infer.precision), "cpu"),
+            "precision_setting": str(cfg.infer.precision),
+            "device": f"cpu ({platform.processor() or platform.machine()})",
+            "commit": git_revision(), "config_hash": params_hash(cfg)}
+
+
 def latencies(cfg: DictConfig, layout: Layout, names: list[str]) -> dict[str, float | None]:
     """Each combination's latency setting: None (measured live), the configured seconds, or, with
     ``latency_s: scores``, the align stage's mean seconds per pair of that combination (reproducible, and still
     the study's penalty of a slow method; the references get 0)."""
     value = cfg.navigate.repeat.latency_s
-    if value is None:
+    if value is None or value == "measured":
         return dict.fromkeys(names)
+    if value == "fixed":
+        return fixed_latencies(cfg.navigate.latencies, names)
     if value != "scores":
         return dict.fromkeys(names, float(value))
     scores = _read_json(layout.scores, "python -m stages.score")
@@ -395,6 +438,8 @@ def run(cfg: DictConfig) -> None:
                      "eval_size": [small.width, small.height], "path_length_m": path.length,
                      "closed": path.closed, "n_map_images": len(taught.maps)},
         "runs": runs,
+        "latencies": {k: v for k, v in latency.items() if v is not None},
+        "provenance": provenance(cfg),
         "seconds": time.perf_counter() - started,
     }
     title = f"{cfg.dataset.name}: teach {nav.teach_time}, {path.length:.0f} m {'loop' if path.closed else 'path'}"

@@ -8,10 +8,8 @@ the hash of the composed parameters and the git revision that produced it.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import io
 import json
-import subprocess
 
 import matplotlib
 import numpy as np
@@ -26,31 +24,15 @@ from landmarks.evaluate.figures import plot_cdf_grid, plot_error_by_hour, plot_e
 from landmarks.evaluate.tables import (condition_table, scores_table, statistics_markdown, to_markdown,
                                        verdict_markdown)
 
-from stages.common import PROJECT_ROOT, Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_json_atomic, write_text_atomic
+from stages.common import Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_json_atomic, write_text_atomic
 from stages.rectified import Rectified
 from stages.alignments import load_alignments, load_runs
 from stages.combos import all_combinations
 from stages.html_report import markdown_to_html
 from stages.report_failures import failure_sections, write_unscored_report
 from stages.report_masks import mask_sections
+from stages.runinfo import git_revision, params_hash
 from stages.summary import write_summary
-
-
-def params_hash(cfg: DictConfig) -> str:
-    """sha256 of the composed, resolved configuration (minus Hydra's own settings), first 12 hex digits."""
-    text = json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:12]
-
-
-def git_revision() -> str:
-    try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=PROJECT_ROOT, capture_output=True,
-                             text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=PROJECT_ROOT,
-                               capture_output=True, text=True, check=True).stdout.strip()
-        return rev + ("+uncommitted" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def figure_png(fig) -> bytes:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -342,5 +343,20 @@ def test_stage_writes_its_outputs_and_its_report(hydra_cfg, tmp_path):
     report = (out / "report.md").read_text().splitlines()
     assert report[0].startswith("# Navigation") and any("day/none-sift" in line for line in report)
     assert "![navigation trajectories](trajectories.png)" in report
+    header = next(line for line in report if line.startswith("- detector precision"))
+    assert "commit:" in header and "config hash:" in header and "device:" in header
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") == 2  # both figures embedded
+
+
+def test_fixed_latencies_per_combination_from_the_config():
+    from omegaconf import OmegaConf
+
+    from stages.navigate import fixed_latencies
+
+    conf = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf/navigate.yaml")
+    assert conf.repeat.latency_s == "fixed"  # the default: the same trajectories on any machine
+    table = OmegaConf.create({**OmegaConf.to_container(conf.latencies), "optflow-template": 0.3})
+    out = fixed_latencies(table, ["perfect", "none", "none-sift", "temporal-fused", "optflow-template"])
+    assert out == {"perfect": 0.0, "none": 0.0, "none-sift": conf.latencies.sift,
+                   "temporal-fused": conf.latencies.landmark, "optflow-template": 0.3}
