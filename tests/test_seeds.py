@@ -123,6 +123,9 @@ def test_score_and_report_aggregate_two_seeds(tmp_path):
     assert "optflow-template" in first and "holds across seeds" in first and "On night pairs" in first
     assert "Seeds: 2 trainings" in report and "no-information reference" in report and "study: p" in report
     assert "computed once at teach time" in report and (root / "report.html").is_file()
+    # the per-condition section: a table row per condition, a CDF grid per condition, the error by query hour
+    assert "## By condition" in report and "figures/cdf_grid_night.png" in report
+    assert (root / "figures" / "cdf_grid_day.png").is_file() and (root / "figures" / "error_by_hour.png").is_file()
 
 
 def test_analysis_with_one_seed_says_the_seeds_are_not_measured():
