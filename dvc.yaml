@@ -13,12 +13,14 @@ stages:
       deps:
         - src/landmarks/data
         - stages/rectify.py
+        - stages/rectified.py
         - stages/common.py
       params:
         - conf/dataset/${item}.yaml:
             - name
             - loader
             - split
+            - conditions
             - calibration
         - conf/rectify.yaml:
         - conf/config.yaml:
@@ -267,6 +269,7 @@ stages:
         - ${results}/${item}/${layout.rectified}
         - src/landmarks/evaluate
         - stages/report.py
+        - stages/runinfo.py
         - stages/report_failures.py
         - stages/detections_io.py
         - src/landmarks/data/imageio.py
@@ -305,6 +308,8 @@ stages:
       - src/landmarks/align
       - src/landmarks/detect
       - stages/navigate.py
+      - stages/runinfo.py
+      - src/landmarks/data/conditions.py
       - stages/html_report.py
       - src/landmarks/data/imageio.py
       - src/landmarks/data/records.py

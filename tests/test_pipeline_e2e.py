@@ -51,7 +51,7 @@ def test_every_combination_end_to_end(tmp_path):
     for method in methods:
         assert (root / "masks" / method / "fold0.json").is_file() and (seed0 / "models" / method / "fold0.pt").is_file()
     # a second run with the same inputs gives the same estimates (timings aside) and byte-identical masks
-    timing = TIMING_COLUMNS
+    timing = TIMING_COLUMNS + ["map_s"]  # the teach-time seconds of the map image are a timing too
     before = pd.read_csv(seed0 / "alignment" / "optflow-template.csv").drop(columns=timing)
     masks_before = (root / "masks" / "optflow" / "fold0.json").read_bytes()
     stage("generate_masks", results, "+method=optflow")

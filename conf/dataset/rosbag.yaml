@@ -14,6 +14,8 @@ loader:
 split:
   _target_: landmarks.data.split.TemporalCut
   n_eval_traversals: 1
+# Condition labels: e.g. conditions: {_target_: landmarks.data.conditions.SunConditions, latitude_deg: 50.1}
+conditions: null
 calibration: null              # the CameraInfo topic gives the calibration, per bag
 # Masks and training use at most this many training images per fold (null: all).
 max_train_images: null
