@@ -23,7 +23,7 @@ TINY = [
     "model.weights=null",
     "n_jobs=1",
 ]
-TIMING_COLUMNS = ["detect_s", "match_s", "seconds"]
+TIMING_COLUMNS = ["detect_s", "match_s", "seconds", "map_s"]
 
 
 def stage_command(name: str, results: Path, *extra: str, flags: tuple[str, ...] = ()) -> list[str]:
