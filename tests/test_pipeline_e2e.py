@@ -56,15 +56,18 @@ def test_every_combination_end_to_end(tmp_path):
     assert (root / "masks" / "optflow" / "fold0.json").read_bytes() == masks_before
 
     # the robot drives the tiny loop with the representatives' trained detectors (issue 7's real detectors)
-    stage("navigate", results, "navigate.conditions=[{name:afternoon,time:'2022-04-30T14:00:00Z',laps:1}]")
+    # Six pairs carry too little evidence for the calibrated tests to pass a landmark combination as informative,
+    # so one trained combination is named besides the representatives: the detector path is always driven.
+    stage("navigate", results, "navigate.conditions=[{name:afternoon,time:'2022-04-30T14:00:00Z',laps:1}]",
+          "navigate.combinations=[perfect,none,none-sift,representatives,best-fused,optflow-template]")
     nav = json.loads((root / "navigation" / "summary.json").read_text())
     driven = {r["combination"] for r in nav["runs"]}
     stats_now = json.loads((root / "stats.json").read_text())
-    landmark_reps = {r for r in stats_now["representatives"] if not r.startswith("none-")}
-    assert {"perfect", "none", "none-sift"} <= driven and landmark_reps <= driven and landmark_reps
+    reps = set(stats_now["representatives"])
+    assert {"perfect", "none", "none-sift", "optflow-template"} | reps <= driven
     assert (root / "navigation" / "trajectories.png").is_file()
     nav_report = (root / "navigation" / "report.md").read_text()
-    assert all(rep in nav_report for rep in landmark_reps) and "navigation/report.md" in report
+    assert all(name in nav_report for name in reps | {"optflow-template"}) and "navigation/report.md" in report
 
     # the notebook reproduces the report's statistics from the same files (executed so that it cannot rot)
     import nbformat

@@ -242,10 +242,10 @@ def test_pipeline_on_ros1_bags_with_ground_truth(tmp_path, bags):
     run_study(bags["ros1_raw"], results)
     root = results / "rosbag"
     scores = json.loads((root / "scores.json").read_text())
-    assert set(scores) == {"none-sift", "optflow-template"}
+    assert set(scores) == {"none-sift", "optflow-template", "none-constant"}  # + the no-information reference
     assert all(s["n_pairs"] == N_PLACES and s["mean_error_px"] is not None for s in scores.values())
     assert scores["none-sift"]["failure_rate"] <= 0.5  # the bags align like the world they came from
-    frame_ = pd.read_csv(root / "alignment" / "optflow-template.csv")
+    frame_ = pd.read_csv(root / "seeds" / "0" / "alignment" / "optflow-template.csv")
     assert len(frame_) == N_PLACES and frame_["gt_px"].notna().all()
     report = (root / "report.md").read_text()
     assert "Failure viewer" in report and "Table 1" in report
@@ -264,8 +264,9 @@ def test_pipeline_on_ros2_bags_without_ground_truth(tmp_path, bags):
     results = tmp_path / "results"
     procs = run_study(bags["ros2_no_gt"], results)
     root = results / "rosbag"
-    assert (root / "masks" / "optflow" / "fold0.json").is_file() and (root / "models" / "optflow" / "fold0.pt").is_file()
-    frame_ = pd.read_csv(root / "alignment" / "optflow-template.csv")
+    seed0 = root / "seeds" / "0"  # the training seed's artifacts
+    assert (root / "masks" / "optflow" / "fold0.json").is_file() and (seed0 / "models" / "optflow" / "fold0.pt").is_file()
+    frame_ = pd.read_csv(seed0 / "alignment" / "optflow-template.csv")
     assert len(frame_) == N_PLACES and frame_["gt_px"].isna().all() and frame_["estimate_px"].notna().all()
     scores = json.loads((root / "scores.json").read_text())
     assert all(s["ground_truth"] is False and s["mean_error_px"] is None and s["n_pairs"] == N_PLACES
