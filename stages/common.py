@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import errno
+import fcntl
 import functools
+import glob
 import json
 import os
+import re
+import secrets
 import shutil
+import socket
 import sys
-import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterator
@@ -18,11 +24,15 @@ import hydra
 from hydra.errors import InstantiationException
 from omegaconf import DictConfig, OmegaConf
 
+from landmarks.data.loaders import dataset_name_of
 from landmarks.data.records import DataError
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 CONFIG_PATH = PROJECT_ROOT / "conf"
 CONFIG_DIR = str(CONFIG_PATH)  # Hydra wants a string
+
+# `${root_name:<path>}`: a recording's default name, its root folder's name (conf/dataset/folders.yaml).
+OmegaConf.register_new_resolver("root_name", lambda root: dataset_name_of(str(root)), replace=True)
 
 # Groups chosen per run rather than by the defaults list; `method=x` is accepted as shorthand for `+method=x`.
 SELECTION_GROUPS = ("method", "aligner")
@@ -58,6 +68,10 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
         except (DataError, StageError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             sys.exit(2)
+        except OSError as exc:
+            # The environment, not the code: a results path that is a file, a read-only folder, a full disk.
+            print(f"error: {os_error_line(exc)}", file=sys.stderr)
+            sys.exit(2)
         except InstantiationException as exc:
             # A loader or component built from the config raised: report the cause, not Hydra's wrapper. A bad
             # value in the config (ValueError, TypeError from a constructor) is the user's to fix, also one line.
@@ -73,6 +87,16 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
         _hydra_entry()
 
     return entry
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for a failed filesystem operation: the path(s), then the system's words for the problem."""
+    names = " -> ".join(str(n) for n in (exc.filename, exc.filename2) if n is not None)
+    words = exc.strerror or str(exc)
+    hint = {errno.ENOSPC: "; free some space and re-run (earlier outputs are untouched)",
+            errno.EROFS: "; pick a writable pipeline.results", errno.EACCES: "; pick a writable pipeline.results",
+            errno.ENOTDIR: "; a file is in the way of a results folder"}.get(exc.errno, "")
+    return f"{names}: {words}{hint}" if names else f"{words}{hint}"
 
 
 def resolve_path(path: str | os.PathLike) -> Path:
@@ -141,21 +165,69 @@ def require(path: Path, produced_by: str) -> Path:
     return path
 
 
+# Temporaries belong to their writer: ``.<name>.<host>.<pid>.<random>.tmp``. Only a dead writer's are removed: on
+# this host, one whose process is gone; on another host (a shared cluster filesystem), one older than STALE_AGE_S.
+HOST = re.sub(r"[^A-Za-z0-9_-]", "_", socket.gethostname()) or "host"
+STALE_AGE_S = 24 * 3600.0
+
+
+def _owner_alive(name: str, prefix: str) -> bool:
+    """Whether the writer named in the temporary ``name`` (``<prefix><host>.<pid>.<random>.tmp``) may still run."""
+    parts = name[len(prefix):].split(".")
+    if len(parts) < 3 or not parts[1].isdigit():
+        return False  # the old naming (no owner recorded) or a leftover ``.old``: nobody owns it
+    host, pid = parts[0], int(parts[1])
+    if host != HOST:
+        return None  # unknown: decided by age
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def _remove_stale_temporaries(path: Path) -> None:
-    """Temporaries a killed writer of ``path`` left behind (SIGKILL skips every cleanup): never valid output."""
-    for stale in path.parent.glob(f".{path.name}.*.tmp"):
-        if stale.is_dir():
+    """Temporaries a killed writer of ``path`` left behind (SIGKILL skips every cleanup): never valid output. A live
+    writer's temporary is left alone, whoever it is."""
+    prefix = f".{path.name}."
+    for stale in list(path.parent.glob(f"{glob.escape(prefix)}*.tmp")) + list(path.parent.glob(f"{glob.escape(prefix)}old")):
+        alive = _owner_alive(stale.name, prefix)
+        if alive is None:
+            try:
+                alive = time.time() - stale.lstat().st_mtime < STALE_AGE_S
+            except FileNotFoundError:
+                continue
+        if alive:
+            continue
+        if stale.is_dir() and not stale.is_symlink():
             shutil.rmtree(stale, ignore_errors=True)
         else:
-            stale.unlink(missing_ok=True)
+            with contextlib.suppress(FileNotFoundError, IsADirectoryError):
+                stale.unlink()
+
+
+def _temporary_name(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{HOST}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
-    """Write to a temporary file beside ``path``, fsync, then rename: nobody ever sees a partial file."""
+    """Write to a temporary file beside ``path``, fsync, then rename: nobody ever sees a partial file. The file's
+    permissions follow the umask (as ``open`` would), not tempfile's private 0600."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale_temporaries(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    tmp = _temporary_name(path)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -163,7 +235,7 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 
@@ -180,22 +252,56 @@ def write_csv_atomic(path: str | os.PathLike, frame) -> None:
     write_text_atomic(path, frame.to_csv(index=False, lineterminator="\n"))
 
 
+LOCK_WAIT_S = float(os.environ.get("LANDMARKS_LOCK_WAIT_S", 6 * 3600))
+
+
 @contextlib.contextmanager
-def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
-    """Build a directory output in a temporary sibling and swap it in only when the block succeeds."""
+def output_lock(path: str | os.PathLike, wait_s: float | None = None) -> Iterator[None]:
+    """Hold ``.<name>.lock`` beside ``path`` (an exclusive ``flock``) while the block runs: two runs writing one output
+    serialize, the second waiting for the first (at most ``wait_s``, default ``LANDMARKS_LOCK_WAIT_S``, then one line)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    _remove_stale_temporaries(path)
-    tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
+    lock = path.with_name(f".{path.name}.lock")
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
     try:
-        yield tmp
-        if path.exists():
-            old = path.with_name(f".{path.name}.old")
-            shutil.rmtree(old, ignore_errors=True)
-            os.replace(path, old)
-            os.replace(tmp, path)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, path)
+        deadline = time.monotonic() + (LOCK_WAIT_S if wait_s is None else wait_s)
+        told = False
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise StageError(f"{path}: another run is writing it (lock {lock} held); try again when it ends") from None
+                if not told:
+                    print(f"note: {path}: another run is writing it; waiting for it to finish", file=sys.stderr)
+                    told = True
+                time.sleep(0.05)
+        yield
     finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        os.close(fd)  # releases the lock
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
+    """Build a directory output in a temporary sibling and swap it in only when the block succeeds.
+
+    The temporary is the writer's own (host and pid in its name, never removed while the writer lives), and the
+    whole build holds :func:`output_lock`, so two runs into one folder serialize and each publishes a complete
+    output. A leftover of a killed swap (``.<name>.old`` or the like) is removed, never an obstacle."""
+    path = Path(path)
+    with output_lock(path):
+        _remove_stale_temporaries(path)
+        tmp = _temporary_name(path)
+        os.mkdir(tmp, 0o777)  # permissions follow the umask, not mkdtemp's private 0700
+        try:
+            yield tmp
+            if path.exists():
+                old = _temporary_name(path)
+                os.replace(path, old)
+                os.replace(tmp, path)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(tmp, path)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)

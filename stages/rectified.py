@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass
 from functools import cached_property
@@ -15,10 +16,34 @@ from landmarks.data.rectify import pyramid_down
 from landmarks.data.records import ImageRecord, Pair
 from landmarks.data.split import Fold
 
-from stages.common import require
+from stages.common import StageError, require
 
 RECORDS_CSV, PAIRS_CSV, FOLDS_JSON, META_JSON = "records.csv", "pairs.csv", "folds.json", "meta.json"
 IMAGES_DIR, LABELS_DIR = "images", "labels"
+PROVENANCE_JSON = "provenance.json"  # in a folder artifact (masks, models, detections): what it was made from
+
+
+def tables_digest(root: Path) -> str:
+    """sha256 of the rectified artifact's tables, as written."""
+    h = hashlib.sha256()
+    for name in (RECORDS_CSV, PAIRS_CSV, FOLDS_JSON):
+        data = (root / name).read_bytes() if (root / name).is_file() else b"<missing>"
+        h.update(name.encode() + b"\0" + str(len(data)).encode() + b"\0" + data)
+    return h.hexdigest()
+
+
+def rectified_identity(tables: str, image_digests: dict[str, str], params: dict) -> str:
+    """The identity of a rectified artifact: its tables, every image's content and the rectify parameters."""
+    doc = {"tables": tables, "images": sorted(image_digests.items()), "params": params}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def read_provenance(folder: Path) -> str | None:
+    """The rectified identity a folder artifact records (None: none recorded, or unreadable)."""
+    try:
+        return json.loads((folder / PROVENANCE_JSON).read_text()).get("rectified")
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 @dataclass
@@ -29,12 +54,59 @@ class Rectified:
 
     @classmethod
     def open(cls, root: Path) -> "Rectified":
+        """Open the artifact and check that its tables are the ones its meta.json describes (a truncated or replaced
+        pairs.csv, a corrupt meta.json: one line, before anything is computed from them)."""
         require(root / META_JSON, "python -m stages.rectify")
-        return cls(root)
+        rect = cls(root)
+        rect.meta  # noqa: B018 -- parse now: a corrupt meta.json fails here
+        rect.check_tables()
+        return rect
 
     @cached_property
     def meta(self) -> dict:
-        return json.loads((self.root / META_JSON).read_text())
+        path = self.root / META_JSON
+        try:
+            meta = json.loads(path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise StageError(f"{path}: corrupt rectified metadata ({exc.__class__.__name__}); re-run `python -m "
+                             f"stages.rectify`") from None
+        if not isinstance(meta, dict) or "eval_width" not in meta:
+            raise StageError(f"{path}: not a rectified metadata file; re-run `python -m stages.rectify`")
+        return meta
+
+    @property
+    def identity(self) -> str | None:
+        """The content hash of this artifact (tables, images, rectify parameters): what later artifacts record."""
+        return self.meta.get("identity")
+
+    def check_tables(self) -> None:
+        want = self.meta.get("tables_digest")
+        if want is None:
+            return  # made before identities were recorded
+        got = tables_digest(self.root)
+        if got != want:
+            raise StageError(f"{self.root}: records.csv, pairs.csv or folds.json differ from what meta.json "
+                             f"describes (truncated or replaced); re-run `python -m stages.rectify`")
+
+    def check_unchanged(self) -> None:
+        """Raise unless the artifact on disk is still the one opened: a rectify run that swapped the folder while
+        this stage read it would otherwise give results mixing two datasets."""
+        try:
+            now = json.loads((self.root / META_JSON).read_text()).get("identity")
+        except (OSError, ValueError):
+            now = "<unreadable>"
+        if now != self.identity:
+            raise StageError(f"{self.root}: the rectified artifact changed while this stage read it (a rectify run "
+                             f"at the same time?); nothing was written; re-run")
+
+    def check_made_from(self, artifact: Path, recorded: str | None, rerun: str) -> None:
+        """One line unless ``artifact`` records this rectified artifact's identity (masks from another rectify, a
+        stale alignment against a newer rectify)."""
+        if self.identity is None:
+            return
+        if recorded != self.identity:
+            what = "records no rectified identity" if recorded is None else f"was made from rectified {recorded}"
+            raise StageError(f"{artifact}: {what}, the current {self.root} is {self.identity}; re-run `{rerun}`")
 
     @cached_property
     def records(self) -> list[ImageRecord]:

@@ -6,6 +6,9 @@ object labels, synthetic world only), records.csv, pairs.csv (gt_px at the evalu
 
 from __future__ import annotations
 
+import hashlib
+import sys
+
 import numpy as np
 import pandas as pd
 from hydra.utils import instantiate
@@ -18,8 +21,10 @@ from landmarks.data.rectify import Calibration, eval_scale, rectify_image, worki
 from landmarks.data.records import Dataset
 from landmarks.data.split import check_folds
 
-from stages.common import Layout, atomic_dir, resolve_path, stage_main, write_bytes_atomic, write_csv_atomic, write_json_atomic
-from stages.rectified import FOLDS_JSON, IMAGES_DIR, LABELS_DIR, META_JSON, PAIRS_CSV, RECORDS_CSV
+from stages.common import (Layout, StageError, atomic_dir, resolve_path, stage_main, write_bytes_atomic, write_csv_atomic,
+                           write_json_atomic)
+from stages.rectified import (FOLDS_JSON, IMAGES_DIR, LABELS_DIR, META_JSON, PAIRS_CSV, RECORDS_CSV, rectified_identity,
+                              tables_digest)
 
 
 def load_dataset(cfg: DictConfig) -> Dataset:
@@ -29,14 +34,78 @@ def load_dataset(cfg: DictConfig) -> Dataset:
     return instantiate(loader)
 
 
-def _rectify_chunk(dataset: Dataset, ids: list[str], size, calibration, out_dir) -> int:
+def _rectify_chunk(dataset: Dataset, ids: list[str], size, calibration, out_dir) -> dict[str, str]:
+    """Rectify ``ids``; the sha256 of each written image (and its labels), for the artifact's identity."""
+    digests = {}
     for image_id in ids:
         img = rectify_image(dataset.read_image(image_id), size, calibration)
-        write_bytes_atomic(out_dir / IMAGES_DIR / f"{image_id}.png", encode_png(img))
+        data = encode_png(img)
+        write_bytes_atomic(out_dir / IMAGES_DIR / f"{image_id}.png", data)
+        h = hashlib.sha256(data)
         if dataset.read_labels is not None:
-            labels = rectify_labels(dataset.read_labels(image_id), size)
-            write_bytes_atomic(out_dir / LABELS_DIR / f"{image_id}.png", encode_png(labels.astype(np.uint16)))
-    return len(ids)
+            labels = encode_png(rectify_labels(dataset.read_labels(image_id), size).astype(np.uint16))
+            write_bytes_atomic(out_dir / LABELS_DIR / f"{image_id}.png", labels)
+            h.update(labels)
+        digests[image_id] = h.hexdigest()
+    return digests
+
+
+def _positive_int(value, key: str, allow_none: bool = False, minimum: int = 1) -> int | None:
+    """A config value that must be an integer >= ``minimum``; one line naming the key otherwise."""
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise StageError(f"{key}={value!r}: expected an integer >= {minimum}")
+    try:
+        number = float(value)
+    except ValueError:
+        raise StageError(f"{key}={value!r}: expected an integer >= {minimum}") from None
+    if not np.isfinite(number) or number != int(number) or number < minimum:
+        raise StageError(f"{key}={value!r}: expected an integer >= {minimum}")
+    return int(number)
+
+
+def rectify_params(cfg: DictConfig) -> dict:
+    """rectify.width / height / pyramid_levels, checked where they are read."""
+    r = cfg.rectify
+    return {"width": _positive_int(r.get("width"), "rectify.width"),
+            "height": _positive_int(r.get("height"), "rectify.height", allow_none=True),
+            "pyramid_levels": _positive_int(r.get("pyramid_levels"), "rectify.pyramid_levels", minimum=0)}
+
+
+def calibration_of(cfg: DictConfig) -> Calibration | None:
+    """dataset.calibration: a finite 3x3 camera matrix (positive focal lengths) and 4, 5, 8, 12 or 14 distortion
+    coefficients; one line naming the key otherwise."""
+    raw = cfg.dataset.get("calibration")
+    if not raw:
+        return None
+    raw = OmegaConf.to_container(raw, resolve=True) if isinstance(raw, DictConfig) else raw
+    if not isinstance(raw, dict) or set(raw) != {"camera_matrix", "distortion"}:
+        raise StageError(f"dataset.calibration: expected {{camera_matrix: 3x3, distortion: [k1, k2, p1, p2, k3]}}, got {raw!r}")
+    try:
+        k = np.asarray(raw["camera_matrix"], dtype=np.float64)
+    except (ValueError, TypeError):
+        raise StageError(f"dataset.calibration.camera_matrix: not a 3x3 matrix of numbers: {raw['camera_matrix']!r}") from None
+    if k.shape != (3, 3) or not np.isfinite(k).all() or k[0, 0] <= 0 or k[1, 1] <= 0:
+        raise StageError(f"dataset.calibration.camera_matrix: expected a finite 3x3 matrix with positive fx, fy, "
+                         f"got {raw['camera_matrix']!r}")
+    try:
+        d = np.asarray(raw["distortion"], dtype=np.float64).ravel()
+    except (ValueError, TypeError):
+        raise StageError(f"dataset.calibration.distortion: not a list of numbers: {raw['distortion']!r}") from None
+    if d.size not in (4, 5, 8, 12, 14) or not np.isfinite(d).all():
+        raise StageError(f"dataset.calibration.distortion: expected 4, 5, 8, 12 or 14 finite coefficients, "
+                         f"got {raw['distortion']!r}")
+    return Calibration(tuple(map(tuple, k.tolist())), tuple(d.tolist()))
+
+
+def check_evaluated(dataset: Dataset, folds) -> None:
+    """Ground truth given but no pair evaluated (e.g. a split whose evaluation traversals have no pair): an error,
+    not a "mean error nan". A recording without ground truth is aligned, not scored: no check."""
+    n_eval = sum(len(f.eval_pair_ids) for f in folds)
+    if dataset.pairs and dataset.has_ground_truth and n_eval == 0:
+        raise StageError(f"{dataset.meta.get('source', dataset.name)}: {len(dataset.pairs)} pairs with ground truth, "
+                         f"but the split evaluates none of them (check dataset.split and the map traversal)")
 
 
 def rectify_labels(labels: np.ndarray, size) -> np.ndarray:
@@ -49,13 +118,17 @@ def rectify_labels(labels: np.ndarray, size) -> np.ndarray:
 
 
 def run(cfg: DictConfig) -> None:
+    params = rectify_params(cfg)
+    calibration = calibration_of(cfg)
+    layout = Layout.of(cfg)
     dataset = load_dataset(cfg)
+    for warning in dataset.meta.get("warnings", []):
+        print(f"warning: {warning}", file=sys.stderr)
     folds = instantiate(cfg.dataset.split)(dataset)
     check_folds(dataset, folds)
-    size = working_size(dataset.width, dataset.height, cfg.rectify.width, cfg.rectify.height)
-    calibration = Calibration(**cfg.dataset.calibration) if cfg.dataset.get("calibration") else None
-    scale = eval_scale(dataset.width, size[0], cfg.rectify.pyramid_levels)
-    layout = Layout.of(cfg)
+    check_evaluated(dataset, folds)
+    size = working_size(dataset.width, dataset.height, params["width"], params["height"])
+    scale = eval_scale(dataset.width, size[0], params["pyramid_levels"])
 
     # Chunks by place keep a synthetic place's scenery cached in one worker.
     by_place: dict[int, list[str]] = {}
@@ -63,9 +136,11 @@ def run(cfg: DictConfig) -> None:
         by_place.setdefault(r.place, []).append(r.image_id)
     with atomic_dir(layout.rectified) as out:
         jobs = (delayed(_rectify_chunk)(dataset, ids, size, calibration, out) for ids in by_place.values())
+        digests: dict[str, str] = {}
         with tqdm(total=len(dataset.records), desc=f"rectify {dataset.name}", unit="img") as bar:
-            for n in Parallel(n_jobs=cfg.n_jobs, return_as="generator")(jobs):
-                bar.update(n)
+            for done in Parallel(n_jobs=cfg.n_jobs, return_as="generator")(jobs):
+                digests.update(done)
+                bar.update(len(done))
         write_csv_atomic(out / RECORDS_CSV, pd.DataFrame([r.__dict__ for r in dataset.records]))
         pairs = pd.DataFrame([p.__dict__ for p in dataset.pairs], columns=["pair_id", "map_id", "query_id", "gt_px"])
         pairs["gt_source_px"] = pairs["gt_px"]
@@ -74,13 +149,19 @@ def run(cfg: DictConfig) -> None:
         write_json_atomic(out / FOLDS_JSON, [
             {"index": f.index, "train_ids": list(f.train_ids), "eval_pair_ids": list(f.eval_pair_ids)} for f in folds
         ])
-        eval_width = int(np.ceil(size[0] / 2 ** cfg.rectify.pyramid_levels))
+        eval_width = int(np.ceil(size[0] / 2 ** params["pyramid_levels"]))
+        tables = tables_digest(out)
+        identity = rectified_identity(tables, digests, {**params, "size": list(size), "calibration": calibration})
         write_json_atomic(out / META_JSON, {
+            # What every later artifact records and is checked against (stages/rectified.py).
+            "identity": identity,
+            "tables_digest": tables,
+            "warnings": list(dataset.meta.get("warnings", [])),
             "dataset": dataset.name,
             "source_size": [dataset.width, dataset.height],
             "working_size": list(size),
             "eval_width": eval_width,
-            "pyramid_levels": int(cfg.rectify.pyramid_levels),
+            "pyramid_levels": params["pyramid_levels"],
             "gt_scale_source_to_eval": scale,
             "n_images": len(dataset.records),
             "n_places": len(dataset.places),
@@ -95,7 +176,8 @@ def run(cfg: DictConfig) -> None:
             # Scalars only: a loader's meta may hold objects (the synthetic world) and absolute paths.
             "source_meta": {k: v for k, v in dataset.meta.items() if k != "source" and isinstance(v, (int, float, str, bool))},
         })
-    print(f"rectified {len(dataset.records)} images of {dataset.name} to {size[0]}x{size[1]} -> {layout.rectified}")
+    print(f"rectified {len(dataset.records)} images of {dataset.name} to {size[0]}x{size[1]} -> {layout.rectified} "
+          f"(identity {identity})")
 
 
 main = stage_main(run)

@@ -1,9 +1,11 @@
 # A user's own recordings (layout in README.md): `python -m stages.rectify dataset=folders dataset.loader.root=/data/run`.
-name: folders
+# The results folder's name: the root folder's name unless given (dataset.name=...), so that two recordings never
+# share (and silently replace) one results folder.
+name: ${root_name:${dataset.loader.root}}
 loader:
   _target_: landmarks.data.loaders.load_folders
   root: ???
-  name: folders
+  name: ${dataset.name}
   times_file: times.csv
   ground_truth_file: ground_truth.csv
   map_traversal: null

@@ -2,7 +2,8 @@
 
 Every reader raises :class:`~landmarks.data.records.DataError` with a one-line message that names the file, never
 a bare OpenCV traceback. Images are returned as H x W x 3 uint8 RGB. A grayscale file is accepted and replicated to
-three channels, and an alpha channel is dropped (both documented behaviours, not errors).
+three channels, an alpha channel is dropped, and the EXIF orientation of a JPEG (or PNG) is applied (documented
+behaviours, not errors).
 """
 
 from __future__ import annotations
@@ -25,7 +26,9 @@ def read_rgb(path: str | os.PathLike) -> np.ndarray:
         raise DataError(f"{path}: cannot read image ({exc.strerror or exc})") from None
     if data.size == 0:
         raise DataError(f"{path}: empty image file (0 bytes)")
-    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+    # IMREAD_COLOR (not UNCHANGED) applies the EXIF orientation (a phone's or a camera's "rotated" flag), replicates
+    # a grayscale image to three channels and drops alpha; ANYDEPTH keeps 16 bits for the scaling below.
+    img = cv2.imdecode(data, cv2.IMREAD_COLOR | cv2.IMREAD_ANYDEPTH)
     if img is None or img.size == 0:
         raise DataError(f"{path}: unreadable or truncated image")
     if img.dtype != np.uint8:
@@ -33,8 +36,6 @@ def read_rgb(path: str | os.PathLike) -> np.ndarray:
         img = (img.astype(np.float32) * (255.0 / max(float(img.max()), 1.0))).astype(np.uint8)
     if img.ndim == 2:
         return np.repeat(img[:, :, None], 3, axis=2)
-    if img.shape[2] == 4:
-        img = img[:, :, :3]
     return np.ascontiguousarray(img[:, :, ::-1])
 
 

@@ -12,6 +12,7 @@ Sources that store only a visit order get times by the documented rule ``time = 
 from __future__ import annotations
 
 import csv
+import os
 import re
 from itertools import combinations
 from pathlib import Path
@@ -156,14 +157,17 @@ def load_seasons(
 
 def _place_key(stem: str) -> float:
     try:
-        return float(stem)
+        key = float(stem)
     except ValueError:
         raise DataError(f"image name {stem!r} is not a place number (e.g. distance along the path)") from None
+    if not np.isfinite(key):
+        raise DataError(f"image name {stem!r} is not a finite place number (e.g. distance along the path)")
+    return key
 
 
 def load_folders(
     root: str | Path,
-    name: str = "folders",
+    name: str | None = None,
     times_file: str = "times.csv",
     ground_truth_file: str = "ground_truth.csv",
     map_traversal: str | None = None,
@@ -183,31 +187,21 @@ def load_folders(
     times_path = root / times_file
     if not times_path.is_file():
         raise DataError(f"{times_path}: times file is missing (columns: traversal,time)")
-    with times_path.open(newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    times = {}
-    for lineno, row in enumerate(rows, start=2):
-        try:
-            trav, t = row["traversal"].strip(), float(row["time"])
-        except (KeyError, AttributeError, ValueError, TypeError):
-            raise DataError(f"{times_path}:{lineno}: expected 'traversal,time' with a numeric time") from None
-        if trav in times:
-            raise DataError(f"{times_path}:{lineno}: traversal {trav!r} listed twice")
-        times[trav] = t
-    if len(set(times.values())) != len(times):
-        raise DataError(f"{times_path}: two traversals share the same time")
+    times = _read_times(times_path)
     order = sorted(times, key=times.get)
+    warnings: list[str] = []
     place_keys: set[float] = set()
     per_trav: dict[str, dict[float, Path]] = {}
     for trav in order:
         folder = root / trav
         if not folder.is_dir():
             raise DataError(f"{folder}: traversal folder listed in {times_file} is missing")
-        images = {_place_key_in(p): p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES}
+        images = _traversal_images(folder, warnings)
         if not images:
             raise DataError(f"{folder}: traversal folder holds no images")
         per_trav[trav] = images
         place_keys |= set(images)
+    warnings += _unlisted_folders(root, set(order), times_file)
     places = sorted(place_keys)
     place_index = {k: i for i, k in enumerate(places)}
     records, paths, ids = [], {}, {}
@@ -219,8 +213,83 @@ def load_folders(
             ids[(trav, key)] = image_id
     pairs = _folder_pairs(root / ground_truth_file, ids, order, map_traversal or order[0])
     size = _probe_size(paths[records[0].image_id])
-    return Dataset(name, tuple(records), tuple(pairs), size[0], size[1], _file_reader(paths, size),
-                   meta={"source": str(root), "format": "folders", "places": places, "traversals": order})
+    return Dataset(name or dataset_name_of(root), tuple(records), tuple(pairs), size[0], size[1],
+                   _file_reader(paths, size),
+                   meta={"source": str(root), "format": "folders", "places": places, "traversals": order,
+                         "warnings": warnings})
+
+
+def dataset_name_of(root: str | Path) -> str:
+    """The default name of a recording: its root folder's name (filesystem-safe), so that two recordings never share
+    a results folder unless a name is given."""
+    name = re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(os.path.abspath(root)).name).strip("._")
+    return name or "folders"
+
+
+def _read_times(times_path: Path) -> dict[str, float]:
+    """``traversal,time`` rows: every time finite, every traversal once, no two at the same time, at least one row."""
+    try:
+        text = times_path.read_text()
+    except UnicodeDecodeError:
+        raise DataError(f"{times_path}: not a text file (expected columns traversal,time)") from None
+    reader = csv.DictReader(text.splitlines())
+    if not reader.fieldnames:
+        raise DataError(f"{times_path}: empty times file (expected a header 'traversal,time' and one row a traversal)")
+    fields = [f.strip() for f in reader.fieldnames if f is not None]
+    if "traversal" not in fields or "time" not in fields:
+        raise DataError(f"{times_path}:1: header {','.join(fields)!r}, expected 'traversal,time'")
+    reader.fieldnames = fields
+    times: dict[str, float] = {}
+    line_of: dict[str, int] = {}
+    for lineno, row in enumerate(reader, start=2):
+        try:
+            trav, t = row["traversal"].strip(), float(row["time"])
+        except (KeyError, AttributeError, ValueError, TypeError):
+            raise DataError(f"{times_path}:{lineno}: expected 'traversal,time' with a numeric time") from None
+        if not np.isfinite(t):
+            raise DataError(f"{times_path}:{lineno}: non-finite time {row['time'].strip()!r} for traversal {trav!r}")
+        if not trav or trav.startswith(".") or "/" in trav or "\\" in trav:
+            raise DataError(f"{times_path}:{lineno}: {trav!r} is not a traversal folder name")
+        if trav in times:
+            raise DataError(f"{times_path}:{lineno}: traversal {trav!r} listed twice (first on line {line_of[trav]})")
+        times[trav], line_of[trav] = t, lineno
+    if not times:
+        raise DataError(f"{times_path}: no traversals listed (header only; one row a traversal: traversal,time)")
+    if len(set(times.values())) != len(times):
+        raise DataError(f"{times_path}: two traversals share the same time")
+    return times
+
+
+def _traversal_images(folder: Path, warnings: list[str]) -> dict[float, Path]:
+    """A traversal's images keyed by place number. Two files for one place (``01.png`` and ``1.png``, ``0.png`` and
+    ``0.jpg``) are an error naming both; files that are not images are left out with a warning naming them (hidden
+    files, e.g. ``.DS_Store``, silently)."""
+    images: dict[float, Path] = {}
+    skipped = []
+    for path in sorted(folder.iterdir()):
+        if path.name.startswith("."):
+            continue
+        if path.is_dir() or path.suffix.lower() not in IMAGE_SUFFIXES:
+            skipped.append(path.name)
+            continue
+        key = _place_key_in(path)
+        if key in images:
+            raise DataError(f"{path}: same place {key:g} as {images[key].name}; keep one file per place")
+        images[key] = path
+    if skipped:
+        warnings.append(f"{folder}: left out {len(skipped)} entries that are not images "
+                        f"({', '.join(skipped[:5])}{', ...' if len(skipped) > 5 else ''}; images: {', '.join(IMAGE_SUFFIXES)})")
+    return images
+
+
+def _unlisted_folders(root: Path, listed: set[str], times_file: str) -> list[str]:
+    """Folders beside the traversals that hold images but are not in the times file: left out, with a warning."""
+    out = []
+    for path in sorted(root.iterdir()):
+        if path.is_dir() and not path.name.startswith(".") and path.name not in listed:
+            if any(p.suffix.lower() in IMAGE_SUFFIXES for p in path.iterdir()):
+                out.append(f"{path}: folder of images not listed in {times_file}: left out (list it to use it)")
+    return out
 
 
 def _place_key_in(path: Path) -> float:
@@ -235,7 +304,7 @@ def _folder_pairs(gt_path: Path, ids: dict, order: list[str], map_trav: str) -> 
         return []
     if map_trav not in order:
         raise DataError(f"{gt_path}: map traversal {map_trav!r} is not in the times file")
-    shifts = {}
+    shifts, line_of = {}, {}
     with gt_path.open(newline="") as fh:
         for lineno, row in enumerate(csv.DictReader(fh), start=2):
             try:
@@ -247,10 +316,17 @@ def _folder_pairs(gt_path: Path, ids: dict, order: list[str], map_trav: str) -> 
                 raise DataError(f"{gt_path}:{lineno}: non-finite shift")
             if key not in ids:
                 raise DataError(f"{gt_path}:{lineno}: no image for traversal {key[0]!r} at place {row['place']}")
-            shifts[key] = shift
+            if key in shifts:
+                raise DataError(f"{gt_path}:{lineno}: traversal {key[0]!r} at place {row['place'].strip()} listed "
+                                f"twice (first on line {line_of[key]})")
+            shifts[key], line_of[key] = shift, lineno
     pairs = []
     for (trav, place), shift in sorted(shifts.items(), key=lambda kv: (order.index(kv[0][0]), kv[0][1])):
         if trav == map_trav or (map_trav, place) not in ids:
             continue
         pairs.append(Pair(len(pairs), ids[(map_trav, place)], ids[(trav, place)], shift - shifts.get((map_trav, place), 0.0)))
+    if not pairs:
+        # Ground truth was given but scores nothing: never a silent "mean error nan".
+        raise DataError(f"{gt_path}: no evaluation pair (ground truth was given, but no listed image of a traversal "
+                        f"other than the map {map_trav!r} has a map image at its place)")
     return pairs
