@@ -27,7 +27,7 @@ from stages.detections_io import load_detections
 from stages.rectified import Rectified
 
 COLUMNS = ["pair_id", "fold", "map_image", "query_image", "gt_px", "estimate_px", "error_px", "ok", "votes",
-           "detect_s", "match_s", "seconds", "map_s"]
+           "detect_s", "match_s", "seconds", "map_s", "rectified"]
 
 
 def align_pairs(rect: Rectified, aligner, detections=None, desc: str = "align") -> pd.DataFrame:
@@ -66,6 +66,7 @@ def align_pairs(rect: Rectified, aligner, detections=None, desc: str = "align") 
             "gt_px": pair.gt_px, "estimate_px": estimate, "error_px": abs(estimate - pair.gt_px),
             "ok": bool(result.ok), "votes": int(result.votes),
             "detect_s": detect_s, "match_s": match_s, "seconds": detect_s + match_s, "map_s": map_s,
+            "rectified": rect.identity,
         })
     return pd.DataFrame(rows, columns=COLUMNS)
 
@@ -84,6 +85,9 @@ def run_combination(cfg: DictConfig, layout: Layout, rect: Rectified, combo: Com
         detections = load_detections(layout.detections_of(combo.method), rect)
     frame = align_pairs(rect, aligner, detections, desc=combo.name)
     out = layout.alignment_csv(combo.method, combo.aligner)
+    if rect.eval_pairs and frame.empty:
+        raise StageError(f"{combo.name}: no pair aligned; the earlier {out} is kept")
+    rect.check_unchanged()  # a rectify that swapped the folder meanwhile: no CSV mixing two datasets
     write_csv_atomic(out, frame)
     undecided = int((~frame["ok"]).sum())
     if len(frame) and frame["gt_px"].isna().all():

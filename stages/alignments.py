@@ -28,7 +28,21 @@ def load_alignments(cfg: DictConfig, layout: Layout) -> dict[str, pd.DataFrame]:
         path = layout.alignment_csv(combo.method, combo.aligner)
         if path.is_file():
             frames[combo.name] = pd.read_csv(path, dtype={"map_image": str, "query_image": str})
+            frames[combo.name].attrs["path"] = path
     return frames
+
+
+def check_provenance(frames: dict[str, pd.DataFrame], rect: Rectified) -> None:
+    """Every alignment must have been made from the current rectified artifact (its identity in the ``rectified``
+    column): a stale alignment against a newer rectify is refused, not scored against the new ground truth."""
+    if rect.identity is None:
+        return
+    for name, frame in frames.items():
+        recorded = frame["rectified"].dropna().astype(str).unique().tolist() if "rectified" in frame else []
+        if recorded != [rect.identity]:
+            path = frame.attrs.get("path", name)
+            rect.check_made_from(path, recorded[0] if len(recorded) == 1 else None,
+                                 "python -m stages.align")
 
 
 def check_same_pairs(frames: dict[str, pd.DataFrame], expected: list[int]) -> None:
@@ -51,6 +65,7 @@ def load_runs(cfg: DictConfig, layout: Layout, rect: Rectified) -> Runs:
     per_seed = []
     for seed in seeds:
         frames = load_alignments(cfg, layout.for_seed(seed))
+        check_provenance(frames, rect)
         check_same_pairs(frames, ids)
         per_seed.append({k: f.set_index("pair_id").loc[ids] for k, f in frames.items()})
     names = [n for n in per_seed[0] if all(n in f for f in per_seed)] if per_seed else []
@@ -71,6 +86,7 @@ def load_runs(cfg: DictConfig, layout: Layout, rect: Rectified) -> Runs:
         conditions = table.set_index("pair_id").loc[ids, "condition"].astype(str).to_numpy()
     elif "condition" in per_seed[0][names[0]].columns:
         conditions = per_seed[0][names[0]]["condition"].astype(str).to_numpy()
+    # The ground truth is the rectified pairs' (pairs.csv), never the copy in an alignment CSV's gt_px column.
     return Runs(
         seeds=seeds,
         gt=np.array([p.gt_px for p in pairs], dtype=float),

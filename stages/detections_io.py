@@ -10,11 +10,13 @@ from landmarks.detect.detections import Detections
 from landmarks.detect.rle import detections_from_dict
 
 from stages.common import require
-from stages.rectified import Rectified
+from stages.rectified import Rectified, read_provenance
 
 
 def load_detections(folder: Path, rect: Rectified) -> dict[str, dict[str, tuple[Detections, float]]]:
     """fold index -> image id -> (Detections, seconds of inference) for every evaluation image."""
+    if folder.is_dir():
+        rect.check_made_from(folder, read_provenance(folder), "python -m stages.infer")
     out = {}
     for fold in rect.folds:
         path = require(folder / f"fold{fold.index}.json", "python -m stages.infer")

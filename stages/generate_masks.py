@@ -28,7 +28,7 @@ from landmarks.masks.refine import combine_results
 
 from stages.combos import component, selected_methods
 from stages.common import Layout, StageError, atomic_dir, stage_main, write_bytes_atomic, write_csv_atomic, write_json_atomic
-from stages.rectified import IMAGES_DIR, Rectified
+from stages.rectified import IMAGES_DIR, PROVENANCE_JSON, Rectified
 
 GALLERY_IMAGES = 8
 
@@ -119,7 +119,7 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
                 masks.setdefault(image_id, np.zeros((0, *rect.image(image_id).shape[:2]), bool))
             files = {i: f"{IMAGES_DIR}/{i}.png" for i in masks}
             doc = to_coco(masks, files, info={"method": name, "fold": fold.index, "dataset": rect.meta["dataset"],
-                                              "skipped": sorted(skipped)})
+                                              "skipped": sorted(skipped), "rectified": rect.identity})
             write_json_atomic(out / f"fold{fold.index}.json", doc)
             if table is not None and len(table):
                 write_csv_atomic(out / "tables" / f"fold{fold.index}.csv", pd.DataFrame(table))
@@ -128,6 +128,7 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
             all_skipped += skipped
         metrics = _metrics(rect, {k: v for k, v in all_masks.items() if k not in set(all_skipped)}, all_seconds, all_skipped)
         write_json_atomic(out / "metrics.json", metrics)
+        write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
         write_bytes_atomic(out / "gallery.png", encode_png(_gallery(rect, all_masks, name)))
     quality = ", ".join(f"{k} {metrics[k]:.2f}" for k in ("precision", "recall", "dynamic_fraction") if metrics.get(k) is not None)
     print(f"{name}: {metrics['n_masks']} masks on {metrics['n_images']} images ({metrics['masks_per_image']:.2f}/image, "

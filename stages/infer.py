@@ -21,7 +21,7 @@ from landmarks.evaluate.gallery import label, overlay_masks, tile
 
 from stages.combos import selected_methods
 from stages.common import Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_json_atomic
-from stages.rectified import Rectified
+from stages.rectified import PROVENANCE_JSON, Rectified, read_provenance
 from stages.train import build_model
 
 GALLERY_PAIRS = 6
@@ -42,6 +42,9 @@ def load_detector(cfg: DictConfig, path):
 
 def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> None:
     pairs = {p.pair_id: p for p in rect.pairs}
+    models = layout.model_of(name)
+    if models.is_dir():
+        rect.check_made_from(models, read_provenance(models), f"python -m stages.train +method={name}")
     seconds, counts = [], []
     with atomic_dir(layout.detections_of(name)) as out:
         gallery_rows = []

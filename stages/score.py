@@ -16,7 +16,7 @@ from landmarks.evaluate.analysis import Runs, cdf_bands, score_runs
 from landmarks.evaluate.errors import cdf_grid, unscored
 
 from stages.alignments import load_runs
-from stages.common import Layout, stage_main, write_csv_atomic, write_json_atomic
+from stages.common import Layout, StageError, stage_main, write_csv_atomic, write_json_atomic
 from stages.rectified import Rectified
 
 CDF_CSV = "cdf.csv"
@@ -27,6 +27,9 @@ def run(cfg: DictConfig) -> None:
     rect = Rectified.open(layout.rectified)
     width = float(rect.meta["eval_width"])
     s = cfg.score
+    if rect.meta.get("has_ground_truth", True) and not rect.eval_pairs:
+        raise StageError(f"{layout.rectified}: ground truth was given but no pair is evaluated; nothing to score "
+                         f"(check dataset.split and the map traversal, then re-run rectify)")
     runs = load_runs(cfg, layout, rect)
     if not rect.meta.get("has_ground_truth", True):
         return write_unscored(layout, runs, rect.meta["dataset"], threshold_px=s.failure_px, width=width,
@@ -44,6 +47,7 @@ def run(cfg: DictConfig) -> None:
         per_pair = d["per_pair_s"] if d["per_pair_s"] is not None else d["total_s"]
         print(f"{name:28s} mean {d['mean_error_px']:7.2f} px [{lo:.2f}, {hi:.2f}]  median {d['median_error_px']:6.2f} px  "
               f"failures {100 * d['failure_rate']:5.1f} %  {1e3 * (per_pair or 0.0):7.1f} ms/pair")
+    rect.check_unchanged()
     write_json_atomic(layout.scores, scores)
     write_csv_atomic(layout.root / CDF_CSV, cdf)
 

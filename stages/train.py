@@ -28,7 +28,7 @@ from landmarks.masks.coco import from_coco
 
 from stages.combos import selected_methods
 from stages.common import PROJECT_ROOT, Layout, StageError, atomic_dir, require, resolve_path, stage_main, write_bytes_atomic, write_json_atomic
-from stages.rectified import Rectified
+from stages.rectified import PROVENANCE_JSON, Rectified
 
 CHECKPOINTS = PROJECT_ROOT / ".checkpoints"
 
@@ -40,6 +40,9 @@ def load_masks(path: Path, rect: Rectified) -> dict:
         doc = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
         raise DataError(f"{path}: unreadable mask file ({exc})") from None
+    info = doc.get("info") if isinstance(doc, dict) else None
+    rect.check_made_from(path, info.get("rectified") if isinstance(info, dict) else None,
+                         "python -m stages.generate_masks")
     masks = from_coco(doc, source=str(path))
     if not masks:
         raise DataError(f"{path}: mask file lists no images")
@@ -158,6 +161,7 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
             results[f"fold{fold.index}"] = train_fold(cfg, layout, rect, name, fold, out)
         ckpts = [r.pop("_ckpt") for r in results.values()]
         write_json_atomic(out / "metrics.json", results)
+        write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
     for c in ckpts:  # the finished model is the artifact now; its checkpoints are no longer needed
         Path(c).unlink(missing_ok=True)
     for k, r in results.items():
