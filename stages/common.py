@@ -65,21 +65,12 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
     def _hydra_entry(cfg: DictConfig) -> None:
         try:
             fn(cfg)
-        except (DataError, StageError) as exc:
-            print(f"error: {exc}", file=sys.stderr)
+        except (DataError, StageError, OSError, InstantiationException) as exc:
+            line = error_line(exc)
+            if line is None:
+                raise
+            print(line, file=sys.stderr)
             sys.exit(2)
-        except OSError as exc:
-            # The environment, not the code: a results path that is a file, a read-only folder, a full disk.
-            print(f"error: {os_error_line(exc)}", file=sys.stderr)
-            sys.exit(2)
-        except InstantiationException as exc:
-            # A loader or component built from the config raised: report the cause, not Hydra's wrapper. A bad
-            # value in the config (ValueError, TypeError from a constructor) is the user's to fix, also one line.
-            cause = exc.__cause__
-            if isinstance(cause, (DataError, StageError, ValueError, TypeError)):
-                print(f"error: {cause}".splitlines()[0], file=sys.stderr)
-                sys.exit(2)
-            raise
 
     @functools.wraps(fn)
     def entry() -> None:
@@ -87,6 +78,24 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
         _hydra_entry()
 
     return entry
+
+
+def error_line(exc: BaseException) -> str | None:
+    """The one line a stage prints for ``exc`` (exit code 2), or None for a bug (a traceback is right then)."""
+    if isinstance(exc, (DataError, StageError)):
+        return f"error: {exc}".splitlines()[0]
+    if isinstance(exc, OSError):
+        # The environment, not the code: a results path that is a file, a read-only folder, a full disk.
+        return f"error: {os_error_line(exc)}"
+    if isinstance(exc, InstantiationException):
+        # A loader or component built from the config raised: report the cause, not Hydra's wrapper. A bad
+        # value in the config (ValueError, TypeError from a constructor) is the user's to fix, also one line.
+        cause = exc.__cause__
+        if isinstance(cause, (DataError, StageError, ValueError, TypeError)):
+            return f"error: {cause}".splitlines()[0]
+        if isinstance(cause, OSError):
+            return f"error: {os_error_line(cause)}"
+    return None
 
 
 def os_error_line(exc: OSError) -> str:

@@ -8,10 +8,13 @@ detections file) go through the stage that reads the artifact, on the tiny world
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -21,23 +24,91 @@ from tiny import last_line, run_stage
 
 CORPUS = PROJECT_ROOT / "tests" / "corpus"
 CASES = sorted(p.name for p in (CORPUS / "cases").iterdir())
+# Run through the real command line too (the rest in-process: the same `run` and the same one-line policy,
+# error_line, without a Python start per case): an error in the data, one in the config, a warning, a handled case.
+SUBPROCESS_CASES = ["zero_byte_image_run1_0", "config_width_abc", "unlisted_traversal_folder", "exif_rotated_180"]
+
+
+@dataclass
+class Expectation:
+    kind: str  # error | ok | warn
+    text: str
+    named: str
+    table: str = ""
+    rows: int = 0
+    overrides: tuple[str, ...] = ()
+
+
+def expectation(name: str) -> Expectation:
+    lines = (CORPUS / "cases" / name / "expect.txt").read_text().splitlines()
+    kind, _, rest = lines[0].partition(" ")
+    named = lines[1].removeprefix("file").strip()
+    overrides = tuple(lines[2].removeprefix("overrides").split()) if len(lines) > 2 else ()
+    if kind == "error":
+        return Expectation(kind, rest, named, overrides=overrides)
+    table, rows, *text = rest.split(" ")
+    return Expectation(kind, " ".join(text), named, table, int(rows), overrides)
 
 
 def build_case(name: str, dest: Path) -> Path:
     shutil.copytree(CORPUS / "base", dest)
     case = CORPUS / "cases" / name
     if (case / "files").is_dir():
-        shutil.copytree(case / "files", dest, dirs_exist_ok=True)
+        for path in sorted((case / "files").rglob("*")):
+            target = dest / path.relative_to(case / "files")
+            if path.is_file():
+                if target.is_dir():
+                    shutil.rmtree(target)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(path, target)
+    for spec, action in (("copy.txt", "copy"), ("truncate.txt", "truncate")):
+        if (case / spec).is_file():
+            for line in (case / spec).read_text().splitlines():
+                a, b = line.split("\t")
+                if action == "copy":
+                    (dest / b).parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(dest / a, dest / b)
+                else:
+                    (dest / a).write_bytes((dest / a).read_bytes()[: int(b)])
     if (case / "delete.txt").is_file():
-        for rel in (case / "delete.txt").read_text().split():
+        for rel in (case / "delete.txt").read_text().splitlines():
             (dest / rel).unlink()
     return dest
 
 
-def rectify(root: Path, results: Path) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "stages.rectify", "dataset=folders", f"dataset.loader.root={root}",
-           f"pipeline.results={results}", "rectify.width=128", "n_jobs=1"]
+def rectify_args(root: Path, results: Path, *extra: str) -> list[str]:
+    return ["dataset=folders", f"dataset.loader.root={root}", f"pipeline.results={results}", "rectify.width=128",
+            "n_jobs=1", *extra]
+
+
+def rectify(root: Path, results: Path, *extra: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "stages.rectify", *rectify_args(root, results, *extra)]
     return subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True)
+
+
+def rectify_in_process(root: Path, results: Path, *extra: str) -> tuple[str | None, str, object]:
+    """Run the rectify stage's ``run`` here: (its one error line or None, what it wrote on stderr, the config).
+    Anything but a handled error propagates (a bug: the test fails with its traceback)."""
+    from hydra import compose, initialize_config_dir
+
+    from stages import rectify as stage
+    from stages.common import CONFIG_DIR, error_line
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        try:
+            cfg = compose(config_name="config", overrides=rectify_args(root, results, *extra))
+        except Exception as exc:  # an override Hydra itself refuses: its message is one line too
+            return f"error: {exc}".splitlines()[0], "", None
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            stage.run(cfg)
+        except Exception as exc:
+            line = error_line(exc)
+            if line is None:
+                raise
+            return line, err.getvalue(), cfg
+    return None, err.getvalue(), cfg
 
 
 def tree(path: Path) -> dict[str, bytes]:
@@ -46,40 +117,74 @@ def tree(path: Path) -> dict[str, bytes]:
 
 @pytest.fixture(scope="module")
 def earlier_output(tmp_path_factory) -> Path:
-    """A complete rectified output of the valid base dataset."""
+    """A complete rectified output of the valid base dataset (results/base/, the name of its root folder)."""
     results = tmp_path_factory.mktemp("earlier") / "results"
-    proc = rectify(CORPUS / "base", results)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    line, _, _ = rectify_in_process(CORPUS / "base", results)
+    assert line is None, line
     return results
 
 
 def test_corpus_is_complete():
-    """The issue's list of bad inputs, each present in the corpus."""
-    wanted = {"zero_byte_image", "truncated_image", "wrong_size", "grayscale", "non_numeric_ground_truth",
-              "missing_ground_truth_line", "nan_shift", "duplicate_times", "unordered_times", "empty_traversal"}
-    assert wanted <= set(CASES)
+    """The issue's list of bad inputs, each present in the corpus, and more than a hundred cases in all."""
+    wanted = {"zero_byte_image_run1_0", "truncated_image_run1_0", "wrong_size", "grayscale", "non_numeric_ground_truth",
+              "missing_ground_truth_line", "nan_shift", "duplicate_times", "unordered_times", "empty_traversal",
+              "place_collision_leading_zero_run1", "place_collision_suffix_run1", "nan_time_run1",
+              "duplicate_ground_truth_line", "not_an_image_notes_txt", "unlisted_traversal_folder",
+              "ground_truth_not_evaluated", "exif_rotated_180", "times_empty_file", "times_header_only",
+              "config_width_0", "config_width_abc", "calibration_matrix_2x3"}
+    assert wanted <= set(CASES), wanted - set(CASES)
+    assert len(CASES) > 100
+    kinds = {expectation(n).kind for n in CASES}
+    assert kinds == {"error", "ok", "warn"}
+
+
+def check_outcome(name: str, want: Expectation, line: str | None, stderr: str, results: Path, dataset: str,
+                  before: dict) -> None:
+    if want.kind == "error":
+        assert line is not None, f"{name}: expected a clean failure, it succeeded\n{stderr[-2000:]}"
+        assert "\n" not in line and "Traceback" not in stderr, f"{name}: not one line\n{stderr[-2000:]}"
+        assert line.startswith("error: ") and want.text in line and want.named in line, f"{name}: {line!r}"
+        assert tree(results) == before, f"{name}: the earlier output was touched"
+        return
+    assert line is None, f"{name}: a handled case failed: {line}"
+    rows = (results / dataset / "rectified" / f"{want.table}.csv").read_text().strip().splitlines()
+    assert len(rows) - 1 == want.rows, f"{name}: {want.table}.csv has {len(rows) - 1} rows, expected {want.rows}"
+    warnings = [ln for ln in stderr.splitlines() if ln.startswith("warning: ")]
+    if want.kind == "warn":
+        assert any(want.text in w and want.named in w for w in warnings), f"{name}: no warning naming it: {warnings}"
+        meta = json.loads((results / dataset / "rectified" / "meta.json").read_text())
+        assert any(want.text in w for w in meta["warnings"]), f"{name}: the warning is not recorded in meta.json"
+    else:
+        assert not warnings, f"{name}: unexpected warnings {warnings}"
 
 
 @pytest.mark.parametrize("name", CASES)
 def test_dataset_case(tmp_path, earlier_output, name):
-    expect, named = (CORPUS / "cases" / name / "expect.txt").read_text().splitlines()[:2]
-    kind, _, text = expect.partition(" ")
-    named = named.removeprefix("file").strip()
+    want = expectation(name)
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
     before = tree(results)
-    proc = rectify(build_case(name, tmp_path / "data"), results)
-    if kind == "error":
-        assert proc.returncode == 2, f"{name}: expected a clean failure\n{proc.stderr[-2000:]}"
+    root = build_case(name, tmp_path / "base")
+    line, stderr, cfg = rectify_in_process(root, results, *want.overrides)
+    dataset = cfg.dataset.name if cfg is not None else "base"
+    check_outcome(name, want, line, stderr, results, dataset, before)
+
+
+@pytest.mark.parametrize("name", SUBPROCESS_CASES)
+def test_dataset_case_command_line(tmp_path, earlier_output, name):
+    """The one-line contract of the real command line: exit code 2, the line last on stderr, no traceback."""
+    want = expectation(name)
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    before = tree(results)
+    proc = rectify(build_case(name, tmp_path / "base"), results, *want.overrides)
+    line = None
+    if want.kind == "error":
+        assert proc.returncode == 2, f"{name}: expected exit code 2\n{proc.stderr[-2000:]}"
         line = last_line(proc.stderr)
-        assert "Traceback" not in proc.stderr, f"{name}: bare traceback\n{proc.stderr[-2000:]}"
-        assert line.startswith("error: ") and text in line and named in line, f"{name}: {line!r}"
-        assert tree(results) == before, f"{name}: the earlier output was touched"
     else:
         assert proc.returncode == 0, f"{name}: a handled case failed\n{proc.stderr[-2000:]}"
-        table, n = text.split()
-        rows = (results / "folders" / "rectified" / f"{table}.csv").read_text().strip().splitlines()
-        assert len(rows) - 1 == int(n), f"{name}: {table}.csv has {len(rows) - 1} rows, expected {n}"
+    check_outcome(name, want, line, proc.stderr, results, "base", before)
 
 
 # --- artifacts: checkpoints, models, mask and detection files -------------------------------------------------

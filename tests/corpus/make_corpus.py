@@ -4,17 +4,22 @@
 Each ``cases/<name>/`` lists how it differs from ``base/`` and what the pipeline must say:
 
 - files under ``files/`` replace or add files of ``base/`` (same relative path);
+- ``copy.txt``: ``<from>\t<to>`` lines, a file of ``base/`` copied to another path (no binary duplicates committed);
+- ``truncate.txt``: ``<path>\t<bytes>`` lines, a file of ``base/`` cut to its first ``<bytes>`` bytes;
 - ``delete.txt`` lists paths of ``base/`` to remove, one per line;
-- ``expect.txt``: ``error <text>`` (the stage exits 2 with one line on stderr holding ``<file>`` and ``<text>``,
-  ``<file>`` being the file named on the case's ``file`` line) or ``ok <table> <n>`` (a documented, handled case: the
-  stage succeeds and its ``<table>.csv`` (records or pairs) has ``<n>`` rows).
+- ``expect.txt``, line 1: ``error <text>`` (the stage exits 2 with one line on stderr holding ``<file>`` and
+  ``<text>``, ``<file>`` being the file named on line 2, ``file <file>``), ``ok <table> <n>`` (a documented, handled
+  case: the stage succeeds and its ``<table>.csv`` (records or pairs) has ``<n>`` rows) or ``warn <table> <n> <text>``
+  (handled, with a ``warning:`` line on stderr holding ``<file>`` and ``<text>``); optional line 3:
+  ``overrides <key=value> ...``, configuration overrides of the run (a bad config value is a case too).
 
-The committed files are the corpus; this script only documents how they were made.
+Every class of the README's table of handled inputs has cases here; tests/test_bad_inputs.py runs them all.
 """
 
 from __future__ import annotations
 
 import shutil
+import struct
 from pathlib import Path
 
 import cv2
@@ -22,6 +27,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 W, H = 128, 64
+TRAVS = ("run0", "run1", "run2")
 SHIFTS = {"run0": 0, "run1": 5, "run2": -8}
 TIMES = {"run0": 1_650_000_000, "run1": 1_650_007_200, "run2": 1_650_014_400}
 
@@ -38,6 +44,27 @@ def png(img: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
+def jpeg(img: np.ndarray, orientation: int | None = None) -> bytes:
+    """JPEG bytes, with an EXIF APP1 segment holding only the orientation tag (0x0112) when given."""
+    ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 90])
+    assert ok
+    data = buf.tobytes()
+    if orientation is None:
+        return data
+    tiff = (b"MM\x00\x2a" + struct.pack(">I", 8) + struct.pack(">H", 1)
+            + struct.pack(">HHIHH", 0x0112, 3, 1, orientation, 0) + struct.pack(">I", 0))
+    app1 = b"Exif\x00\x00" + tiff
+    return data[:2] + b"\xff\xe1" + struct.pack(">H", len(app1) + 2) + app1 + data[2:]
+
+
+def flat(w: int = W, h: int = H) -> np.ndarray:
+    """A smooth image (a few hundred bytes as PNG) where the content does not matter, only the file's kind."""
+    x = np.linspace(0, 255, w, dtype=np.float32)[None, :, None]
+    y = np.linspace(0, 255, h, dtype=np.float32)[:, None, None]
+    return np.concatenate([np.broadcast_to(x, (h, w, 1)), np.broadcast_to(y, (h, w, 1)),
+                           np.full((h, w, 1), 128, np.float32)], axis=2).astype(np.uint8)
+
+
 def write(path: Path, data: bytes | str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(data.encode() if isinstance(data, str) else data)
@@ -47,34 +74,200 @@ def times_csv(rows: dict) -> str:
     return "traversal,time\n" + "".join(f"{t},{v}\n" for t, v in rows.items())
 
 
-def gt_csv(rows: list[tuple[str, int, float | str]]) -> str:
+def gt_csv(rows: list[tuple[str, object, object]]) -> str:
     return "traversal,place,shift_px\n" + "".join(f"{t},{p},{s}\n" for t, p, s in rows)
 
 
 GT = [(t, p, s) for t, s in SHIFTS.items() for p in range(3)]
 
-# name -> (replaced files, deleted files, expectation, the file the message must name)
-CASES = {
-    "zero_byte_image": ({"run1/0.png": b""}, [], "error empty image file", "run1/0.png"),
-    "truncated_image": ({"run1/0.png": png(scene(0, 5))[:150]}, [], "error unreadable or truncated", "run1/0.png"),
-    "wrong_size": ({"run2/1.png": png(cv2.resize(scene(1, -8), (96, 64)))}, [], "error image is 96x64", "run2/1.png"),
-    "grayscale": ({"run1/2.png": png(cv2.cvtColor(scene(2, 5), cv2.COLOR_BGR2GRAY))}, [], "ok records 9", ""),
-    "non_numeric_ground_truth": ({"ground_truth.csv": gt_csv(GT[:4] + [("run1", 1, "abc")] + GT[5:])}, [],
-                                 "error expected 'traversal,place,shift_px' with numbers", "ground_truth.csv:6"),
-    "nan_shift": ({"ground_truth.csv": gt_csv(GT[:4] + [("run1", 1, "nan")] + GT[5:])}, [],
-                  "error non-finite shift", "ground_truth.csv:6"),
-    "missing_ground_truth_line": ({"ground_truth.csv": gt_csv(GT[:4] + GT[5:])}, [], "ok pairs 5", ""),
-    "non_numeric_time": ({"times.csv": "traversal,time\nrun0,1650000000\nrun1,noon\nrun2,1650014400\n"}, [],
-                         "error expected 'traversal,time' with a numeric time", "times.csv:3"),
-    "duplicate_times": ({"times.csv": times_csv({**TIMES, "run2": TIMES["run1"]})}, [],
-                        "error two traversals share the same time", "times.csv"),
-    "unordered_times": ({"times.csv": times_csv(dict(reversed(list(TIMES.items()))))}, [], "ok pairs 6", ""),
-    "empty_traversal": ({}, ["run2/0.png", "run2/1.png", "run2/2.png"], "error traversal folder holds no images", "run2"),
-    "missing_traversal_folder": ({"times.csv": times_csv({**TIMES, "run3": 1_650_021_600})}, [],
-                                 "error traversal folder listed in times.csv is missing", "run3"),
-    "bad_place_name": ({"run1/left.png": png(scene(0, 5))}, [], "error", "run1/left.png"),
-    "missing_times_file": ({}, ["times.csv"], "error times file is missing", "times.csv"),
-}
+
+def case(files=None, expect="", named="", copy=(), truncate=(), delete=(), overrides=()):
+    return {"files": files or {}, "copy": list(copy), "truncate": list(truncate), "delete": list(delete),
+            "expect": expect, "named": named, "overrides": list(overrides)}
+
+
+def cases() -> dict[str, dict]:
+    c: dict[str, dict] = {}
+    slots = [(t, p) for t in TRAVS for p in range(3)]
+
+    # --- images: empty, truncated, not an image, wrong size; handled variants -----------------------------------
+    for t, p in slots:
+        c[f"zero_byte_image_{t}_{p}"] = case({f"{t}/{p}.png": b""}, "error empty image file", f"{t}/{p}.png")
+        c[f"truncated_image_{t}_{p}"] = case(truncate=[(f"{t}/{p}.png", 150)], expect="error unreadable or truncated",
+                                             named=f"{t}/{p}.png")
+    for t in TRAVS:
+        c[f"text_as_image_{t}"] = case({f"{t}/1.png": "not an image\n"}, "error unreadable or truncated", f"{t}/1.png")
+    for i, (w, h) in enumerate([(96, 64), (128, 32), (256, 128)]):
+        t = TRAVS[i]
+        c[f"wrong_size_{w}x{h}"] = case({f"{t}/1.png": png(flat(w, h))},
+                                        f"error image is {w}x{h}", f"{t}/1.png")
+    c["wrong_size"] = c.pop("wrong_size_96x64")
+    c["grayscale"] = case({"run1/2.png": png(cv2.cvtColor(flat(), cv2.COLOR_BGR2GRAY))}, "ok records 9")
+    c["rgba_image"] = case({"run1/2.png": png(cv2.cvtColor(flat(), cv2.COLOR_BGR2BGRA))}, "ok records 9")
+    c["sixteen_bit_image"] = case({"run1/2.png": png(flat().astype(np.uint16) * 257)}, "ok records 9")
+    c["jpeg_image"] = case({"run1/2.jpg": jpeg(flat())}, "ok records 9", delete=["run1/2.png"])
+    c["upper_case_suffix"] = case(copy=[("run1/2.png", "run1/2.PNG")], expect="ok records 9", delete=["run1/2.png"])
+    # EXIF orientation applied: a JPEG stored upside down (orientation 3) or on its side (6: stored 64 x 128) is
+    # read upright, so it has the dataset's size and content (tests/test_loaders.py checks the pixels).
+    c["exif_rotated_180"] = case({"run1/2.jpg": jpeg(cv2.rotate(flat(), cv2.ROTATE_180), 3)}, "ok records 9",
+                                 delete=["run1/2.png"])
+    c["exif_rotated_90"] = case({"run1/2.jpg": jpeg(cv2.rotate(flat(), cv2.ROTATE_90_COUNTERCLOCKWISE), 6)},
+                                "ok records 9", delete=["run1/2.png"])
+    c["exif_rotated_wrong_size"] = case({"run1/2.jpg": jpeg(flat(), 6)}, "error image is 64x128", "run1/2.jpg",
+                                        delete=["run1/2.png"])
+
+    # --- place keys: two files for one place, names that are not (finite) place numbers ------------------------
+    for t in TRAVS:
+        c[f"place_collision_leading_zero_{t}"] = case(copy=[(f"{t}/1.png", f"{t}/01.png")], expect="error same place 1",
+                                                      named=f"{t}/1.png")
+        c[f"place_collision_suffix_{t}"] = case({f"{t}/0.jpg": jpeg(flat())}, "error same place 0",
+                                                f"{t}/0.png")
+        c[f"place_collision_decimal_{t}"] = case(copy=[(f"{t}/2.png", f"{t}/2.0.png")], expect="error same place 2",
+                                                 named=f"{t}/2.png")
+    for stem in ("1e0", "+1", "1.00", "001"):
+        c[f"place_collision_{stem.replace('+', 'plus').replace('.', '_')}"] = case(
+            copy=[("run1/1.png", f"run1/{stem}.png")], expect="error same place 1", named="run1/")
+    for stem in ("left", "img_001", "1_0", "0x1", "nan", "inf", "-inf", "1 0", "one"):
+        c[f"bad_place_name_{stem.replace(' ', '_').replace('-', 'minus')}"] = case(
+            copy=[("run1/0.png", f"run1/{stem}.png")], expect="error is not a place number", named=f"run1/{stem}.png")
+    c["bad_place_name"] = c.pop("bad_place_name_left")
+    c["negative_place_ok"] = case(copy=[("run0/0.png", "run0/-1.png")], expect="ok records 10")
+    c["fractional_places_ok"] = case(copy=[("run0/0.png", "run0/0.5.png"), ("run1/0.png", "run1/0.5.png")],
+                                     expect="ok records 11")
+
+    # --- files in a traversal that are not images; folders not listed ------------------------------------------
+    for name, data in [("notes.txt", "a note\n"), ("Thumbs.db", b"\0" * 16), ("clip.gif", b"GIF89a"),
+                       ("frame.webp", b"RIFF"), ("readme", "x\n"), ("0.png.bak", b"\0")]:
+        c[f"not_an_image_{name.replace('.', '_')}"] = case({f"run1/{name}": data}, "warn records 9 not images",
+                                                           f"run1: left out 1 entries that are not images ({name}")
+    c["not_an_image_subfolder"] = case(copy=[("run2/0.png", "run2/raw/0.png")], expect="warn records 9 not images",
+                                       named="run2")
+    c["hidden_file_ignored"] = case({"run1/.DS_Store": b"\0\0\0\1Bud1"}, "ok records 9")
+    c["unlisted_traversal_folder"] = case(copy=[("run0/0.png", "run3/0.png")], expect="warn records 9 not listed in times.csv",
+                                          named="run3")
+    c["unlisted_folder_hidden"] = case(copy=[("run0/0.png", ".cache/0.png")], expect="ok records 9")
+    c["unlisted_folder_without_images"] = case({"docs/notes.txt": "x\n"}, "ok records 9")
+
+    # --- the times file -----------------------------------------------------------------------------------------
+    for i, t in enumerate(TRAVS):
+        c[f"nan_time_{t}"] = case({"times.csv": times_csv({**TIMES, t: "nan"})}, "error non-finite time", f"times.csv:{i + 2}")
+    for word in ("inf", "-inf", "1e999", "Infinity"):
+        c[f"non_finite_time_{word.replace('-', 'minus')}"] = case({"times.csv": times_csv({**TIMES, "run1": word})},
+                                                                  "error non-finite time", "times.csv:3")
+    c["time_with_decimal_comma"] = case({"times.csv": times_csv({**TIMES, "run1": "1,5"})},
+                                        "error more values than the header", "times.csv:3")
+    for word, label in (("noon", "noon"), ("", "empty"), ("12:00", "clock")):
+        c[f"non_numeric_time_{label}"] = case({"times.csv": times_csv({**TIMES, "run1": word})},
+                                              "error expected 'traversal,time' with a numeric time", "times.csv:3")
+    c["non_numeric_time"] = c.pop("non_numeric_time_noon")
+    c["times_empty_file"] = case({"times.csv": ""}, "error empty times file", "times.csv")
+    c["times_header_only"] = case({"times.csv": "traversal,time\n"}, "error no traversals listed", "times.csv")
+    c["times_blank_lines_only"] = case({"times.csv": "\n\n\n"}, "error empty times file", "times.csv")
+    c["times_wrong_header"] = case({"times.csv": "trav,t\nrun0,1\nrun1,2\nrun2,3\n"}, "error header", "times.csv:1")
+    c["times_no_header"] = case({"times.csv": "run0,1650000000\nrun1,1650007200\nrun2,1650014400\n"}, "error header",
+                                "times.csv:1")
+    c["times_binary"] = case({"times.csv": b"\xff\xfe\x00\x81garbage"}, "error not a text file", "times.csv")
+    c["duplicate_times"] = case({"times.csv": times_csv({**TIMES, "run2": TIMES["run1"]})},
+                                "error two traversals share the same time", "times.csv")
+    c["duplicate_traversal"] = case({"times.csv": times_csv(TIMES) + "run1,1650099999\n"}, "error listed twice",
+                                    "times.csv:5")
+    for label, name in (("parent", "../run0"), ("hidden", ".run0"), ("empty", ""), ("nested", "run0/sub")):
+        c[f"bad_traversal_name_{label}"] = case({"times.csv": times_csv({**TIMES, name: 1_650_099_999})},
+                                                "error is not a traversal folder name", "times.csv:5")
+    c["unordered_times"] = case({"times.csv": times_csv(dict(reversed(list(TIMES.items()))))}, "ok pairs 6")
+    c["times_spaces"] = case({"times.csv": "traversal , time\n" + "".join(f" {t} , {v} \n" for t, v in TIMES.items())},
+                             "ok pairs 6")
+    c["times_crlf"] = case({"times.csv": times_csv(TIMES).replace("\n", "\r\n")}, "ok pairs 6")
+    c["times_byte_order_mark"] = case({"times.csv": "\ufeff" + times_csv(TIMES)}, "ok pairs 6")
+    c["times_extra_column"] = case({"times.csv": "traversal,time,weather\n" + "".join(f"{t},{v},sun\n" for t, v in TIMES.items())},
+                                   "ok pairs 6")
+    c["missing_traversal_folder"] = case({"times.csv": times_csv({**TIMES, "run3": 1_650_021_600})},
+                                         "error traversal folder listed in times.csv is missing", "run3")
+    c["traversal_is_a_file"] = case({"times.csv": times_csv({**TIMES, "run3": 1_650_021_600}), "run3": "x\n"},
+                                    "error traversal folder listed in times.csv is missing", "run3")
+    c["missing_times_file"] = case(delete=["times.csv"], expect="error times file is missing", named="times.csv")
+    c["empty_traversal"] = case(delete=["run2/0.png", "run2/1.png", "run2/2.png"],
+                                expect="error traversal folder holds no images", named="run2")
+    c["traversal_of_non_images_only"] = case({"run2/notes.txt": "x\n"}, "error traversal folder holds no images", "run2",
+                                             delete=["run2/0.png", "run2/1.png", "run2/2.png"])
+
+    # --- the ground-truth file ----------------------------------------------------------------------------------
+    c["non_numeric_ground_truth"] = case({"ground_truth.csv": gt_csv(GT[:4] + [("run1", 1, "abc")] + GT[5:])},
+                                         "error expected 'traversal,place,shift_px' with numbers", "ground_truth.csv:6")
+    for word in ("nan", "inf", "-inf", "1e999"):
+        label = "nan_shift" if word == "nan" else f"non_finite_shift_{word.replace('-', 'minus')}"
+        c[label] = case({"ground_truth.csv": gt_csv(GT[:4] + [("run1", 1, word)] + GT[5:])}, "error non-finite shift",
+                        "ground_truth.csv:6")
+    c["empty_shift"] = case({"ground_truth.csv": gt_csv(GT[:4] + [("run1", 1, "")] + GT[5:])},
+                            "error expected 'traversal,place,shift_px' with numbers", "ground_truth.csv:6")
+    c["non_numeric_place_in_ground_truth"] = case({"ground_truth.csv": gt_csv(GT[:4] + [("run1", "one", 5)] + GT[5:])},
+                                                  "error expected 'traversal,place,shift_px' with numbers",
+                                                  "ground_truth.csv:6")
+    c["duplicate_ground_truth_line"] = case({"ground_truth.csv": gt_csv(GT + [GT[4]])}, "error listed twice",
+                                            "ground_truth.csv:11")
+    c["duplicate_ground_truth_other_value"] = case({"ground_truth.csv": gt_csv(GT + [("run1", 1, 99)])},
+                                                   "error listed twice (first on line 6)", "ground_truth.csv:11")
+    c["duplicate_ground_truth_spelled_apart"] = case({"ground_truth.csv": gt_csv(GT + [("run1", "01", 5)])},
+                                                     "error listed twice", "ground_truth.csv:11")
+    c["duplicate_ground_truth_map_line"] = case({"ground_truth.csv": gt_csv(GT + [("run0", 2, 0)])}, "error listed twice",
+                                                "ground_truth.csv:11")
+    c["ground_truth_unknown_traversal"] = case({"ground_truth.csv": gt_csv(GT + [("run7", 1, 3)])},
+                                               "error no image for traversal 'run7'", "ground_truth.csv:11")
+    c["ground_truth_unknown_place"] = case({"ground_truth.csv": gt_csv(GT + [("run1", 9, 3)])},
+                                           "error no image for traversal 'run1' at place 9", "ground_truth.csv:11")
+    c["ground_truth_wrong_header"] = case({"ground_truth.csv": "trav,place,dx\n" + gt_csv(GT).split("\n", 1)[1]},
+                                          "error expected 'traversal,place,shift_px'", "ground_truth.csv:2")
+    c["ground_truth_binary"] = case({"ground_truth.csv": b"\xff\xfe\x00\x81"}, "error not a text file", "ground_truth.csv")
+    c["ground_truth_header_only"] = case({"ground_truth.csv": "traversal,place,shift_px\n"}, "error no evaluation pair",
+                                         "ground_truth.csv")
+    c["ground_truth_empty_file"] = case({"ground_truth.csv": ""}, "error no evaluation pair", "ground_truth.csv")
+    c["ground_truth_map_only"] = case({"ground_truth.csv": gt_csv(GT[:3])}, "error no evaluation pair", "ground_truth.csv")
+    # Ground truth given, but only for a traversal the split does not evaluate (TemporalCut holds out run2).
+    c["ground_truth_not_evaluated"] = case({"ground_truth.csv": gt_csv(GT[:6])}, "error the split evaluates none", "base")
+    c["missing_ground_truth_line"] = case({"ground_truth.csv": gt_csv(GT[:4] + GT[5:])}, "ok pairs 5")
+    c["missing_map_ground_truth_line"] = case({"ground_truth.csv": gt_csv(GT[1:])}, "ok pairs 6")
+    c["no_ground_truth_file"] = case(delete=["ground_truth.csv"], expect="ok pairs 0")
+    c["ground_truth_byte_order_mark"] = case({"ground_truth.csv": "\ufeff" + gt_csv(GT)}, "ok pairs 6")
+    c["ground_truth_crlf"] = case({"ground_truth.csv": gt_csv(GT).replace("\n", "\r\n")}, "ok pairs 6")
+    c["ground_truth_place_spelled_apart"] = case({"ground_truth.csv": gt_csv([(t, f"0{p}", s) for t, p, s in GT])},
+                                                 "ok pairs 6")
+    c["map_traversal_given"] = case(expect="ok pairs 6", overrides=["dataset.loader.map_traversal=run1"])
+    c["map_traversal_unknown"] = case(expect="error map traversal 'run9' is not in the times file", named="ground_truth.csv",
+                                      overrides=["dataset.loader.map_traversal=run9"])
+
+    # --- configuration values, checked where they are read: one line naming the key ---------------------------
+    for key, values in {"rectify.width": ["0", "-5", "abc", "1.5", "true", "null", "nan"],
+                        "rectify.height": ["0", "abc", "-1"], "rectify.pyramid_levels": ["-1", "abc", "0.5"]}.items():
+        for v in values:
+            c[f"config_{key.split('.')[1]}_{v.replace('-', 'minus').replace('.', '_')}"] = case(
+                expect="error expected an integer", named=f"{key}=", overrides=[f"{key}={v}"])
+    k_ok = "[[100,0,64],[0,100,32],[0,0,1]]"
+    calibrations = {
+        "matrix_2x3": ("[[100,0,64],[0,100,32]]", "[0,0,0,0,0]", "camera_matrix"),
+        "matrix_ragged": ("[[100,0,64],[0,100],[0,0,1]]", "[0,0,0,0,0]", "camera_matrix"),
+        "matrix_text": ("[[a,0,64],[0,100,32],[0,0,1]]", "[0,0,0,0,0]", "camera_matrix"),
+        "matrix_nan": ("[[nan,0,64],[0,100,32],[0,0,1]]", "[0,0,0,0,0]", "camera_matrix"),
+        "matrix_zero_focal": ("[[0,0,64],[0,100,32],[0,0,1]]", "[0,0,0,0,0]", "camera_matrix"),
+        "matrix_scalar": ("100", "[0,0,0,0,0]", "camera_matrix"),
+        "distortion_three": (k_ok, "[0,0,0]", "distortion"),
+        "distortion_text": (k_ok, "[a,b,c,d,e]", "distortion"),
+        "distortion_inf": (k_ok, "[inf,0,0,0,0]", "distortion"),
+    }
+    for label, (k, d, named) in calibrations.items():
+        c[f"calibration_{label}"] = case(expect="error dataset.calibration", named=named,
+                                         overrides=[f"dataset.calibration={{camera_matrix:{k},distortion:{d}}}"])
+    c["calibration_missing_distortion"] = case(expect="error dataset.calibration", named="distortion",
+                                               overrides=[f"dataset.calibration={{camera_matrix:{k_ok}}}"])
+    c["calibration_ok"] = case(expect="ok records 9",
+                               overrides=[f"dataset.calibration={{camera_matrix:{k_ok},distortion:[0.01,0,0,0,0]}}"])
+    c["split_holds_out_too_many"] = case(expect="error 3 traversals cannot hold out 3", named="base",
+                                         overrides=["dataset.split.n_eval_traversals=3"])
+    c["split_holds_out_none"] = case(expect="error n_eval_traversals must be at least 1", named="",
+                                     overrides=["dataset.split.n_eval_traversals=0"])
+    c["times_file_renamed"] = case(expect="error times file is missing", named="when.csv",
+                                   overrides=["dataset.loader.times_file=when.csv"])
+    c["dataset_name_given"] = case(expect="ok records 9", overrides=["dataset.name=garden"])
+    return c
 
 
 def main() -> None:
@@ -85,14 +278,22 @@ def main() -> None:
             write(base / trav / f"{place}.png", png(scene(place, dx)))
     write(base / "times.csv", times_csv(TIMES))
     write(base / "ground_truth.csv", gt_csv(GT))
-    cases = HERE / "cases"
-    shutil.rmtree(cases, ignore_errors=True)
-    for name, (files, deleted, expect, named) in CASES.items():
-        for rel, data in files.items():
-            write(cases / name / "files" / rel, data)
-        if deleted:
-            write(cases / name / "delete.txt", "".join(f"{d}\n" for d in deleted))
-        write(cases / name / "expect.txt", f"{expect}\nfile {named}\n")
+    out = HERE / "cases"
+    shutil.rmtree(out, ignore_errors=True)
+    for name, spec in sorted(cases().items()):
+        folder = out / name
+        for rel, data in spec["files"].items():
+            write(folder / "files" / rel, data)
+        if spec["copy"]:
+            write(folder / "copy.txt", "".join(f"{a}\t{b}\n" for a, b in spec["copy"]))
+        if spec["truncate"]:
+            write(folder / "truncate.txt", "".join(f"{a}\t{n}\n" for a, n in spec["truncate"]))
+        if spec["delete"]:
+            write(folder / "delete.txt", "".join(f"{d}\n" for d in spec["delete"]))
+        text = f"{spec['expect']}\nfile {spec['named']}\n"
+        if spec["overrides"]:
+            text += "overrides " + " ".join(spec["overrides"]) + "\n"
+        write(folder / "expect.txt", text)
 
 
 if __name__ == "__main__":

@@ -155,11 +155,13 @@ def load_seasons(
                    meta={"source": str(root), "format": "seasons"})
 
 
+_PLACE_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
+
+
 def _place_key(stem: str) -> float:
-    try:
-        key = float(stem)
-    except ValueError:
-        raise DataError(f"image name {stem!r} is not a place number (e.g. distance along the path)") from None
+    if not _PLACE_NUMBER.fullmatch(stem):  # float() alone would take "1_0" (10), " 1" and "nan"
+        raise DataError(f"image name {stem!r} is not a place number (e.g. distance along the path)")
+    key = float(stem)
     if not np.isfinite(key):
         raise DataError(f"image name {stem!r} is not a finite place number (e.g. distance along the path)")
     return key
@@ -229,7 +231,7 @@ def dataset_name_of(root: str | Path) -> str:
 def _read_times(times_path: Path) -> dict[str, float]:
     """``traversal,time`` rows: every time finite, every traversal once, no two at the same time, at least one row."""
     try:
-        text = times_path.read_text()
+        text = times_path.read_text(encoding="utf-8-sig")  # a spreadsheet's byte-order mark is no header
     except UnicodeDecodeError:
         raise DataError(f"{times_path}: not a text file (expected columns traversal,time)") from None
     reader = csv.DictReader(text.splitlines())
@@ -242,6 +244,8 @@ def _read_times(times_path: Path) -> dict[str, float]:
     times: dict[str, float] = {}
     line_of: dict[str, int] = {}
     for lineno, row in enumerate(reader, start=2):
+        if None in row:  # e.g. a decimal comma: "run1,1,5" would silently read time 1
+            raise DataError(f"{times_path}:{lineno}: more values than the header 'traversal,time' names")
         try:
             trav, t = row["traversal"].strip(), float(row["time"])
         except (KeyError, AttributeError, ValueError, TypeError):
@@ -305,21 +309,24 @@ def _folder_pairs(gt_path: Path, ids: dict, order: list[str], map_trav: str) -> 
     if map_trav not in order:
         raise DataError(f"{gt_path}: map traversal {map_trav!r} is not in the times file")
     shifts, line_of = {}, {}
-    with gt_path.open(newline="") as fh:
-        for lineno, row in enumerate(csv.DictReader(fh), start=2):
-            try:
-                key = (row["traversal"].strip(), _place_key(row["place"].strip()))
-                shift = float(row["shift_px"])
-            except (KeyError, AttributeError, ValueError, TypeError, DataError):
-                raise DataError(f"{gt_path}:{lineno}: expected 'traversal,place,shift_px' with numbers") from None
-            if not np.isfinite(shift):
-                raise DataError(f"{gt_path}:{lineno}: non-finite shift")
-            if key not in ids:
-                raise DataError(f"{gt_path}:{lineno}: no image for traversal {key[0]!r} at place {row['place']}")
-            if key in shifts:
-                raise DataError(f"{gt_path}:{lineno}: traversal {key[0]!r} at place {row['place'].strip()} listed "
-                                f"twice (first on line {line_of[key]})")
-            shifts[key], line_of[key] = shift, lineno
+    try:
+        gt_lines = gt_path.read_text(encoding="utf-8-sig").splitlines()
+    except UnicodeDecodeError:
+        raise DataError(f"{gt_path}: not a text file (expected columns traversal,place,shift_px)") from None
+    for lineno, row in enumerate(csv.DictReader(gt_lines), start=2):
+        try:
+            key = (row["traversal"].strip(), _place_key(row["place"].strip()))
+            shift = float(row["shift_px"])
+        except (KeyError, AttributeError, ValueError, TypeError, DataError):
+            raise DataError(f"{gt_path}:{lineno}: expected 'traversal,place,shift_px' with numbers") from None
+        if not np.isfinite(shift):
+            raise DataError(f"{gt_path}:{lineno}: non-finite shift")
+        if key not in ids:
+            raise DataError(f"{gt_path}:{lineno}: no image for traversal {key[0]!r} at place {row['place']}")
+        if key in shifts:
+            raise DataError(f"{gt_path}:{lineno}: traversal {key[0]!r} at place {row['place'].strip()} listed "
+                            f"twice (first on line {line_of[key]})")
+        shifts[key], line_of[key] = shift, lineno
     pairs = []
     for (trav, place), shift in sorted(shifts.items(), key=lambda kv: (order.index(kv[0][0]), kv[0][1])):
         if trav == map_trav or (map_trav, place) not in ids:
