@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -185,6 +186,195 @@ def test_dataset_case_command_line(tmp_path, earlier_output, name):
     else:
         assert proc.returncode == 0, f"{name}: a handled case failed\n{proc.stderr[-2000:]}"
     check_outcome(name, want, line, proc.stderr, results, "base", before)
+
+
+# --- the environment: where results go ----------------------------------------------------------------------
+
+
+def test_results_path_that_is_a_file(tmp_path):
+    results = tmp_path / "results"
+    results.write_text("not a folder\n")
+    line, _, _ = rectify_in_process(CORPUS / "base", results)
+    assert line is not None and "\n" not in line and str(results) in line and "Not a directory" in line, line
+    assert results.read_text() == "not a folder\n"
+
+
+@pytest.mark.parametrize("code", ["EACCES", "EROFS", "ENOSPC"])
+def test_unwritable_or_full_results_folder(tmp_path, earlier_output, monkeypatch, code):
+    """A read-only folder or a full disk (simulated: the tests run as root, where a chmod does not stop writes, and
+    mounting a tiny filesystem needs privileges): one line naming the path, the earlier output untouched."""
+    import errno
+
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    before = tree(results)
+    err = getattr(errno, code)
+    real_open, real_mkdir = os.open, os.mkdir
+
+    def refuse_open(path, flags, *args, **kwargs):
+        if flags & os.O_CREAT and str(path).startswith(str(results)) and not str(path).endswith(".lock"):
+            raise OSError(err, os.strerror(err), str(path))
+        return real_open(path, flags, *args, **kwargs)
+
+    def refuse_mkdir(path, *args, **kwargs):
+        if str(path).startswith(str(results)):
+            raise OSError(err, os.strerror(err), str(path))
+        return real_mkdir(path, *args, **kwargs)
+
+    monkeypatch.setattr(os, "open", refuse_open)
+    if code != "ENOSPC":
+        monkeypatch.setattr(os, "mkdir", refuse_mkdir)
+    line, _, _ = rectify_in_process(CORPUS / "base", results, "rectify.width=64")
+    monkeypatch.undo()
+    assert line is not None and line.startswith("error: ") and "\n" not in line, line
+    assert str(results) in line and os.strerror(err) in line, line
+    assert tree(results) == before
+
+
+def test_full_disk_on_a_real_tiny_filesystem(tmp_path, earlier_output):
+    """The same on a real 1 MiB tmpfs where mounting is allowed (root, not in a restricted container)."""
+    mnt = tmp_path / "tiny_fs"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mnt)], capture_output=True).returncode:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        results = mnt / "results"
+        shutil.copytree(earlier_output, results)
+        with contextlib.suppress(OSError), open(mnt / "filler", "wb") as fh:
+            while True:  # fill the disk to the last block
+                fh.write(b"\0" * 4096)
+                fh.flush()
+        before = tree(results)
+        line, _, _ = rectify_in_process(CORPUS / "base", results, "rectify.width=64")
+        assert line is not None and "No space left on device" in line and "\n" not in line, line
+        assert tree(results) == before
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+def test_stray_leftovers_of_a_killed_run_do_not_block_rectify(tmp_path, earlier_output):
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    (results / "base" / ".rectified.old" / "images").mkdir(parents=True)
+    (results / "base" / ".rectified.old" / "images" / "x.png").write_bytes(b"x")
+    (results / "base" / ".rectified.k3j4l.tmp").mkdir()  # the old naming, no owner: a dead writer's
+    line, _, _ = rectify_in_process(CORPUS / "base", results)
+    assert line is None, line
+    assert sorted(p.name for p in (results / "base").iterdir()) == [".rectified.lock", "rectified"]
+
+
+# --- artifacts that do not belong together --------------------------------------------------------------------
+
+
+def test_corrupt_meta_json_is_one_line(tmp_path, earlier_output):
+    from stages.common import StageError
+    from stages.rectified import Rectified
+
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    meta = results / "base" / "rectified" / "meta.json"
+    for damage in (meta.read_text()[:40], "", "[1, 2]"):
+        meta.write_text(damage)
+        with pytest.raises(StageError) as exc:
+            Rectified.open(meta.parent)
+        assert str(meta) in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_truncated_pairs_csv_is_refused_before_any_alignment(tmp_path, earlier_output):
+    from stages.common import StageError
+    from stages.rectified import Rectified
+
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    pairs = results / "base" / "rectified" / "pairs.csv"
+    pairs.write_text(pairs.read_text().splitlines()[0] + "\n")
+    with pytest.raises(StageError, match="differ from what meta.json describes"):
+        Rectified.open(pairs.parent)
+
+
+def test_a_stale_alignment_is_not_scored_against_a_newer_rectify(tmp_path, earlier_output):
+    """An alignment CSV records the rectified identity it was made from; after a new rectify (here: corrected
+    ground truth) it is refused in one line naming it, not scored against the new ground truth."""
+    import pandas as pd
+
+    from stages.alignments import check_provenance
+    from stages.common import StageError
+    from stages.rectified import Rectified
+
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    old = Rectified.open(results / "base" / "rectified")
+    csv = results / "base" / "alignment" / "none-sift.csv"
+    frame = pd.DataFrame({"pair_id": [p.pair_id for p in old.eval_pairs], "gt_px": 0.0, "rectified": old.identity})
+    frame.attrs["path"] = csv
+    check_provenance({"none-sift": frame}, old)  # the same artifact: fine
+    root = build_case("base", tmp_path / "base")
+    (root / "ground_truth.csv").write_text((root / "ground_truth.csv").read_text().replace("run2,1,-8", "run2,1,-9"))
+    assert rectify_in_process(root, results)[0] is None
+    new = Rectified.open(results / "base" / "rectified")
+    assert new.identity != old.identity
+    with pytest.raises(StageError) as exc:
+        check_provenance({"none-sift": frame}, new)
+    assert str(csv) in str(exc.value) and old.identity in str(exc.value) and new.identity in str(exc.value)
+    with pytest.raises(StageError, match="records no rectified identity"):
+        check_provenance({"none-sift": frame.drop(columns="rectified")}, new)
+
+
+def test_a_reader_notices_a_swap_under_it(tmp_path, earlier_output):
+    from stages.common import StageError
+    from stages.rectified import Rectified
+
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    rect = Rectified.open(results / "base" / "rectified")
+    rect.check_unchanged()
+    assert rectify_in_process(CORPUS / "base", results, "rectify.width=64")[0] is None
+    with pytest.raises(StageError, match="changed while this stage read it"):
+        rect.check_unchanged()
+
+
+def test_identity_is_a_content_hash(tmp_path):
+    """Same inputs and config: the same identity wherever the data lies; another config or image: another one."""
+    import json as json_
+
+    ids = []
+    for k, extra in enumerate([(), (), ("rectify.width=64",)]):
+        root = build_case("base", tmp_path / f"copy{k}" / "base")
+        assert rectify_in_process(root, tmp_path / f"r{k}", *extra)[0] is None
+        ids.append(json_.loads((tmp_path / f"r{k}" / "base" / "rectified" / "meta.json").read_text())["identity"])
+    assert ids[0] == ids[1] != ids[2]
+
+
+def test_two_recordings_get_two_results_folders(tmp_path):
+    a = build_case("base", tmp_path / "garden")
+    b = build_case("base", tmp_path / "parking lot")
+    results = tmp_path / "results"
+    assert rectify_in_process(a, results)[0] is None
+    assert rectify_in_process(b, results)[0] is None
+    assert sorted(p.name for p in results.iterdir()) == ["garden", "parking_lot"]
+
+
+def test_masks_from_another_rectify_are_refused(tiny, tmp_path):
+    results = tmp_path / "results"
+    shutil.copytree(tiny, results)
+    masks = results / "synthetic" / "masks" / "optflow" / "fold0.json"
+    doc = json.loads(masks.read_text())
+    assert doc["info"]["rectified"] == json.loads((results / "synthetic" / "rectified" / "meta.json").read_text())["identity"]
+    doc["info"]["rectified"] = "0123456789abcdef"
+    masks.write_text(json.dumps(doc))
+    before = tree(results / "synthetic" / "seeds" / "0" / "models")
+    one_line_error(run_stage("train", results, "+method=optflow", check=False), str(masks), "0123456789abcdef")
+    assert tree(results / "synthetic" / "seeds" / "0" / "models") == before
+
+
+def test_detections_from_another_rectify_are_refused(tiny, tmp_path):
+    results = tmp_path / "results"
+    shutil.copytree(tiny, results)
+    folder = results / "synthetic" / "seeds" / "0" / "detections" / "optflow"
+    (folder / "provenance.json").write_text(json.dumps({"rectified": "feedfacefeedface"}))
+    proc = run_stage("align", results, "+method=optflow", "+aligner=position", check=False)
+    one_line_error(proc, str(folder), "feedfacefeedface")
+    assert not (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").exists()
 
 
 # --- artifacts: checkpoints, models, mask and detection files -------------------------------------------------
