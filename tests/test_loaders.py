@@ -142,3 +142,34 @@ def test_stromovka_layout_and_sign(stromovka_root):
     ds = load_seasons(stromovka_root)
     assert (len(ds.records), len(ds.pairs), ds.width, ds.height) == (202, 101, 1024, 384)
     assert ds.pairs[0].gt_px == -109 and ds.pairs[0].map_id == "p000_t000" and ds.pairs[0].query_id == "p000_t001"
+
+
+def test_exif_orientation_is_applied(tmp_path):
+    """A JPEG stored upside down (EXIF orientation 3) or on its side (6) is read upright, as a viewer shows it."""
+    import sys
+
+    from conftest import PROJECT_ROOT
+
+    sys.path.insert(0, str(PROJECT_ROOT / "tests" / "corpus"))
+    from make_corpus import flat, jpeg
+
+    upright = flat()[:, :, ::-1]  # flat() is BGR as OpenCV writes it; read_rgb gives RGB
+    for orientation, stored in ((3, cv2.rotate(flat(), cv2.ROTATE_180)),
+                                (6, cv2.rotate(flat(), cv2.ROTATE_90_COUNTERCLOCKWISE)), (None, flat())):
+        path = tmp_path / f"o{orientation}.jpg"
+        path.write_bytes(jpeg(stored, orientation))
+        img = read_rgb(path).astype(int)
+        assert img.shape == upright.shape
+        assert np.abs(img - upright).mean() < 3, orientation
+    # the orientation tag is what turned it: the stored pixels alone are far from upright
+    assert np.abs(cv2.rotate(flat(), cv2.ROTATE_180).astype(int) - flat().astype(int)).mean() > 50
+
+
+def test_folders_place_collision_and_non_images(tmp_path):
+    make_folders(tmp_path)
+    (tmp_path / "run1" / "notes.txt").write_text("x")
+    ds = load_folders(tmp_path)
+    assert ds.name == tmp_path.name and any("notes.txt" in w for w in ds.meta["warnings"])
+    (tmp_path / "run1" / "01.png").write_bytes((tmp_path / "run1" / "1.png").read_bytes())
+    with pytest.raises(DataError, match="same place 1"):
+        load_folders(tmp_path)
