@@ -129,6 +129,7 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
         metrics = _metrics(rect, {k: v for k, v in all_masks.items() if k not in set(all_skipped)}, all_seconds, all_skipped)
         write_json_atomic(out / "metrics.json", metrics)
         write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
+        rect.check_unchanged()  # a rectify meanwhile: publish nothing
         write_bytes_atomic(out / "gallery.png", encode_png(_gallery(rect, all_masks, name)))
     quality = ", ".join(f"{k} {metrics[k]:.2f}" for k in ("precision", "recall", "dynamic_fraction") if metrics.get(k) is not None)
     print(f"{name}: {metrics['n_masks']} masks on {metrics['n_images']} images ({metrics['masks_per_image']:.2f}/image, "

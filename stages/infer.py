@@ -67,6 +67,8 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
             for p in fold_pairs[:: max(1, len(fold_pairs) // GALLERY_PAIRS)][: GALLERY_PAIRS // len(rect.folds) + 1]:
                 gallery_rows.append([_overlay(rect, p.map_id, found, "map"), _overlay(rect, p.query_id, found, "query")])
         write_bytes_atomic(out / "gallery.png", encode_png(tile(gallery_rows[:GALLERY_PAIRS])))
+        write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
+        rect.check_unchanged()  # a rectify meanwhile: publish nothing
     print(f"{name}: {np.mean(counts):.2f} detections/image over {len(counts)} images, {1e3 * np.mean(seconds):.0f} ms/image")
 
 

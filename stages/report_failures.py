@@ -60,6 +60,8 @@ def failure_sections(cfg, layout, rect, frames: dict, combinations: list[str], f
     images: dict[str, np.ndarray] = {}
     for combo in combinations:
         frame = frames[combo].reset_index(drop=True)
+        # The ground truth of the rectified pairs, never the copy in the alignment CSV (a corrected ground truth).
+        frame["gt_px"] = frame["pair_id"].map({p.pair_id: p.gt_px for p in rect.pairs}).astype(float)
         errors = (frame["estimate_px"] - frame["gt_px"]).abs().to_numpy(dtype=float)
         largest, typical = pick_pairs(errors, viewer.largest, viewer.typical, seed=viewer.seed)
         detections = _detections(cfg, layout, rect, combo.split("-", 1)[0])

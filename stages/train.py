@@ -162,6 +162,7 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
         ckpts = [r.pop("_ckpt") for r in results.values()]
         write_json_atomic(out / "metrics.json", results)
         write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
+        rect.check_unchanged()  # a rectify meanwhile: publish nothing
     for c in ckpts:  # the finished model is the artifact now; its checkpoints are no longer needed
         Path(c).unlink(missing_ok=True)
     for k, r in results.items():
