@@ -7,7 +7,6 @@ import dataclasses
 import errno
 import fcntl
 import functools
-import glob
 import json
 import os
 import re
@@ -203,7 +202,13 @@ def _remove_stale_temporaries(path: Path) -> None:
     """Temporaries a killed writer of ``path`` left behind (SIGKILL skips every cleanup): never valid output. A live
     writer's temporary is left alone, whoever it is."""
     prefix = f".{path.name}."
-    for stale in list(path.parent.glob(f"{glob.escape(prefix)}*.tmp")) + list(path.parent.glob(f"{glob.escape(prefix)}old")):
+    try:
+        with os.scandir(path.parent) as entries:  # one listing (a folder of many images is listed once per write)
+            found = [Path(e.path) for e in entries
+                     if e.name.startswith(prefix) and (e.name.endswith(".tmp") or e.name == f"{prefix}old")]
+    except FileNotFoundError:
+        return
+    for stale in found:
         alive = _owner_alive(stale.name, prefix)
         if alive is None:
             try:

@@ -33,13 +33,14 @@ def run(cfg: DictConfig) -> None:
     runs = load_runs(cfg, layout, rect)
     if not rect.meta.get("has_ground_truth", True):
         return write_unscored(layout, runs, rect.meta["dataset"], threshold_px=s.failure_px, width=width,
-                              reference_width=s.reference_width)
+                              reference_width=s.reference_width, rectified=rect.identity)
     runs = runs.with_constant(s.reference.name, s.reference.shift_px)
     boot = dict(n_resamples=s.bootstrap.resamples, seed=s.bootstrap.seed, level=s.bootstrap.level)
     scores = score_runs(runs, threshold_px=s.failure_px, width=width, reference_width=s.reference_width, **boot)
     for d in scores.values():
         d["mean_error_fraction"] = None if d["mean_error_px"] is None else d["mean_error_px"] / width
         d["median_error_fraction"] = None if d["median_error_px"] is None else d["median_error_px"] / width
+        d["rectified"] = rect.identity  # what these scores were computed from (its ground truth included)
     grid = cdf_grid(s.cdf_max_px, s.cdf_step_px, width=width, reference_width=s.reference_width)
     cdf = cdf_bands(runs, grid, **boot)
     for name, d in scores.items():
@@ -52,7 +53,7 @@ def run(cfg: DictConfig) -> None:
     write_csv_atomic(layout.root / CDF_CSV, cdf)
 
 
-def write_unscored(layout: Layout, runs: Runs, dataset: str, **scaling) -> None:
+def write_unscored(layout: Layout, runs: Runs, dataset: str, rectified: str | None = None, **scaling) -> None:
     """A recording without ground truth: its pairs were aligned, not scored; counts and timings only."""
     scores = {}
     for name, est in runs.estimate.items():
@@ -60,7 +61,7 @@ def write_unscored(layout: Layout, runs: Runs, dataset: str, **scaling) -> None:
         s = unscored(est.ravel(), combination=name, ok=runs.ok[name].ravel(), detection_s=cols.get("detect_s"),
                      matching_s=cols.get("match_s"), **scaling)
         scores[name] = {**s.to_dict(), "ground_truth": False, "mean_error_fraction": None,
-                        "median_error_fraction": None}
+                        "median_error_fraction": None, "rectified": rectified}
         print(f"{name:28s} {s.n_pairs} pairs aligned ({s.n_undecided} undecided), not scored  "
               f"{1e3 * s.total_s:7.1f} ms/pair")
     print(f"no ground truth was given for {dataset}: the pairs were aligned, not scored")
