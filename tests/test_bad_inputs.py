@@ -354,6 +354,22 @@ def test_two_recordings_get_two_results_folders(tmp_path):
     assert sorted(p.name for p in results.iterdir()) == ["garden", "parking_lot"]
 
 
+def test_truncated_pairs_csv_keeps_the_good_alignment(tiny, tmp_path):
+    """The issue's case: a truncated pairs.csv replaced a good alignment CSV with an empty one. Now align stops in
+    one line naming the artifact and the CSV stays as it was."""
+    results = tmp_path / "results"
+    shutil.copytree(tiny, results)
+    run_stage("align", results, "+method=none", "+aligner=sift")
+    csv = results / "synthetic" / "alignment" / "none-sift.csv"
+    good = csv.read_bytes()
+    assert len(good.splitlines()) > 1
+    pairs = results / "synthetic" / "rectified" / "pairs.csv"
+    pairs.write_text(pairs.read_text().splitlines()[0] + "\n")
+    one_line_error(run_stage("align", results, "+method=none", "+aligner=sift", check=False),
+                   str(pairs.parent), "truncated or replaced")
+    assert csv.read_bytes() == good
+
+
 def test_masks_from_another_rectify_are_refused(tiny, tmp_path):
     results = tmp_path / "results"
     shutil.copytree(tiny, results)
