@@ -13,6 +13,7 @@ stages:
       deps:
         - src/landmarks/data
         - stages/rectify.py
+        - stages/rectified.py
         - stages/common.py
       params:
         - conf/dataset/${item}.yaml:

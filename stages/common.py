@@ -23,8 +23,7 @@ import hydra
 from hydra.errors import InstantiationException
 from omegaconf import DictConfig, OmegaConf
 
-from landmarks.data.loaders import dataset_name_of
-from landmarks.data.records import DataError
+from landmarks.data.records import DataError, dataset_name_of
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 CONFIG_PATH = PROJECT_ROOT / "conf"

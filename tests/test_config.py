@@ -28,8 +28,12 @@ def test_default_config_composes(hydra_ctx):
 
 @pytest.mark.parametrize("dataset", GROUPS["dataset"])
 def test_every_dataset_composes(hydra_ctx, dataset):
-    cfg = compose(config_name="config", overrides=[f"dataset={dataset}"])
-    assert cfg.dataset.name == dataset
+    # A user's recordings (folders, rosbag) are named after their root folder, so two never share results.
+    recording = dataset in ("folders", "rosbag")
+    root = ["dataset.loader.root=/data/parking lot 2"] if recording else []
+    cfg = compose(config_name="config", overrides=[f"dataset={dataset}", *root])
+    assert cfg.dataset.name == ("parking_lot_2" if recording else dataset)
+    assert cfg.dataset.loader.name == cfg.dataset.name
     get_method(cfg.dataset.loader._target_)
     get_class(cfg.dataset.split._target_)
 

@@ -183,7 +183,7 @@ BAD = {
 
 
 def rectify_bags(root: Path, results: Path, *extra: str) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "stages.rectify", "dataset=rosbag", f"dataset.loader.root={root}",
+    cmd = [sys.executable, "-m", "stages.rectify", "dataset=rosbag", f"dataset.loader.root={root}", "dataset.name=rosbag",
            f"pipeline.results={results}", "rectify.width=32", "n_jobs=1", *extra]
     return subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True)
 
@@ -215,7 +215,7 @@ def test_rectify_stage_on_bags(tmp_path, bags):
 # --- the pipeline on bags --------------------------------------------------------------------------------------
 
 def stage(name: str, root: Path, results: Path, *extra: str) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", f"stages.{name}", "dataset=rosbag", f"dataset.loader.root={root}",
+    cmd = [sys.executable, "-m", f"stages.{name}", "dataset=rosbag", f"dataset.loader.root={root}", "dataset.name=rosbag",
            "dataset.max_train_images=10", "rectify.width=320", "train.epochs=1", "train.warmup_iters=2",
            "model.weights=null", "n_jobs=1", f"pipeline.results={results}", *extra]
     proc = subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True,

@@ -1,10 +1,12 @@
 # A robot's own ROS bags, one per traversal (recipe in README.md):
 #   python -m stages.rectify dataset=rosbag dataset.loader.root=/data/bags dataset.loader.image_topic=/camera/image_raw
-name: rosbag
+# The results folder's name: the bag folder's name unless given (dataset.name=...), so that two recordings never
+# share (and silently replace) one results folder.
+name: ${root_name:${dataset.loader.root}}
 loader:
   _target_: landmarks.data.rosbag.load_rosbag
   root: ???                    # a folder of *.bag files (ROS 1) and/or ROS 2 bag folders: one per traversal
-  name: rosbag
+  name: ${dataset.name}
   image_topic: /camera/image_raw           # sensor_msgs/Image or sensor_msgs/CompressedImage
   odometry_topic: /odom                    # nav_msgs/Odometry: the travelled distance that places are sampled by
   camera_info_topic: null                  # sensor_msgs/CameraInfo: undistorts the images (plumb_bob, rational_polynomial)

@@ -12,7 +12,6 @@ Sources that store only a visit order get times by the documented rule ``time = 
 from __future__ import annotations
 
 import csv
-import os
 import re
 from itertools import combinations
 from pathlib import Path
@@ -20,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from landmarks.data.imageio import read_rgb
-from landmarks.data.records import DataError, Dataset, ImageRecord, Pair
+from landmarks.data.records import DataError, Dataset, ImageRecord, Pair, dataset_name_of
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".ppm", ".tif", ".tiff")
 
@@ -219,13 +218,6 @@ def load_folders(
                    _file_reader(paths, size),
                    meta={"source": str(root), "format": "folders", "places": places, "traversals": order,
                          "warnings": warnings})
-
-
-def dataset_name_of(root: str | Path) -> str:
-    """The default name of a recording: its root folder's name (filesystem-safe), so that two recordings never share
-    a results folder unless a name is given."""
-    name = re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(os.path.abspath(root)).name).strip("._")
-    return name or "folders"
 
 
 def _read_times(times_path: Path) -> dict[str, float]:

@@ -6,7 +6,10 @@ column ``u`` of the map image appears near column ``u + gt`` of the query image.
 
 from __future__ import annotations
 
+import os
+import re
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -100,3 +103,10 @@ class Dataset:
     @property
     def traversals(self) -> list[int]:
         return sorted({r.traversal for r in self.records})
+
+
+def dataset_name_of(root: str | Path) -> str:
+    """The default name of a recording: its root folder's name (filesystem-safe), so that two recordings never share
+    a results folder unless a name is given."""
+    name = re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(os.path.abspath(root)).name).strip("._")
+    return name or "folders"
