@@ -8,10 +8,14 @@ detections file) go through the stage that reads the artifact, on the tiny world
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import os
 import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -21,23 +25,91 @@ from tiny import last_line, run_stage
 
 CORPUS = PROJECT_ROOT / "tests" / "corpus"
 CASES = sorted(p.name for p in (CORPUS / "cases").iterdir())
+# Run through the real command line too (the rest in-process: the same `run` and the same one-line policy,
+# error_line, without a Python start per case): an error in the data, one in the config, a warning, a handled case.
+SUBPROCESS_CASES = ["zero_byte_image_run1_0", "config_width_abc", "unlisted_traversal_folder", "exif_rotated_180"]
+
+
+@dataclass
+class Expectation:
+    kind: str  # error | ok | warn
+    text: str
+    named: str
+    table: str = ""
+    rows: int = 0
+    overrides: tuple[str, ...] = ()
+
+
+def expectation(name: str) -> Expectation:
+    lines = (CORPUS / "cases" / name / "expect.txt").read_text().splitlines()
+    kind, _, rest = lines[0].partition(" ")
+    named = lines[1].removeprefix("file").strip()
+    overrides = tuple(lines[2].removeprefix("overrides").split()) if len(lines) > 2 else ()
+    if kind == "error":
+        return Expectation(kind, rest, named, overrides=overrides)
+    table, rows, *text = rest.split(" ")
+    return Expectation(kind, " ".join(text), named, table, int(rows), overrides)
 
 
 def build_case(name: str, dest: Path) -> Path:
     shutil.copytree(CORPUS / "base", dest)
     case = CORPUS / "cases" / name
     if (case / "files").is_dir():
-        shutil.copytree(case / "files", dest, dirs_exist_ok=True)
+        for path in sorted((case / "files").rglob("*")):
+            target = dest / path.relative_to(case / "files")
+            if path.is_file():
+                if target.is_dir():
+                    shutil.rmtree(target)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(path, target)
+    for spec, action in (("copy.txt", "copy"), ("truncate.txt", "truncate")):
+        if (case / spec).is_file():
+            for line in (case / spec).read_text().splitlines():
+                a, b = line.split("\t")
+                if action == "copy":
+                    (dest / b).parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(dest / a, dest / b)
+                else:
+                    (dest / a).write_bytes((dest / a).read_bytes()[: int(b)])
     if (case / "delete.txt").is_file():
-        for rel in (case / "delete.txt").read_text().split():
+        for rel in (case / "delete.txt").read_text().splitlines():
             (dest / rel).unlink()
     return dest
 
 
-def rectify(root: Path, results: Path) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "stages.rectify", "dataset=folders", f"dataset.loader.root={root}",
-           f"pipeline.results={results}", "rectify.width=128", "n_jobs=1"]
+def rectify_args(root: Path, results: Path, *extra: str) -> list[str]:
+    return ["dataset=folders", f"dataset.loader.root={root}", f"pipeline.results={results}", "rectify.width=128",
+            "n_jobs=1", *extra]
+
+
+def rectify(root: Path, results: Path, *extra: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "stages.rectify", *rectify_args(root, results, *extra)]
     return subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True)
+
+
+def rectify_in_process(root: Path, results: Path, *extra: str) -> tuple[str | None, str, object]:
+    """Run the rectify stage's ``run`` here: (its one error line or None, what it wrote on stderr, the config).
+    Anything but a handled error propagates (a bug: the test fails with its traceback)."""
+    from hydra import compose, initialize_config_dir
+
+    from stages import rectify as stage
+    from stages.common import CONFIG_DIR, error_line
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        try:
+            cfg = compose(config_name="config", overrides=rectify_args(root, results, *extra))
+        except Exception as exc:  # an override Hydra itself refuses: its message is one line too
+            return f"error: {exc}".splitlines()[0], "", None
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            stage.run(cfg)
+        except Exception as exc:
+            line = error_line(exc)
+            if line is None:
+                raise
+            return line, err.getvalue(), cfg
+    return None, err.getvalue(), cfg
 
 
 def tree(path: Path) -> dict[str, bytes]:
@@ -46,40 +118,279 @@ def tree(path: Path) -> dict[str, bytes]:
 
 @pytest.fixture(scope="module")
 def earlier_output(tmp_path_factory) -> Path:
-    """A complete rectified output of the valid base dataset."""
+    """A complete rectified output of the valid base dataset (results/base/, the name of its root folder)."""
     results = tmp_path_factory.mktemp("earlier") / "results"
-    proc = rectify(CORPUS / "base", results)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    line, _, _ = rectify_in_process(CORPUS / "base", results)
+    assert line is None, line
     return results
 
 
 def test_corpus_is_complete():
-    """The issue's list of bad inputs, each present in the corpus."""
-    wanted = {"zero_byte_image", "truncated_image", "wrong_size", "grayscale", "non_numeric_ground_truth",
-              "missing_ground_truth_line", "nan_shift", "duplicate_times", "unordered_times", "empty_traversal"}
-    assert wanted <= set(CASES)
+    """The issue's list of bad inputs, each present in the corpus, and more than a hundred cases in all."""
+    wanted = {"zero_byte_image_run1_0", "truncated_image_run1_0", "wrong_size", "grayscale", "non_numeric_ground_truth",
+              "missing_ground_truth_line", "nan_shift", "duplicate_times", "unordered_times", "empty_traversal",
+              "place_collision_leading_zero_run1", "place_collision_suffix_run1", "nan_time_run1",
+              "duplicate_ground_truth_line", "not_an_image_notes_txt", "unlisted_traversal_folder",
+              "ground_truth_not_evaluated", "exif_rotated_180", "times_empty_file", "times_header_only",
+              "config_width_0", "config_width_abc", "calibration_matrix_2x3"}
+    assert wanted <= set(CASES), wanted - set(CASES)
+    assert len(CASES) > 100
+    kinds = {expectation(n).kind for n in CASES}
+    assert kinds == {"error", "ok", "warn"}
+
+
+def check_outcome(name: str, want: Expectation, line: str | None, stderr: str, results: Path, dataset: str,
+                  before: dict) -> None:
+    if want.kind == "error":
+        assert line is not None, f"{name}: expected a clean failure, it succeeded\n{stderr[-2000:]}"
+        assert "\n" not in line and "Traceback" not in stderr, f"{name}: not one line\n{stderr[-2000:]}"
+        assert line.startswith("error: ") and want.text in line and want.named in line, f"{name}: {line!r}"
+        assert tree(results) == before, f"{name}: the earlier output was touched"
+        return
+    assert line is None, f"{name}: a handled case failed: {line}"
+    rows = (results / dataset / "rectified" / f"{want.table}.csv").read_text().strip().splitlines()
+    assert len(rows) - 1 == want.rows, f"{name}: {want.table}.csv has {len(rows) - 1} rows, expected {want.rows}"
+    warnings = [ln for ln in stderr.splitlines() if ln.startswith("warning: ")]
+    if want.kind == "warn":
+        assert any(want.text in w and want.named in w for w in warnings), f"{name}: no warning naming it: {warnings}"
+        meta = json.loads((results / dataset / "rectified" / "meta.json").read_text())
+        assert any(want.text in w for w in meta["warnings"]), f"{name}: the warning is not recorded in meta.json"
+    else:
+        assert not warnings, f"{name}: unexpected warnings {warnings}"
 
 
 @pytest.mark.parametrize("name", CASES)
 def test_dataset_case(tmp_path, earlier_output, name):
-    expect, named = (CORPUS / "cases" / name / "expect.txt").read_text().splitlines()[:2]
-    kind, _, text = expect.partition(" ")
-    named = named.removeprefix("file").strip()
+    want = expectation(name)
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
     before = tree(results)
-    proc = rectify(build_case(name, tmp_path / "data"), results)
-    if kind == "error":
-        assert proc.returncode == 2, f"{name}: expected a clean failure\n{proc.stderr[-2000:]}"
+    root = build_case(name, tmp_path / "base")
+    line, stderr, cfg = rectify_in_process(root, results, *want.overrides)
+    dataset = cfg.dataset.name if cfg is not None else "base"
+    check_outcome(name, want, line, stderr, results, dataset, before)
+
+
+@pytest.mark.parametrize("name", SUBPROCESS_CASES)
+def test_dataset_case_command_line(tmp_path, earlier_output, name):
+    """The one-line contract of the real command line: exit code 2, the line last on stderr, no traceback."""
+    want = expectation(name)
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    before = tree(results)
+    proc = rectify(build_case(name, tmp_path / "base"), results, *want.overrides)
+    line = None
+    if want.kind == "error":
+        assert proc.returncode == 2, f"{name}: expected exit code 2\n{proc.stderr[-2000:]}"
         line = last_line(proc.stderr)
-        assert "Traceback" not in proc.stderr, f"{name}: bare traceback\n{proc.stderr[-2000:]}"
-        assert line.startswith("error: ") and text in line and named in line, f"{name}: {line!r}"
-        assert tree(results) == before, f"{name}: the earlier output was touched"
     else:
         assert proc.returncode == 0, f"{name}: a handled case failed\n{proc.stderr[-2000:]}"
-        table, n = text.split()
-        rows = (results / "folders" / "rectified" / f"{table}.csv").read_text().strip().splitlines()
-        assert len(rows) - 1 == int(n), f"{name}: {table}.csv has {len(rows) - 1} rows, expected {n}"
+    check_outcome(name, want, line, proc.stderr, results, "base", before)
+
+
+# --- the environment: where results go ----------------------------------------------------------------------
+
+
+def test_results_path_that_is_a_file(tmp_path):
+    results = tmp_path / "results"
+    results.write_text("not a folder\n")
+    line, _, _ = rectify_in_process(CORPUS / "base", results)
+    assert line is not None and "\n" not in line and str(results) in line and "Not a directory" in line, line
+    assert results.read_text() == "not a folder\n"
+
+
+@pytest.mark.parametrize("code", ["EACCES", "EROFS", "ENOSPC"])
+def test_unwritable_or_full_results_folder(tmp_path, earlier_output, monkeypatch, code):
+    """A read-only folder or a full disk (simulated: the tests run as root, where a chmod does not stop writes, and
+    mounting a tiny filesystem needs privileges): one line naming the path, the earlier output untouched."""
+    import errno
+
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    before = tree(results)
+    err = getattr(errno, code)
+    real_open, real_mkdir = os.open, os.mkdir
+
+    def refuse_open(path, flags, *args, **kwargs):
+        if flags & os.O_CREAT and str(path).startswith(str(results)) and not str(path).endswith(".lock"):
+            raise OSError(err, os.strerror(err), str(path))
+        return real_open(path, flags, *args, **kwargs)
+
+    def refuse_mkdir(path, *args, **kwargs):
+        if str(path).startswith(str(results)):
+            raise OSError(err, os.strerror(err), str(path))
+        return real_mkdir(path, *args, **kwargs)
+
+    monkeypatch.setattr(os, "open", refuse_open)
+    if code != "ENOSPC":
+        monkeypatch.setattr(os, "mkdir", refuse_mkdir)
+    line, _, _ = rectify_in_process(CORPUS / "base", results, "rectify.width=64")
+    monkeypatch.undo()
+    assert line is not None and line.startswith("error: ") and "\n" not in line, line
+    assert str(results) in line and os.strerror(err) in line, line
+    assert tree(results) == before
+
+
+def test_full_disk_on_a_real_tiny_filesystem(tmp_path, earlier_output):
+    """The same on a real 1 MiB tmpfs where mounting is allowed (root, not in a restricted container)."""
+    mnt = tmp_path / "tiny_fs"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mnt)], capture_output=True).returncode:
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        results = mnt / "results"
+        shutil.copytree(earlier_output, results)
+        with contextlib.suppress(OSError), open(mnt / "filler", "wb") as fh:
+            while True:  # fill the disk to the last block
+                fh.write(b"\0" * 4096)
+                fh.flush()
+        before = tree(results)
+        line, _, _ = rectify_in_process(CORPUS / "base", results, "rectify.width=64")
+        assert line is not None and "No space left on device" in line and "\n" not in line, line
+        assert tree(results) == before
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+def test_stray_leftovers_of_a_killed_run_do_not_block_rectify(tmp_path, earlier_output):
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    (results / "base" / ".rectified.old" / "images").mkdir(parents=True)
+    (results / "base" / ".rectified.old" / "images" / "x.png").write_bytes(b"x")
+    (results / "base" / ".rectified.k3j4l.tmp").mkdir()  # the old naming, no owner: a dead writer's
+    line, _, _ = rectify_in_process(CORPUS / "base", results)
+    assert line is None, line
+    assert sorted(p.name for p in (results / "base").iterdir()) == [".rectified.lock", "rectified"]
+
+
+# --- artifacts that do not belong together --------------------------------------------------------------------
+
+
+def test_corrupt_meta_json_is_one_line(tmp_path, earlier_output):
+    from stages.common import StageError
+    from stages.rectified import Rectified
+
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    meta = results / "base" / "rectified" / "meta.json"
+    for damage in (meta.read_text()[:40], "", "[1, 2]"):
+        meta.write_text(damage)
+        with pytest.raises(StageError) as exc:
+            Rectified.open(meta.parent)
+        assert str(meta) in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_truncated_pairs_csv_is_refused_before_any_alignment(tmp_path, earlier_output):
+    from stages.common import StageError
+    from stages.rectified import Rectified
+
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    pairs = results / "base" / "rectified" / "pairs.csv"
+    pairs.write_text(pairs.read_text().splitlines()[0] + "\n")
+    with pytest.raises(StageError, match="differ from what meta.json describes"):
+        Rectified.open(pairs.parent)
+
+
+def test_a_stale_alignment_is_not_scored_against_a_newer_rectify(tmp_path, earlier_output):
+    """An alignment CSV records the rectified identity it was made from; after a new rectify (here: corrected
+    ground truth) it is refused in one line naming it, not scored against the new ground truth."""
+    import pandas as pd
+
+    from stages.alignments import check_provenance
+    from stages.common import StageError
+    from stages.rectified import Rectified
+
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    old = Rectified.open(results / "base" / "rectified")
+    csv = results / "base" / "alignment" / "none-sift.csv"
+    frame = pd.DataFrame({"pair_id": [p.pair_id for p in old.eval_pairs], "gt_px": 0.0, "rectified": old.identity})
+    frame.attrs["path"] = csv
+    check_provenance({"none-sift": frame}, old)  # the same artifact: fine
+    root = build_case("base", tmp_path / "base")
+    (root / "ground_truth.csv").write_text((root / "ground_truth.csv").read_text().replace("run2,1,-8", "run2,1,-9"))
+    assert rectify_in_process(root, results)[0] is None
+    new = Rectified.open(results / "base" / "rectified")
+    assert new.identity != old.identity
+    with pytest.raises(StageError) as exc:
+        check_provenance({"none-sift": frame}, new)
+    assert str(csv) in str(exc.value) and old.identity in str(exc.value) and new.identity in str(exc.value)
+    with pytest.raises(StageError, match="records no rectified identity"):
+        check_provenance({"none-sift": frame.drop(columns="rectified")}, new)
+
+
+def test_a_reader_notices_a_swap_under_it(tmp_path, earlier_output):
+    from stages.common import StageError
+    from stages.rectified import Rectified
+
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    rect = Rectified.open(results / "base" / "rectified")
+    rect.check_unchanged()
+    assert rectify_in_process(CORPUS / "base", results, "rectify.width=64")[0] is None
+    with pytest.raises(StageError, match="changed while this stage read it"):
+        rect.check_unchanged()
+
+
+def test_identity_is_a_content_hash(tmp_path):
+    """Same inputs and config: the same identity wherever the data lies; another config or image: another one."""
+    import json as json_
+
+    ids = []
+    for k, extra in enumerate([(), (), ("rectify.width=64",)]):
+        root = build_case("base", tmp_path / f"copy{k}" / "base")
+        assert rectify_in_process(root, tmp_path / f"r{k}", *extra)[0] is None
+        ids.append(json_.loads((tmp_path / f"r{k}" / "base" / "rectified" / "meta.json").read_text())["identity"])
+    assert ids[0] == ids[1] != ids[2]
+
+
+def test_two_recordings_get_two_results_folders(tmp_path):
+    a = build_case("base", tmp_path / "garden")
+    b = build_case("base", tmp_path / "parking lot")
+    results = tmp_path / "results"
+    assert rectify_in_process(a, results)[0] is None
+    assert rectify_in_process(b, results)[0] is None
+    assert sorted(p.name for p in results.iterdir()) == ["garden", "parking_lot"]
+
+
+def test_truncated_pairs_csv_keeps_the_good_alignment(tiny, tmp_path):
+    """The issue's case: a truncated pairs.csv replaced a good alignment CSV with an empty one. Now align stops in
+    one line naming the artifact and the CSV stays as it was."""
+    results = tmp_path / "results"
+    shutil.copytree(tiny, results)
+    run_stage("align", results, "+method=none", "+aligner=sift")
+    csv = results / "synthetic" / "alignment" / "none-sift.csv"
+    good = csv.read_bytes()
+    assert len(good.splitlines()) > 1
+    pairs = results / "synthetic" / "rectified" / "pairs.csv"
+    pairs.write_text(pairs.read_text().splitlines()[0] + "\n")
+    one_line_error(run_stage("align", results, "+method=none", "+aligner=sift", check=False),
+                   str(pairs.parent), "truncated or replaced")
+    assert csv.read_bytes() == good
+
+
+def test_masks_from_another_rectify_are_refused(tiny, tmp_path):
+    results = tmp_path / "results"
+    shutil.copytree(tiny, results)
+    masks = results / "synthetic" / "masks" / "optflow" / "fold0.json"
+    doc = json.loads(masks.read_text())
+    assert doc["info"]["rectified"] == json.loads((results / "synthetic" / "rectified" / "meta.json").read_text())["identity"]
+    doc["info"]["rectified"] = "0123456789abcdef"
+    masks.write_text(json.dumps(doc))
+    before = tree(results / "synthetic" / "seeds" / "0" / "models")
+    one_line_error(run_stage("train", results, "+method=optflow", check=False), str(masks), "0123456789abcdef")
+    assert tree(results / "synthetic" / "seeds" / "0" / "models") == before
+
+
+def test_detections_from_another_rectify_are_refused(tiny, tmp_path):
+    results = tmp_path / "results"
+    shutil.copytree(tiny, results)
+    folder = results / "synthetic" / "seeds" / "0" / "detections" / "optflow"
+    (folder / "provenance.json").write_text(json.dumps({"rectified": "feedfacefeedface"}))
+    proc = run_stage("align", results, "+method=optflow", "+aligner=position", check=False)
+    one_line_error(proc, str(folder), "feedfacefeedface")
+    assert not (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").exists()
 
 
 # --- artifacts: checkpoints, models, mask and detection files -------------------------------------------------
