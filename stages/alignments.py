@@ -45,6 +45,13 @@ def check_provenance(frames: dict[str, pd.DataFrame], rect: Rectified) -> None:
                                  "python -m stages.align")
 
 
+def check_scores_provenance(scores: dict[str, dict], rect: Rectified, path) -> None:
+    """The scores (``scores.json`` at ``path``) must have been computed from the current rectified artifact: a report
+    of stale scores against newer ground truth is refused in one line."""
+    for name, entry in scores.items():
+        rect.check_made_from(f"{path} ({name})", entry.get("rectified"), "python -m stages.score")
+
+
 def check_same_pairs(frames: dict[str, pd.DataFrame], expected: list[int]) -> None:
     """Every combination must be scored on exactly the dataset's evaluation pairs (no silently partial file)."""
     for name, frame in frames.items():

@@ -14,6 +14,7 @@ import sys
 
 import numpy as np
 import pandas as pd
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from joblib import Parallel, delayed
 from omegaconf import DictConfig, OmegaConf
@@ -128,7 +129,11 @@ def run(cfg: DictConfig) -> None:
     dataset = load_dataset(cfg)
     for warning in dataset.meta.get("warnings", []):
         print(f"warning: {warning}", file=sys.stderr)
-    folds = instantiate(cfg.dataset.split)(dataset)
+    try:
+        split = instantiate(cfg.dataset.split)
+    except InstantiationException as exc:  # a bad split value: name the key
+        raise StageError(f"dataset.split: {exc.__cause__ or exc}") from None
+    folds = split(dataset)
     check_folds(dataset, folds)
     check_evaluated(dataset, folds)
     size = working_size(dataset.width, dataset.height, params["width"], params["height"])

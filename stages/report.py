@@ -26,7 +26,7 @@ from landmarks.evaluate.tables import (condition_table, scores_table, statistics
 
 from stages.common import Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_json_atomic, write_text_atomic
 from stages.rectified import Rectified
-from stages.alignments import load_alignments, load_runs
+from stages.alignments import check_scores_provenance, load_alignments, load_runs
 from stages.combos import all_combinations
 from stages.html_report import markdown_to_html
 from stages.report_failures import failure_sections, write_unscored_report
@@ -73,6 +73,7 @@ def run(cfg: DictConfig) -> None:
     rect = Rectified.open(layout.rectified)
     require(layout.scores, "python -m stages.score")
     score_dicts = json.loads(layout.scores.read_text())
+    check_scores_provenance(score_dicts, rect, layout.scores)
     scores = {k: Scores.from_dict(v) for k, v in score_dicts.items()}
     s = cfg.score
     # The failure viewer shows the pairs of the first training seed (its detections and alignments).

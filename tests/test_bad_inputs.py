@@ -320,6 +320,26 @@ def test_a_stale_alignment_is_not_scored_against_a_newer_rectify(tmp_path, earli
         check_provenance({"none-sift": frame.drop(columns="rectified")}, new)
 
 
+def test_stale_scores_are_not_reported_against_a_newer_rectify(tmp_path, earlier_output):
+    """scores.json records the rectified identity per combination; the report refuses scores of another rectify."""
+    from stages.alignments import check_scores_provenance
+    from stages.common import StageError
+    from stages.rectified import Rectified
+
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    old = Rectified.open(results / "base" / "rectified")
+    scores = {"none-sift": {"mean_error_px": 1.0, "rectified": old.identity}}
+    check_scores_provenance(scores, old, "scores.json")  # the same artifact: fine
+    assert rectify_in_process(CORPUS / "base", results, "rectify.width=64")[0] is None
+    new = Rectified.open(results / "base" / "rectified")
+    with pytest.raises(StageError, match="python -m stages.score") as exc:
+        check_scores_provenance(scores, new, "scores.json")
+    assert "none-sift" in str(exc.value) and old.identity in str(exc.value)
+    with pytest.raises(StageError, match="records no rectified identity"):
+        check_scores_provenance({"none-sift": {"mean_error_px": 1.0}}, new, "scores.json")
+
+
 def test_a_reader_notices_a_swap_under_it(tmp_path, earlier_output):
     from stages.common import StageError
     from stages.rectified import Rectified

@@ -262,7 +262,7 @@ def cases() -> dict[str, dict]:
                                overrides=[f"dataset.calibration={{camera_matrix:{k_ok},distortion:[0.01,0,0,0,0]}}"])
     c["split_holds_out_too_many"] = case(expect="error 3 traversals cannot hold out 3", named="base",
                                          overrides=["dataset.split.n_eval_traversals=3"])
-    c["split_holds_out_none"] = case(expect="error n_eval_traversals must be at least 1", named="",
+    c["split_holds_out_none"] = case(expect="error n_eval_traversals must be at least 1", named="dataset.split",
                                      overrides=["dataset.split.n_eval_traversals=0"])
     c["times_file_renamed"] = case(expect="error times file is missing", named="when.csv",
                                    overrides=["dataset.loader.times_file=when.csv"])
