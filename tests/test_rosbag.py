@@ -76,8 +76,12 @@ def test_raw_bags_give_back_the_direct_loader_bit_for_bit(bags, direct, name):
 def test_compressed_bags_differ_by_the_codec_error_only(bags, direct):
     ds = load(bags["ros2_jpeg"])
     assert as_tuples(ds.records) == as_tuples(direct.records)
-    errors = [np.abs(ds.read_image(r.image_id).astype(int) - direct.read_image(r.image_id)).mean() for r in direct.records]
-    assert 0 < max(errors) < 6  # JPEG at quality 95: a few grey levels, never a different frame
+    records = list(direct.records)
+    for r, other in zip(records, records[1:] + records[:1]):
+        image = ds.read_image(r.image_id).astype(int)
+        own = np.abs(image - direct.read_image(r.image_id)).mean()
+        # JPEG at quality 95: a few grey levels (more on noisy night frames), never a different frame
+        assert 0 < own < 12 and own < 0.5 * np.abs(image - direct.read_image(other.image_id)).mean(), r.image_id
     assert [p.gt_px for p in ds.pairs] == [p.gt_px for p in direct.pairs]
 
 
