@@ -60,12 +60,19 @@ def euclidean_distances(query_desc: np.ndarray, map_desc: np.ndarray) -> np.ndar
     """
     q = np.asarray(query_desc, np.float32).reshape(len(query_desc), -1)
     m = np.asarray(map_desc, np.float32).reshape(len(map_desc), -1)
+    sq = squared_distances(q, m, (q * q).sum(1), (m * m).sum(1))
+    return np.sqrt(sq, out=sq)
+
+
+def squared_distances(q: np.ndarray, m: np.ndarray, q_sq: np.ndarray, m_sq: np.ndarray) -> np.ndarray:
+    """(Q, M) float32 squared Euclidean distances |q|^2 + |m|^2 - 2 q.m of float32 rows, given their squared norms
+    (clipped at 0: rounding can make the expansion slightly negative)."""
     sq = q @ m.T
     sq *= -2.0
-    sq += (q * q).sum(1)[:, None]
-    sq += (m * m).sum(1)[None, :]
+    sq += q_sq[:, None]
+    sq += m_sq[None, :]
     np.maximum(sq, 0.0, out=sq)
-    return np.sqrt(sq, out=sq)
+    return sq
 
 
 def match_positions(
@@ -157,11 +164,7 @@ def match_in_band(
         stop = start + max(1, n_fit)
         lo, hi = int(row_lo[start]), int(row_hi[stop - 1])
         if hi > lo:
-            block = q_d[start:stop] @ m_d[lo:hi].T
-            block *= -2.0
-            block += q_sq[start:stop, None]
-            block += m_sq[None, lo:hi]
-            np.maximum(block, 0.0, out=block)
+            block = squared_distances(q_d[start:stop], m_d[lo:hi], q_sq[start:stop], m_sq[lo:hi])
             if max_dy is not None:
                 block[np.abs(q_y[start:stop, None] - m_y[None, lo:hi]) > max_dy] = np.inf
             r = np.arange(stop - start)

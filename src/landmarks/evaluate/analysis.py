@@ -24,7 +24,7 @@ Places are the units of every paired test and interval: a pair's place is its ma
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np

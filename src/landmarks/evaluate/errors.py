@@ -235,6 +235,11 @@ def _json_float(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+def json_record(record) -> dict:
+    """A dataclass's fields as plain JSON-ready values: floats that are NaN or infinite become ``None``."""
+    return {k: _json_float(v) if isinstance(v, float) else v for k, v in asdict(record).items()}
+
+
 @dataclass(frozen=True)
 class Scores:
     """The scores of one combination on one dataset.

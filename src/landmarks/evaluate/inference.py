@@ -31,7 +31,7 @@ import numpy as np
 import scipy.stats
 from statsmodels.stats.multitest import multipletests
 
-from landmarks.evaluate.errors import _json_float
+from landmarks.evaluate.errors import _json_float, json_record
 
 # --------------------------------------------------------------------------------------------------------------
 # Places
@@ -133,7 +133,7 @@ class RankMeaningfulness:
     note: str = ""
 
     def to_dict(self) -> dict:
-        return {k: _json_float(v) if isinstance(v, float) else v for k, v in asdict(self).items()}
+        return json_record(self)
 
 
 def _standardised_ranks(x: np.ndarray) -> np.ndarray:
@@ -326,7 +326,7 @@ class PairedTest:
     note: str = ""
 
     def to_dict(self) -> dict:
-        return {k: _json_float(v) if isinstance(v, float) else v for k, v in asdict(self).items()}
+        return json_record(self)
 
 
 def wilcoxon_tests(
@@ -400,7 +400,7 @@ class FriedmanTest:
     note: str = ""
 
     def to_dict(self) -> dict:
-        d = {k: _json_float(v) if isinstance(v, float) else v for k, v in asdict(self).items()}
+        d = json_record(self)
         d["groups"] = list(self.groups)
         return d
 

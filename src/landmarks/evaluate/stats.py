@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -31,12 +31,12 @@ from landmarks.evaluate.errors import (
     FAILURE_THRESHOLD_PX,
     REFERENCE_WIDTH_PX,
     _combination_column,
-    _json_float,
     absolute_errors,
     area_under_cdf,
     clipped_mean_error,
     errors_by_combination,
     failure_rate,
+    json_record,
     scale_px,
     split_combination,
 )
@@ -200,7 +200,7 @@ class Meaningfulness:
 
     def to_dict(self) -> dict:
         """Plain JSON-friendly values, NaN and infinities as ``None``."""
-        return {k: _json_float(v) if isinstance(v, float) else v for k, v in asdict(self).items()}
+        return json_record(self)
 
 
 def meaningfulness_test(
@@ -352,7 +352,7 @@ class DifferenceTest:
 
     def to_dict(self) -> dict:
         """Plain JSON-friendly values, NaN as ``None``, ``groups`` as a list."""
-        d = {k: _json_float(v) if isinstance(v, float) else v for k, v in asdict(self).items()}
+        d = json_record(self)
         d["groups"] = list(self.groups)
         return d
 
