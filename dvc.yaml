@@ -11,10 +11,12 @@ stages:
     do:
       cmd: python -m stages.rectify dataset=${item}
       deps:
+        - src/landmarks/__init__.py
+        - src/landmarks/artifacts
         - src/landmarks/data
+        - stages/__init__.py
+        - stages/cli.py
         - stages/rectify.py
-        - stages/rectified.py
-        - stages/common.py
       params:
         - conf/dataset/${item}.yaml:
             - name
@@ -34,16 +36,15 @@ stages:
       cmd: python -m stages.align dataset=${item} +method=${baseline.method} +aligner=${baseline.aligner}
       deps:
         - ${results}/${item}/${layout.rectified}
+        - src/landmarks/__init__.py
         - src/landmarks/align
+        - src/landmarks/artifacts
+        - src/landmarks/data
+        - src/landmarks/detect
+        - src/landmarks/masks
+        - stages/__init__.py
         - stages/align.py
-        - src/landmarks/data/imageio.py
-        - src/landmarks/data/records.py
-        - src/landmarks/detect/detections.py
-        - src/landmarks/detect/rle.py
-        - stages/combos.py
-        - stages/common.py
-        - stages/detections_io.py
-        - stages/rectified.py
+        - stages/cli.py
       params:
         - conf/aligner/${baseline.aligner}.yaml:
         - conf/rectify.yaml:
@@ -54,9 +55,13 @@ stages:
   fetch_weights:
     cmd: python -m stages.fetch_weights
     deps:
-      - src/landmarks/detect/weights.py
+      - src/landmarks/__init__.py
+      - src/landmarks/artifacts
+      - src/landmarks/data
+      - src/landmarks/detect
+      - stages/__init__.py
+      - stages/cli.py
       - stages/fetch_weights.py
-      - stages/common.py
     params:
       - conf/config.yaml:
           - weights_file
@@ -70,14 +75,14 @@ stages:
     cmd: python -m stages.generate_masks dataset=${item.dataset} +method=${item.method}
     deps:
       - ${results}/${item.dataset}/${layout.rectified}
+      - src/landmarks/__init__.py
+      - src/landmarks/artifacts
+      - src/landmarks/data
+      - src/landmarks/evaluate
       - src/landmarks/masks
+      - stages/__init__.py
+      - stages/cli.py
       - stages/generate_masks.py
-      - src/landmarks/data/imageio.py
-      - src/landmarks/data/records.py
-      - src/landmarks/data/split.py
-      - stages/combos.py
-      - stages/common.py
-      - stages/rectified.py
     params:
       - conf/method/${item.method}.yaml:
       - conf/dataset/${item.dataset}.yaml:
@@ -99,15 +104,14 @@ stages:
       - ${results}/${item.dataset}/${layout.rectified}
       - ${results}/${item.dataset}/${layout.masks}/${item.method}
       - ${weights_file}
+      - src/landmarks/__init__.py
+      - src/landmarks/artifacts
+      - src/landmarks/data
       - src/landmarks/detect
+      - src/landmarks/masks
+      - stages/__init__.py
+      - stages/cli.py
       - stages/train.py
-      - src/landmarks/data/records.py
-      - src/landmarks/data/imageio.py
-      - src/landmarks/masks/coco.py
-      - src/landmarks/masks/rle.py
-      - stages/combos.py
-      - stages/common.py
-      - stages/rectified.py
     params:
       - conf/train.yaml:
       - conf/model/mobilenet.yaml:
@@ -129,9 +133,12 @@ stages:
       deps:
         - ${results}/${item}/${layout.masks}
         - ${results}/${item}/${layout.seeds}
+        - src/landmarks/__init__.py
+        - src/landmarks/artifacts
+        - src/landmarks/data
+        - stages/__init__.py
+        - stages/cli.py
         - stages/collect_metrics.py
-        - stages/combos.py
-        - stages/common.py
       metrics:
         - ${results}/${item}/${layout.method_metrics}:
             cache: false
@@ -145,16 +152,15 @@ stages:
     deps:
       - ${results}/${item.dataset}/${layout.rectified}
       - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.models}/${item.method}
+      - src/landmarks/__init__.py
+      - src/landmarks/artifacts
+      - src/landmarks/data
       - src/landmarks/detect
+      - src/landmarks/evaluate
+      - src/landmarks/masks
+      - stages/__init__.py
+      - stages/cli.py
       - stages/infer.py
-      - src/landmarks/data/imageio.py
-      - src/landmarks/data/records.py
-      - src/landmarks/evaluate/gallery.py
-      - src/landmarks/masks/coco.py
-      - src/landmarks/masks/rle.py
-      - stages/combos.py
-      - stages/common.py
-      - stages/rectified.py
       - stages/train.py
     params:
       - conf/infer.yaml:
@@ -175,16 +181,15 @@ stages:
     deps:
       - ${results}/${item.dataset}/${layout.rectified}
       - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.detections}/${item.method}
+      - src/landmarks/__init__.py
       - src/landmarks/align
+      - src/landmarks/artifacts
+      - src/landmarks/data
+      - src/landmarks/detect
+      - src/landmarks/masks
+      - stages/__init__.py
       - stages/align.py
-      - src/landmarks/data/imageio.py
-      - src/landmarks/data/records.py
-      - src/landmarks/detect/detections.py
-      - src/landmarks/detect/rle.py
-      - stages/combos.py
-      - stages/common.py
-      - stages/detections_io.py
-      - stages/rectified.py
+      - stages/cli.py
     params:
       - conf/aligner/${item.aligner}.yaml:
       # sift_masked inherits the baseline's SIFT settings (conf/aligner/sift_masked.yaml); DVC cannot make a
@@ -205,16 +210,15 @@ stages:
     deps:
       - ${results}/${item.dataset}/${layout.rectified}
       - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.detections}/${item.method}
+      - src/landmarks/__init__.py
       - src/landmarks/align
+      - src/landmarks/artifacts
+      - src/landmarks/data
+      - src/landmarks/detect
+      - src/landmarks/masks
+      - stages/__init__.py
       - stages/align.py
-      - src/landmarks/data/imageio.py
-      - src/landmarks/data/records.py
-      - src/landmarks/detect/detections.py
-      - src/landmarks/detect/rle.py
-      - stages/combos.py
-      - stages/common.py
-      - stages/detections_io.py
-      - stages/rectified.py
+      - stages/cli.py
       # fused composes other aligners' files (its coarse aligner, the SIFT baseline): track them all.
       - conf/aligner
     params:
@@ -232,16 +236,13 @@ stages:
         - ${results}/${item}/${layout.rectified}
         - ${results}/${item}/${layout.alignment}
         - ${results}/${item}/${layout.seeds}
+        - src/landmarks/__init__.py
+        - src/landmarks/artifacts
+        - src/landmarks/data
         - src/landmarks/evaluate
+        - stages/__init__.py
+        - stages/cli.py
         - stages/score.py
-        - stages/alignments.py
-        - src/landmarks/data/records.py
-        - src/landmarks/data/imageio.py
-        - src/landmarks/data/rectify.py
-        - src/landmarks/data/split.py
-        - stages/combos.py
-        - stages/common.py
-        - stages/rectified.py
       params:
         - conf/score.yaml:
         - conf/pipeline.yaml:
@@ -267,21 +268,17 @@ stages:
         - ${results}/${item}/${layout.masks}
         - ${results}/${item}/${layout.seeds}
         - ${results}/${item}/${layout.rectified}
+        - src/landmarks/__init__.py
+        - src/landmarks/artifacts
+        - src/landmarks/data
+        - src/landmarks/detect
         - src/landmarks/evaluate
+        - src/landmarks/masks
+        - stages/__init__.py
+        - stages/cli.py
         - stages/report.py
-        - stages/runinfo.py
         - stages/report_failures.py
-        - stages/detections_io.py
-        - src/landmarks/data/imageio.py
-        - src/landmarks/detect/detections.py
-        - src/landmarks/detect/rle.py
-        - src/landmarks/data/records.py
-        - stages/common.py
-        - stages/rectified.py
-        - stages/alignments.py
-        - stages/combos.py
         - stages/report_masks.py
-        - stages/html_report.py
         - stages/summary.py
       params:
         - conf/score.yaml:
@@ -303,24 +300,20 @@ stages:
       - ${results}/synthetic/${layout.seeds}
       - ${results}/synthetic/stats.json
       - ${results}/synthetic/${layout.scores}
-      - src/landmarks/data/synthetic
-      - src/landmarks/navigation
+      - src/landmarks/__init__.py
       - src/landmarks/align
+      - src/landmarks/artifacts
+      - src/landmarks/data
       - src/landmarks/detect
-      - stages/navigate.py
-      - stages/runinfo.py
-      - src/landmarks/data/conditions.py
-      - stages/html_report.py
-      - src/landmarks/data/imageio.py
-      - src/landmarks/data/records.py
-      - src/landmarks/data/rectify.py
-      - src/landmarks/evaluate/errors.py
-      - src/landmarks/evaluate/tables.py
+      - src/landmarks/evaluate
+      - src/landmarks/masks
+      - src/landmarks/navigation
+      - stages/__init__.py
       - stages/align.py
-      - stages/combos.py
-      - stages/common.py
-      - stages/detections_io.py
-      - stages/rectified.py
+      - stages/cli.py
+      - stages/infer.py
+      - stages/navigate.py
+      - stages/train.py
       # the representatives' aligners are known only at run time (and fused composes others): track them all
       - conf/aligner
     params:

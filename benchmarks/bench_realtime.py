@@ -34,11 +34,12 @@ from hydra.utils import instantiate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from landmarks.artifacts.atomic import write_json_atomic
+from landmarks.artifacts.rectified import Rectified  # noqa: E402
 from landmarks.realtime import FastDetector, SpeedProfile, TeachMap  # noqa: E402
 from landmarks.realtime.in_flight import align_in_flight  # noqa: E402
-from stages.common import CONFIG_DIR, Layout, write_json_atomic  # noqa: E402
+from stages.cli import CONFIG_DIR, layout_of  # noqa: E402
 from stages.infer import load_detector  # noqa: E402
-from stages.rectified import Rectified  # noqa: E402
 
 PROFILES = [  # cumulative levers; the first is the pipeline's own inference setting (its precision: infer.precision)
     SpeedProfile("pipeline (eager, 2 threads)", threads=2, precision="auto"),
@@ -99,7 +100,7 @@ def main() -> None:
         cfg = compose(config_name="config", overrides=[f"dataset={args.dataset}"])
         aligner_cfgs = {name: compose(config_name="config", overrides=[f"+aligner={name}"]).aligner
                         for name in [*cfg.pipeline.aligners, *cfg.pipeline.extra_aligners, "sift"]}
-    layout = Layout.of(cfg)
+    layout = layout_of(cfg)
     rect = Rectified.open(layout.rectified)
     fold = rect.folds[0]
     by_id = {p.pair_id: p for p in rect.pairs}

@@ -20,11 +20,18 @@ from omegaconf import DictConfig
 from tqdm import tqdm
 
 from landmarks.align.base import repeat, teach
-
-from stages.combos import Combination, component, selected_combinations, uses_detections
-from stages.common import Layout, StageError, stage_main, write_csv_atomic
-from stages.detections_io import load_detections
-from stages.rectified import Rectified
+from landmarks.artifacts import Combination, Layout
+from landmarks.artifacts.atomic import write_csv_atomic
+from landmarks.artifacts.detections import load_detections
+from landmarks.artifacts.rectified import Rectified
+from stages.cli import (
+    StageError,
+    component,
+    layout_of,
+    selected_combinations,
+    stage_main,
+    uses_detections,
+)
 
 COLUMNS = ["pair_id", "fold", "map_image", "query_image", "gt_px", "estimate_px", "error_px", "ok", "votes",
            "detect_s", "match_s", "seconds", "map_s", "rectified"]
@@ -100,7 +107,7 @@ def run_combination(cfg: DictConfig, layout: Layout, rect: Rectified, combo: Com
 
 
 def run(cfg: DictConfig) -> None:
-    layout = Layout.of(cfg)
+    layout = layout_of(cfg)
     rect = Rectified.open(layout.rectified)
     combos = selected_combinations(cfg)
     if not combos:

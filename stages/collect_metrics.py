@@ -12,8 +12,9 @@ import json
 
 from omegaconf import DictConfig
 
-from stages.combos import selected_methods
-from stages.common import Layout, StageError, require, stage_main, write_json_atomic
+from landmarks.artifacts import require
+from landmarks.artifacts.atomic import write_json_atomic
+from stages.cli import StageError, layout_of, selected_methods, stage_main
 
 MASK_KEYS = ("precision", "recall", "dynamic_fraction", "masks_per_image", "seconds_per_image",
              "area_fraction_over_third", "n_images")
@@ -29,7 +30,7 @@ def read_json(path):
 
 
 def run(cfg: DictConfig) -> None:
-    layout = Layout.of(cfg)
+    layout = layout_of(cfg)
     out = {"masks": {}, "detector": {}}
     for method in selected_methods(cfg):
         masks = read_json(layout.masks_of(method) / "metrics.json")

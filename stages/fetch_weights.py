@@ -8,9 +8,12 @@ from __future__ import annotations
 
 from omegaconf import DictConfig
 
-from landmarks.detect.weights import MOBILENET_V2_FILENAME, WeightsError, fetch_mobilenet_weights
-
-from stages.common import StageError, resolve_path, stage_main
+from landmarks.detect.weights import (
+    MOBILENET_V2_FILENAME,
+    WeightsError,
+    fetch_mobilenet_weights,
+)
+from stages.cli import StageError, resolve_path, stage_main
 
 
 def run(cfg: DictConfig) -> None:

@@ -18,17 +18,22 @@ from joblib import Parallel, delayed
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from landmarks.artifacts import Layout
+from landmarks.artifacts.atomic import (
+    atomic_dir,
+    write_bytes_atomic,
+    write_csv_atomic,
+    write_json_atomic,
+)
+from landmarks.artifacts.rectified import IMAGES_DIR, PROVENANCE_JSON, Rectified
 from landmarks.data.imageio import encode_png
-from landmarks.evaluate.gallery import label, overlay_masks, tile
 from landmarks.data.split import spread_subset
+from landmarks.evaluate.gallery import label, overlay_masks, tile
 from landmarks.masks.base import restrict_targets, unplanned
 from landmarks.masks.coco import to_coco
 from landmarks.masks.quality import mask_quality, quality_ratios
 from landmarks.masks.refine import combine_results
-
-from stages.combos import component, selected_methods
-from stages.common import Layout, StageError, atomic_dir, stage_main, write_bytes_atomic, write_csv_atomic, write_json_atomic
-from stages.rectified import IMAGES_DIR, PROVENANCE_JSON, Rectified
+from stages.cli import StageError, component, layout_of, selected_methods, stage_main
 
 GALLERY_IMAGES = 8
 
@@ -137,7 +142,7 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
 
 
 def run(cfg: DictConfig) -> None:
-    layout = Layout.of(cfg)
+    layout = layout_of(cfg)
     rect = Rectified.open(layout.rectified)
     for name in selected_methods(cfg):
         run_method(cfg, layout, rect, name)

@@ -13,15 +13,15 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
+from landmarks.artifacts import Layout, require
+from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_json_atomic
+from landmarks.artifacts.rectified import PROVENANCE_JSON, Rectified, read_provenance
 from landmarks.data.imageio import encode_png
 from landmarks.detect.infer import detect
 from landmarks.detect.rle import detections_from_dict, detections_to_dict
 from landmarks.detect.weights import WeightsError, load_state_dict
 from landmarks.evaluate.gallery import label, overlay_masks, tile
-
-from stages.combos import selected_methods
-from stages.common import Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_json_atomic
-from stages.rectified import PROVENANCE_JSON, Rectified, read_provenance
+from stages.cli import StageError, layout_of, selected_methods, stage_main
 from stages.train import build_model
 
 GALLERY_PAIRS = 6
@@ -78,7 +78,7 @@ def _overlay(rect: Rectified, image_id: str, found: dict, role: str) -> np.ndarr
 
 
 def run(cfg: DictConfig) -> None:
-    layout = Layout.of(cfg)
+    layout = layout_of(cfg)
     rect = Rectified.open(layout.rectified)
     torch.set_num_threads(int(cfg.infer.threads))
     for name in selected_methods(cfg):

@@ -41,17 +41,34 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from landmarks.artifacts import Layout, require
+from landmarks.artifacts.atomic import (
+    atomic_dir,
+    write_bytes_atomic,
+    write_csv_atomic,
+    write_json_atomic,
+    write_text_atomic,
+)
 from landmarks.data.rectify import pyramid_down
 from landmarks.data.synthetic import Camera, Pose, render
+from landmarks.evaluate.html import markdown_to_html
 from landmarks.evaluate.tables import to_markdown
-from landmarks.navigation import (AlignerSensor, Frame, NoCorrection, OdometryError, PerfectSensor, RepeatSettings,
-                                  TaughtPath, plot_convergence, plot_trajectories, repeat, run_metrics, step_errors,
-                                  teach)
-
-from stages.common import (Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_csv_atomic,
-                           write_json_atomic, write_text_atomic)
-from stages.html_report import markdown_to_html
-from stages.runinfo import git_revision, params_hash
+from landmarks.navigation import (
+    AlignerSensor,
+    Frame,
+    NoCorrection,
+    OdometryError,
+    PerfectSensor,
+    RepeatSettings,
+    TaughtPath,
+    plot_convergence,
+    plot_trajectories,
+    repeat,
+    run_metrics,
+    step_errors,
+    teach,
+)
+from stages.cli import StageError, git_revision, layout_of, params_hash, stage_main
 
 NAV_DIR = "navigation"
 REFERENCES = ("perfect", "none")
@@ -238,8 +255,9 @@ class SensorBuilder:
             return PerfectSensor(self.px_per_rad, float(self.cfg.navigate.perfect_depth_m), name=name)
         if name == "none":
             return NoCorrection(name=name)
+        from landmarks.artifacts import Combination
         from stages.align import build_aligner
-        from stages.combos import Combination, uses_detections
+        from stages.cli import uses_detections
 
         method, aligner_name = name.split("-", 1)
         try:
@@ -417,7 +435,7 @@ def run(cfg: DictConfig) -> None:
     nav = cfg.navigate
     if nav.render not in ("pyramid", "direct"):
         raise StageError(f"navigate.render must be pyramid or direct, got {nav.render!r}")
-    layout = Layout.of(cfg)
+    layout = layout_of(cfg)
     world, camera = simulated_world(cfg)
     path = TaughtPath.from_route(world.route, float(nav.path.start_m),
                                  None if nav.path.length_m is None else float(nav.path.length_m))

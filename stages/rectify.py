@@ -20,16 +20,28 @@ from joblib import Parallel, delayed
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from landmarks.artifacts.atomic import (
+    atomic_dir,
+    write_bytes_atomic,
+    write_csv_atomic,
+    write_json_atomic,
+)
+from landmarks.artifacts.rectified import (
+    FOLDS_JSON,
+    IMAGES_DIR,
+    LABELS_DIR,
+    META_JSON,
+    PAIRS_CSV,
+    RECORDS_CSV,
+    rectified_identity,
+    tables_digest,
+)
 from landmarks.data.conditions import image_conditions, pair_conditions
 from landmarks.data.imageio import encode_png
-from landmarks.data.rectify import Calibration, eval_scale, rectify_image, working_size
 from landmarks.data.records import Dataset
+from landmarks.data.rectify import Calibration, eval_scale, rectify_image, working_size
 from landmarks.data.split import check_folds
-
-from stages.common import (Layout, StageError, atomic_dir, resolve_path, stage_main, write_bytes_atomic, write_csv_atomic,
-                           write_json_atomic)
-from stages.rectified import (FOLDS_JSON, IMAGES_DIR, LABELS_DIR, META_JSON, PAIRS_CSV, RECORDS_CSV, rectified_identity,
-                              tables_digest)
+from stages.cli import StageError, layout_of, resolve_path, stage_main
 
 
 def load_dataset(cfg: DictConfig) -> Dataset:
@@ -125,7 +137,7 @@ def rectify_labels(labels: np.ndarray, size) -> np.ndarray:
 def run(cfg: DictConfig) -> None:
     params = rectify_params(cfg)
     calibration = calibration_of(cfg)
-    layout = Layout.of(cfg)
+    layout = layout_of(cfg)
     dataset = load_dataset(cfg)
     for warning in dataset.meta.get("warnings", []):
         print(f"warning: {warning}", file=sys.stderr)

@@ -16,22 +16,47 @@ import numpy as np
 
 matplotlib.use("Agg")
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
+from landmarks.artifacts import require
+from landmarks.artifacts.alignments import (
+    check_scores_provenance,
+    load_alignments,
+    load_runs,
+)
+from landmarks.artifacts.atomic import (
+    atomic_dir,
+    write_bytes_atomic,
+    write_json_atomic,
+    write_text_atomic,
+)
+from landmarks.artifacts.rectified import Rectified
 from landmarks.evaluate.analysis import analyse, cdf_bands
 from landmarks.evaluate.errors import Scores, cdf_grid
-from landmarks.evaluate.figures import plot_cdf_grid, plot_error_by_hour, plot_error_distribution
-from landmarks.evaluate.tables import (condition_table, scores_table, statistics_markdown, to_markdown,
-                                       verdict_markdown)
-
-from stages.common import Layout, StageError, atomic_dir, require, stage_main, write_bytes_atomic, write_json_atomic, write_text_atomic
-from stages.rectified import Rectified
-from stages.alignments import check_scores_provenance, load_alignments, load_runs
-from stages.combos import all_combinations
-from stages.html_report import markdown_to_html
+from landmarks.evaluate.figures import (
+    plot_cdf_grid,
+    plot_error_by_hour,
+    plot_error_distribution,
+)
+from landmarks.evaluate.html import markdown_to_html
+from landmarks.evaluate.tables import (
+    condition_table,
+    scores_table,
+    statistics_markdown,
+    to_markdown,
+    verdict_markdown,
+)
+from stages.cli import (
+    StageError,
+    all_combinations,
+    git_revision,
+    layout_of,
+    params_hash,
+    scored_combinations,
+    stage_main,
+)
 from stages.report_failures import failure_sections, write_unscored_report
 from stages.report_masks import mask_sections
-from stages.runinfo import git_revision, params_hash
 from stages.summary import write_summary
 
 
@@ -69,7 +94,7 @@ def condition_sections(rect, runs, errors, reps, baseline, reference, scaling, f
 
 
 def run(cfg: DictConfig) -> None:
-    layout = Layout.of(cfg)
+    layout = layout_of(cfg)
     rect = Rectified.open(layout.rectified)
     require(layout.scores, "python -m stages.score")
     score_dicts = json.loads(layout.scores.read_text())
@@ -78,10 +103,11 @@ def run(cfg: DictConfig) -> None:
     s = cfg.score
     # The failure viewer shows the pairs of the first training seed (its detections and alignments).
     viewer_layout = layout.for_seed(int(cfg.pipeline.seeds[0]))
-    frames = {k: f for k, f in load_alignments(cfg, viewer_layout).items() if k in scores}
+    frames = {k: f for k, f in load_alignments(viewer_layout, scored_combinations(cfg)).items() if k in scores}
     if not rect.meta.get("has_ground_truth", True):
         return write_unscored_report(cfg, viewer_layout, rect, scores, frames)
-    runs = load_runs(cfg, layout, rect).with_constant(s.reference.name, s.reference.shift_px)
+    runs = load_runs(layout, rect, scored_combinations(cfg), cfg.pipeline.seeds)
+    runs = runs.with_constant(s.reference.name, s.reference.shift_px)
     runs = dataclasses.replace(runs, estimate={k: v for k, v in runs.estimate.items() if k in scores})
     if not runs.estimate:
         raise StageError(f"{layout.alignment}: no alignment results for the scored combinations")

@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from landmarks.artifacts.detections import load_detections
 from landmarks.data.imageio import encode_png
 from landmarks.evaluate.viewer import pair_caption, pair_panel, pick_pairs, stack_panels
-
-from stages.detections_io import load_detections
 
 
 def _detections(cfg, layout, rect, method: str):
@@ -79,11 +78,16 @@ def failure_sections(cfg, layout, rect, frames: dict, combinations: list[str], f
 def write_unscored_report(cfg, layout, rect, scores: dict, frames: dict) -> None:
     """The report of a dataset without ground truth: what was aligned and how fast, and a sample of pairs with
     their estimates (per method, the combination that decided most pairs, and the baseline)."""
-    from landmarks.evaluate.tables import to_markdown
     import pandas as pd
 
-    from stages.common import atomic_dir, write_bytes_atomic, write_json_atomic, write_text_atomic
-    from stages.html_report import markdown_to_html
+    from landmarks.artifacts.atomic import (
+        atomic_dir,
+        write_bytes_atomic,
+        write_json_atomic,
+        write_text_atomic,
+    )
+    from landmarks.evaluate.html import markdown_to_html
+    from landmarks.evaluate.tables import to_markdown
 
     meta = rect.meta
     table = pd.DataFrame([{"combination": k, "pairs": s.n_pairs, "undecided": s.n_undecided,

@@ -12,25 +12,26 @@ from __future__ import annotations
 import pandas as pd
 from omegaconf import DictConfig
 
+from landmarks.artifacts import Layout
+from landmarks.artifacts.alignments import load_runs
+from landmarks.artifacts.atomic import write_csv_atomic, write_json_atomic
+from landmarks.artifacts.rectified import Rectified
 from landmarks.evaluate.analysis import Runs, cdf_bands, score_runs
 from landmarks.evaluate.errors import cdf_grid, unscored
-
-from stages.alignments import load_runs
-from stages.common import Layout, StageError, stage_main, write_csv_atomic, write_json_atomic
-from stages.rectified import Rectified
+from stages.cli import StageError, layout_of, scored_combinations, stage_main
 
 CDF_CSV = "cdf.csv"
 
 
 def run(cfg: DictConfig) -> None:
-    layout = Layout.of(cfg)
+    layout = layout_of(cfg)
     rect = Rectified.open(layout.rectified)
     width = float(rect.meta["eval_width"])
     s = cfg.score
     if rect.meta.get("has_ground_truth", True) and not rect.eval_pairs:
         raise StageError(f"{layout.rectified}: ground truth was given but no pair is evaluated; nothing to score "
                          f"(check dataset.split and the map traversal, then re-run rectify)")
-    runs = load_runs(cfg, layout, rect)
+    runs = load_runs(layout, rect, scored_combinations(cfg), cfg.pipeline.seeds)
     if not rect.meta.get("has_ground_truth", True):
         return write_unscored(layout, runs, rect.meta["dataset"], threshold_px=s.failure_px, width=width,
                               reference_width=s.reference_width, rectified=rect.identity)

@@ -10,10 +10,10 @@ import json
 
 from omegaconf import DictConfig
 
+from landmarks.artifacts.atomic import write_text_atomic
 from landmarks.evaluate.errors import Scores
 from landmarks.evaluate.tables import cross_dataset_table, to_markdown
-
-from stages.common import CONFIG_PATH, Layout, resolve_path, stage_main, write_text_atomic
+from stages.cli import CONFIG_PATH, layout_of, resolve_path, stage_main
 
 
 def known_datasets() -> list[str]:
@@ -23,7 +23,7 @@ def known_datasets() -> list[str]:
 def write_summary(cfg: DictConfig) -> str | None:
     scores = {}
     for name in known_datasets():
-        path = Layout.of(cfg, name).scores
+        path = layout_of(cfg, name).scores
         if path.is_file():
             raw = json.loads(path.read_text())
             if any(v.get("ground_truth") is False for v in raw.values()):

@@ -20,15 +20,22 @@ import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from landmarks.artifacts import Layout, require
+from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_json_atomic
+from landmarks.artifacts.rectified import PROVENANCE_JSON, Rectified
 from landmarks.data.records import DataError
 from landmarks.detect.preprocess import preprocess_sample
 from landmarks.detect.train import fit, split_train_val
 from landmarks.detect.weights import WeightsError
 from landmarks.masks.coco import from_coco
-
-from stages.combos import selected_methods
-from stages.common import PROJECT_ROOT, Layout, StageError, atomic_dir, require, resolve_path, stage_main, write_bytes_atomic, write_json_atomic
-from stages.rectified import PROVENANCE_JSON, Rectified
+from stages.cli import (
+    PROJECT_ROOT,
+    StageError,
+    layout_of,
+    resolve_path,
+    selected_methods,
+    stage_main,
+)
 
 CHECKPOINTS = PROJECT_ROOT / ".checkpoints"
 
@@ -172,7 +179,7 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
 
 
 def run(cfg: DictConfig) -> None:
-    layout = Layout.of(cfg)
+    layout = layout_of(cfg)
     rect = Rectified.open(layout.rectified)
     torch.set_num_threads(int(cfg.train.threads))
     for name in selected_methods(cfg):

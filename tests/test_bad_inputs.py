@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-
 from conftest import PROJECT_ROOT
 from tiny import last_line, run_stage
 
@@ -93,7 +92,7 @@ def rectify_in_process(root: Path, results: Path, *extra: str) -> tuple[str | No
     from hydra import compose, initialize_config_dir
 
     from stages import rectify as stage
-    from stages.common import CONFIG_DIR, error_line
+    from stages.cli import CONFIG_DIR, error_line
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         try:
@@ -267,8 +266,8 @@ def test_stray_leftovers_of_a_killed_run_do_not_block_rectify(tmp_path, earlier_
 
 
 def test_corrupt_meta_json_is_one_line(tmp_path, earlier_output):
-    from stages.common import StageError
-    from stages.rectified import Rectified
+    from landmarks.artifacts.rectified import Rectified
+    from stages.cli import StageError
 
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
@@ -281,8 +280,8 @@ def test_corrupt_meta_json_is_one_line(tmp_path, earlier_output):
 
 
 def test_truncated_pairs_csv_is_refused_before_any_alignment(tmp_path, earlier_output):
-    from stages.common import StageError
-    from stages.rectified import Rectified
+    from landmarks.artifacts.rectified import Rectified
+    from stages.cli import StageError
 
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
@@ -297,9 +296,9 @@ def test_a_stale_alignment_is_not_scored_against_a_newer_rectify(tmp_path, earli
     ground truth) it is refused in one line naming it, not scored against the new ground truth."""
     import pandas as pd
 
-    from stages.alignments import check_provenance
-    from stages.common import StageError
-    from stages.rectified import Rectified
+    from landmarks.artifacts.alignments import check_provenance
+    from landmarks.artifacts.rectified import Rectified
+    from stages.cli import StageError
 
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
@@ -322,9 +321,9 @@ def test_a_stale_alignment_is_not_scored_against_a_newer_rectify(tmp_path, earli
 
 def test_stale_scores_are_not_reported_against_a_newer_rectify(tmp_path, earlier_output):
     """scores.json records the rectified identity per combination; the report refuses scores of another rectify."""
-    from stages.alignments import check_scores_provenance
-    from stages.common import StageError
-    from stages.rectified import Rectified
+    from landmarks.artifacts.alignments import check_scores_provenance
+    from landmarks.artifacts.rectified import Rectified
+    from stages.cli import StageError
 
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
@@ -341,8 +340,8 @@ def test_stale_scores_are_not_reported_against_a_newer_rectify(tmp_path, earlier
 
 
 def test_a_reader_notices_a_swap_under_it(tmp_path, earlier_output):
-    from stages.common import StageError
-    from stages.rectified import Rectified
+    from landmarks.artifacts.rectified import Rectified
+    from stages.cli import StageError
 
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
@@ -495,10 +494,10 @@ def test_corrupt_checkpoint_is_reported_and_training_starts_over(tiny, tmp_path)
 def _training_key(results: Path) -> str:
     """The checkpoint key the train stage computes for the tiny world's optflow fold 0."""
     from hydra import compose, initialize_config_dir
-
-    from stages.common import CONFIG_DIR
-    from stages.train import training_key
     from tiny import TINY
+
+    from stages.cli import CONFIG_DIR
+    from stages.train import training_key
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         cfg = compose(config_name="config", overrides=[*TINY, f"pipeline.results={results}", "+method=optflow"])

@@ -13,9 +13,16 @@ import time
 from pathlib import Path
 
 import pytest
-
 from conftest import PROJECT_ROOT
-from stages.common import HOST, STALE_AGE_S, StageError, atomic_dir, output_lock, write_bytes_atomic
+
+from landmarks.artifacts.atomic import (
+    HOST,
+    STALE_AGE_S,
+    atomic_dir,
+    output_lock,
+    write_bytes_atomic,
+)
+from stages.cli import StageError
 
 CORPUS = PROJECT_ROOT / "tests" / "corpus"
 ROUNDS = 40  # rounds of two concurrent atomic_dir writers (each round: two fresh processes)
@@ -132,7 +139,11 @@ def test_two_rectify_runs_into_one_results_folder(tmp_path):
     for the first), and what is published is complete: every image, the identity its meta.json records."""
     import hashlib
 
-    from stages.rectified import Rectified, rectified_identity, tables_digest
+    from landmarks.artifacts.rectified import (
+        Rectified,
+        rectified_identity,
+        tables_digest,
+    )
 
     results = tmp_path / "results"
     cmd = [sys.executable, "-m", "stages.rectify", "dataset=folders", f"dataset.loader.root={CORPUS / 'base'}",

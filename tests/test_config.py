@@ -8,8 +8,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from hydra.utils import get_class, get_method
 
-from stages.combos import all_combinations
-from stages.common import CONFIG_DIR, PROJECT_ROOT, Layout
+from stages.cli import CONFIG_DIR, PROJECT_ROOT, all_combinations, layout_of
 
 GROUPS = {g: sorted(p.stem for p in (Path(CONFIG_DIR) / g).glob("*.yaml")) for g in ("dataset", "method", "aligner", "model")}
 
@@ -65,7 +64,7 @@ def test_dvc_outputs_are_the_layouts_paths(hydra_ctx):
         for stage in repo.index.stages:
             outs[stage.addressing] = {str(Path(o.fs_path).relative_to(PROJECT_ROOT)) for o in stage.outs}
     for dataset in cfg.pipeline.datasets:
-        layout = Layout.of(cfg, dataset)
+        layout = layout_of(cfg, dataset)
         rel = lambda p: str(p.relative_to(PROJECT_ROOT))  # noqa: E731
         assert rel(layout.rectified) in outs[f"rectify@{dataset}"]
         baseline = cfg.pipeline.baseline
@@ -77,13 +76,20 @@ def test_dvc_outputs_are_the_layouts_paths(hydra_ctx):
 
 
 def _imported_files(module: str) -> set[Path]:
-    """Project source files that ``module`` imports, transitively (``from a.b import c`` counts ``a/b/c.py`` when
-    it is a module, else ``a/b.py``); package ``__init__`` files are re-export hubs and are not followed."""
-    import re
+    """Project source files that ``module`` runs when imported, transitively: every ``landmarks``/``stages`` module
+    it imports (``from a.b import c`` counts ``a/b/c.py`` when it is a module, else ``a/b``), with the ``__init__``
+    of every package on the way (importing ``a.b.c`` runs ``a/__init__.py`` and ``a/b/__init__.py``)."""
+    import ast
 
     def file_of(name: str) -> Path | None:
         base = PROJECT_ROOT / ("src" if name.startswith("landmarks") else "") / Path(*name.split("."))
-        return base.with_suffix(".py") if base.with_suffix(".py").is_file() else None
+        for path in (base.with_suffix(".py"), base / "__init__.py"):
+            if path.is_file():
+                return path
+        return None
+
+    def project(name: str) -> bool:
+        return name.split(".")[0] in ("landmarks", "stages")
 
     seen, todo, files = set(), [module], set()
     while todo:
@@ -91,15 +97,18 @@ def _imported_files(module: str) -> set[Path]:
         if name in seen:
             continue
         seen.add(name)
+        parts = name.split(".")
+        todo += [".".join(parts[:i]) for i in range(1, len(parts))]
         path = file_of(name)
         if path is None:
             continue
         files.add(path)
-        text = path.read_text()
-        for pkg, names in re.findall(r"^\s*from ((?:landmarks|stages)[\w.]*) import \(?([\w, \n]+)\)?", text, re.M):
-            subs = [f"{pkg}.{n}" for n in re.split(r"[,\s]+", names) if n]
-            todo += [s for s in subs if file_of(s)] or [pkg]
-        todo += re.findall(r"^\s*import ((?:landmarks|stages)[\w.]*)", text, re.M)
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0 and project(node.module):
+                todo.append(node.module)
+                todo += [f"{node.module}.{a.name}" for a in node.names if file_of(f"{node.module}.{a.name}")]
+            elif isinstance(node, ast.Import):
+                todo += [a.name for a in node.names if project(a.name)]
     return files
 
 
@@ -122,7 +131,7 @@ def test_every_stage_depends_on_the_code_it_imports():
 
 def test_command_line_normalisation():
     """`method=`/`aligner=` mean `+method=`/`+aligner=`, and -m may come anywhere (argparse wants it first)."""
-    from stages.common import _normalise_selection_overrides
+    from stages.cli import _normalise_selection_overrides
 
     argv = ["dataset=stromovka", "-m", "method=optflow,temporal", "+aligner=conv", "rectify.width=320"]
     assert _normalise_selection_overrides(argv) == [

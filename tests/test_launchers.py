@@ -4,14 +4,13 @@ results as a serial one (issue 8)."""
 from __future__ import annotations
 
 import shutil
-import subprocess
 
 import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
-
-from stages.common import CONFIG_DIR
 from tiny import TIMING_COLUMNS, run_stage
+
+from stages.cli import CONFIG_DIR
 
 ALIGNERS = ["template", "conv", "position", "sift_masked"]
 

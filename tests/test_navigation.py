@@ -10,11 +10,25 @@ import numpy as np
 import pytest
 
 from landmarks.align.base import Alignment
+from landmarks.artifacts import ArtifactError
 from landmarks.data.synthetic import Camera, Pose, Route, make_route, make_world, render
 from landmarks.detect.detections import Detections
-from landmarks.navigation import (AlignerSensor, DelayQueue, Frame, NoCorrection, OdometryError, PerfectSensor,
-                                  RepeatSettings, TaughtPath, correction_rate, next_start, repeat, run_metrics,
-                                  step_errors, teach)
+from landmarks.navigation import (
+    AlignerSensor,
+    DelayQueue,
+    Frame,
+    NoCorrection,
+    OdometryError,
+    PerfectSensor,
+    RepeatSettings,
+    TaughtPath,
+    correction_rate,
+    next_start,
+    repeat,
+    run_metrics,
+    step_errors,
+    teach,
+)
 
 PPR = 300.0  # px per rad of an imaginary camera, for the sensors that need no images
 
@@ -284,20 +298,20 @@ def test_sift_sensor_holds_a_drifting_robot_on_a_short_rendered_path():
 def hydra_cfg():
     from hydra import compose, initialize_config_dir
 
-    from stages.common import CONFIG_DIR
+    from stages.cli import CONFIG_DIR
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         yield lambda overrides=(): compose(config_name="config", overrides=list(overrides))
 
 
 def layout_at(root):
-    from stages.common import Layout
+    from landmarks.artifacts import Layout
 
     return Layout(root, {"scores": "scores.json", "models": "models", "seeds": "seeds"}, 0, "none")
 
 
 def test_combinations_expand_from_the_report_and_missing_artifacts_stop_in_one_line(hydra_cfg, tmp_path):
-    from stages.common import StageError
+    from stages.cli import StageError
     from stages.navigate import SensorBuilder, resolve_combinations
 
     cfg = hydra_cfg(["navigate.combinations=[perfect,none,none-sift,representatives,best-fused]"])
@@ -312,7 +326,7 @@ def test_combinations_expand_from_the_report_and_missing_artifacts_stop_in_one_l
     assert resolve_combinations(cfg, layout) == ["perfect", "none", "none-sift", "optflow-template", "temporal-conv",
                                                  "optflow-fused"]
     builder = SensorBuilder(cfg, layout, PPR)
-    with pytest.raises(StageError, match=r"models/optflow/fold0.pt: missing"):
+    with pytest.raises(ArtifactError, match=r"models/optflow/fold0.pt: missing"):
         builder.build("optflow-template")
     with pytest.raises(StageError, match="cannot build aligner 'nosuch'"):
         builder.build("none-nosuch")
@@ -321,15 +335,16 @@ def test_combinations_expand_from_the_report_and_missing_artifacts_stop_in_one_l
 
 
 def test_stage_writes_its_outputs_and_its_report(hydra_cfg, tmp_path):
-    from stages.navigate import navigation_dir, run as run_stage
+    from stages.cli import layout_of
+    from stages.navigate import navigation_dir
+    from stages.navigate import run as run_stage
 
     cfg = hydra_cfg([f"pipeline.results={tmp_path}", "dataset.loader.width=160", "dataset.loader.height=80",
                      "navigate.path.length_m=5", "navigate.combinations=[perfect,none,none-sift]",
                      "navigate.repeat.latency_s=0.1", "navigate.repeat.camera_hz=1.0",
                      "navigate.conditions=[{name:day,time:'2022-04-30T14:00:00Z',laps:2}]"])
-    from stages.common import Layout
 
-    layout = Layout.of(cfg)
+    layout = layout_of(cfg)
     run_stage(cfg)
     out = navigation_dir(layout)
     summary = json.loads((out / "summary.json").read_text())

@@ -1,16 +1,15 @@
-"""Reading the infer stage's detections for the align stage."""
+"""The infer stage's detections: one JSON per fold, image id -> detections, checked against the rectified images."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
+from landmarks.artifacts.errors import require
+from landmarks.artifacts.rectified import Rectified, read_provenance
 from landmarks.data.records import DataError
 from landmarks.detect.detections import Detections
 from landmarks.detect.rle import detections_from_dict
-
-from stages.common import require
-from stages.rectified import Rectified, read_provenance
 
 
 def load_detections(folder: Path, rect: Rectified) -> dict[str, dict[str, tuple[Detections, float]]]:

@@ -1,28 +1,21 @@
-"""Reading the align stage's results: one seed's alignment frames, or every seed's as one ``Runs``.
-
-Shared by the score and report stages (a helper module, like combos.py: no stage imports another stage).
-"""
+"""The align stage's results: one CSV per combination and seed; read as frames, or every seed's as one ``Runs``."""
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig
 
+from landmarks.artifacts.errors import ArtifactError
+from landmarks.artifacts.layout import Combination, Layout
+from landmarks.artifacts.rectified import PAIRS_CSV, Rectified
 from landmarks.evaluate.analysis import Runs
-
-from stages.combos import all_combinations, selected_combinations
-from stages.common import Layout, StageError
-from stages.rectified import PAIRS_CSV, Rectified
 
 TIMING_COLUMNS = ("detect_s", "match_s", "seconds", "map_s")
 
 
-def load_alignments(cfg: DictConfig, layout: Layout) -> dict[str, pd.DataFrame]:
-    """Alignment frames of the pipeline's combinations that exist for ``layout``'s seed, keyed by combination name,
-    pipeline order. A combination picked on the command line (``+aligner=sift_study``) is included too, when it has
-    a file."""
-    combos = list(dict.fromkeys(all_combinations(cfg) + selected_combinations(cfg)))
+def load_alignments(layout: Layout, combos: list[Combination]) -> dict[str, pd.DataFrame]:
+    """Alignment frames of those ``combos`` that have a file for ``layout``'s seed, keyed by combination name, in
+    the order given."""
     frames = {}
     for combo in combos:
         path = layout.alignment_csv(combo.method, combo.aligner)
@@ -56,22 +49,22 @@ def check_same_pairs(frames: dict[str, pd.DataFrame], expected: list[int]) -> No
     """Every combination must be scored on exactly the dataset's evaluation pairs (no silently partial file)."""
     for name, frame in frames.items():
         if sorted(frame["pair_id"].tolist()) != sorted(expected):
-            raise StageError(f"alignment of {name}: {len(frame)} rows for {len(expected)} evaluation pairs; re-run align")
+            raise ArtifactError(f"alignment of {name}: {len(frame)} rows for {len(expected)} evaluation pairs; re-run align")
 
 
-def load_runs(cfg: DictConfig, layout: Layout, rect: Rectified) -> Runs:
-    """Every combination aligned for every seed of ``pipeline.seeds``, rows in seed order, pairs in pair order.
+def load_runs(layout: Layout, rect: Rectified, combos: list[Combination], seeds: list[int]) -> Runs:
+    """Every one of ``combos`` aligned for every one of ``seeds``, rows in seed order, pairs in pair order.
 
     A pair's place is its map image's place (``Rectified.records``). A combination missing for some seed is left
     out (with a note). Per-pair ``condition`` labels are taken from ``pairs.csv`` or, failing that, from the
     alignment files, when either has such a column.
     """
-    seeds = [int(s) for s in cfg.pipeline.seeds]
+    seeds = [int(s) for s in seeds]
     pairs = rect.eval_pairs
     ids = [p.pair_id for p in pairs]
     per_seed = []
     for seed in seeds:
-        frames = load_alignments(cfg, layout.for_seed(seed))
+        frames = load_alignments(layout.for_seed(seed), combos)
         check_provenance(frames, rect)
         check_same_pairs(frames, ids)
         per_seed.append({k: f.set_index("pair_id").loc[ids] for k, f in frames.items()})
@@ -80,7 +73,7 @@ def load_runs(cfg: DictConfig, layout: Layout, rect: Rectified) -> Runs:
         if n not in names:
             print(f"note: {n} is not aligned for every seed of pipeline.seeds {seeds}; left out")
     if not names:
-        raise StageError(f"{layout.root}: no alignment results for seeds {seeds}; run `python -m stages.align` first")
+        raise ArtifactError(f"{layout.root}: no alignment results for seeds {seeds}; run `python -m stages.align` first")
 
     def stack(name: str, col: str) -> np.ndarray:
         return np.stack([f[name][col].to_numpy() for f in per_seed])

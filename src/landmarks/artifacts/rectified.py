@@ -11,12 +11,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from landmarks.artifacts.errors import ArtifactError, require
 from landmarks.data.imageio import read_label_png, read_rgb
-from landmarks.data.rectify import pyramid_down
 from landmarks.data.records import ImageRecord, Pair
+from landmarks.data.rectify import pyramid_down
 from landmarks.data.split import Fold
-
-from stages.common import StageError, require
 
 RECORDS_CSV, PAIRS_CSV, FOLDS_JSON, META_JSON = "records.csv", "pairs.csv", "folds.json", "meta.json"
 IMAGES_DIR, LABELS_DIR = "images", "labels"
@@ -68,10 +67,10 @@ class Rectified:
         try:
             meta = json.loads(path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise StageError(f"{path}: corrupt rectified metadata ({exc.__class__.__name__}); re-run `python -m "
+            raise ArtifactError(f"{path}: corrupt rectified metadata ({exc.__class__.__name__}); re-run `python -m "
                              f"stages.rectify`") from None
         if not isinstance(meta, dict) or "eval_width" not in meta:
-            raise StageError(f"{path}: not a rectified metadata file; re-run `python -m stages.rectify`")
+            raise ArtifactError(f"{path}: not a rectified metadata file; re-run `python -m stages.rectify`")
         return meta
 
     @property
@@ -85,7 +84,7 @@ class Rectified:
             return  # made before identities were recorded
         got = tables_digest(self.root)
         if got != want:
-            raise StageError(f"{self.root}: records.csv, pairs.csv or folds.json differ from what meta.json "
+            raise ArtifactError(f"{self.root}: records.csv, pairs.csv or folds.json differ from what meta.json "
                              f"describes (truncated or replaced); re-run `python -m stages.rectify`")
 
     def check_unchanged(self) -> None:
@@ -96,7 +95,7 @@ class Rectified:
         except (OSError, ValueError):
             now = "<unreadable>"
         if now != self.identity:
-            raise StageError(f"{self.root}: the rectified artifact changed while this stage read it (a rectify run "
+            raise ArtifactError(f"{self.root}: the rectified artifact changed while this stage read it (a rectify run "
                              f"at the same time?); nothing was written; re-run")
 
     def check_made_from(self, artifact: Path, recorded: str | None, rerun: str) -> None:
@@ -106,7 +105,7 @@ class Rectified:
             return
         if recorded != self.identity:
             what = "records no rectified identity" if recorded is None else f"was made from rectified {recorded}"
-            raise StageError(f"{artifact}: {what}, the current {self.root} is {self.identity}; re-run `{rerun}`")
+            raise ArtifactError(f"{artifact}: {what}, the current {self.root} is {self.identity}; re-run `{rerun}`")
 
     @cached_property
     def records(self) -> list[ImageRecord]:

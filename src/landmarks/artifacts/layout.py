@@ -1,0 +1,65 @@
+"""Where every artifact of one dataset lives: the results layout, from ``pipeline.layout`` (also read by dvc.yaml)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Combination:
+    """A mask method and an aligner: one row of the study's tables."""
+
+    method: str
+    aligner: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.method}-{self.aligner}"
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The results layout of one dataset, from ``pipeline.results`` and ``pipeline.layout`` (also read by dvc.yaml).
+
+    What depends on the training seed (models, training curves, detections, the landmark combinations' alignments)
+    lives under ``<dataset>/seeds/<seed>/``; the seed-independent rest (rectified images, masks, the baseline's
+    alignment, scores and reports over every seed) directly under ``<dataset>/``. :meth:`for_seed` gives another
+    seed's layout.
+    """
+
+    root: Path
+    names: dict
+    seed: int
+    baseline_method: str
+
+    def __getattr__(self, key: str) -> Path:
+        try:
+            return self.root / self.names[key]
+        except KeyError:
+            raise AttributeError(key) from None
+
+    def for_seed(self, seed: int) -> "Layout":
+        return dataclasses.replace(self, seed=int(seed))
+
+    @property
+    def seed_root(self) -> Path:
+        return self.root / self.names["seeds"] / str(self.seed)
+
+    def masks_of(self, method: str) -> Path:
+        return self.masks / method
+
+    def model_of(self, method: str) -> Path:
+        return self.seed_root / self.names["models"] / method
+
+    def training_of(self, method: str) -> Path:
+        return self.seed_root / self.names["training"] / method
+
+    def detections_of(self, method: str) -> Path:
+        return self.seed_root / self.names["detections"] / method
+
+    def alignment_csv(self, method: str, aligner: str) -> Path:
+        """The baseline method's alignments use no detections, so no seed: they stay under ``<dataset>/``."""
+        base = self.root if method == self.baseline_method else self.seed_root
+        return base / self.names["alignment"] / f"{method}-{aligner}.csv"

@@ -1,0 +1,209 @@
+"""The stages' Hydra glue (not a stage): the entry point, the one-line error policy, the results layout of a
+composed config, which combinations a run covers, and what produced a result (commit, config hash).
+
+Everything else a stage needs is in the ``landmarks`` library; no stage imports another stage.
+"""
+
+from __future__ import annotations
+
+import errno
+import functools
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Callable
+
+import hydra
+from hydra import compose
+from hydra.core.hydra_config import HydraConfig
+from hydra.errors import InstantiationException
+from hydra.utils import get_class
+from omegaconf import DictConfig, OmegaConf
+
+from landmarks.artifacts import Combination, Layout
+from landmarks.data.records import DataError, dataset_name_of
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+CONFIG_PATH = PROJECT_ROOT / "conf"
+CONFIG_DIR = str(CONFIG_PATH)  # Hydra wants a string
+
+# `${root_name:<path>}`: a recording's default name, its root folder's name (conf/dataset/folders.yaml).
+OmegaConf.register_new_resolver("root_name", lambda root: dataset_name_of(str(root)), replace=True)
+
+# Groups chosen per run rather than by the defaults list; `method=x` is accepted as shorthand for `+method=x`.
+SELECTION_GROUPS = ("method", "aligner")
+
+
+class StageError(RuntimeError):
+    """A stage cannot run with this configuration. One-line message, exit code 2 (as a library ``DataError``)."""
+
+
+# Hydra's flags that take no value: argparse accepts them only before the first override, so
+# `python -m stages.align dataset=x -m +aligner=a,b` would fail; they are moved to the front.
+_VALUELESS_FLAGS = {"-m", "--multirun", "--run", "-r", "--resolve", "--help", "-h", "--hydra-help", "--version"}
+
+
+def _normalise_selection_overrides(argv: list[str]) -> list[str]:
+    flags = [arg for arg in argv if arg in _VALUELESS_FLAGS]
+    out = []
+    for arg in argv:
+        if arg in _VALUELESS_FLAGS:
+            continue
+        key = arg.split("=", 1)[0]
+        out.append("+" + arg if "=" in arg and key in SELECTION_GROUPS else arg)
+    return flags + out
+
+
+def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
+    """Wrap ``fn(cfg)`` as a Hydra app over ``conf/config.yaml``; bad input ends with one line on stderr."""
+
+    @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
+    def _hydra_entry(cfg: DictConfig) -> None:
+        try:
+            fn(cfg)
+        except (DataError, StageError, OSError, InstantiationException) as exc:
+            line = error_line(exc)
+            if line is None:
+                raise
+            print(line, file=sys.stderr)
+            sys.exit(2)
+
+    @functools.wraps(fn)
+    def entry() -> None:
+        sys.argv[1:] = _normalise_selection_overrides(sys.argv[1:])
+        _hydra_entry()
+
+    return entry
+
+
+def error_line(exc: BaseException) -> str | None:
+    """The one line a stage prints for ``exc`` (exit code 2), or None for a bug (a traceback is right then)."""
+    if isinstance(exc, (DataError, StageError)):
+        return f"error: {exc}".splitlines()[0]
+    if isinstance(exc, OSError):
+        # The environment, not the code: a results path that is a file, a read-only folder, a full disk.
+        return f"error: {os_error_line(exc)}"
+    if isinstance(exc, InstantiationException):
+        # A loader or component built from the config raised: report the cause, not Hydra's wrapper. A bad
+        # value in the config (ValueError, TypeError from a constructor) is the user's to fix, also one line.
+        cause = exc.__cause__
+        if isinstance(cause, (DataError, StageError, ValueError, TypeError)):
+            return f"error: {cause}".splitlines()[0]
+        if isinstance(cause, OSError):
+            return f"error: {os_error_line(cause)}"
+    return None
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for a failed filesystem operation: the path(s), then the system's words for the problem."""
+    names = " -> ".join(str(n) for n in (exc.filename, exc.filename2) if n is not None)
+    words = exc.strerror or str(exc)
+    hint = {errno.ENOSPC: "; free some space and re-run (earlier outputs are untouched)",
+            errno.EROFS: "; pick a writable pipeline.results", errno.EACCES: "; pick a writable pipeline.results",
+            errno.ENOTDIR: "; a file is in the way of a results folder"}.get(exc.errno, "")
+    return f"{names}: {words}{hint}" if names else f"{words}{hint}"
+
+
+def resolve_path(path: str | os.PathLike) -> Path:
+    """Relative paths in the configuration are taken from the project root, wherever a stage is started."""
+    path = Path(os.path.expanduser(str(path)))
+    return path if path.is_absolute() else PROJECT_ROOT / path
+
+
+def layout_of(cfg: DictConfig, dataset: str | None = None, seed: int | None = None) -> Layout:
+    """The results layout of ``dataset`` (default: the run's) for ``seed`` (default: the run's ``cfg.seed``)."""
+    dataset = dataset or cfg.dataset.name
+    seed = cfg.seed if seed is None else seed
+    return Layout(resolve_path(cfg.pipeline.results) / dataset, OmegaConf.to_container(cfg.pipeline.layout, resolve=True),
+                  int(seed), str(cfg.pipeline.baseline.method))
+
+
+# Which combinations a run covers: ``pipeline.yaml`` lists the sweep; ``+method=...`` / ``+aligner=...`` narrow it.
+# A component not picked on the command line is composed from its own group file, so every run of a combination
+# sees exactly the same parameters, whichever way it was started.
+
+def all_combinations(cfg: DictConfig, extras: bool = True) -> list[Combination]:
+    """The study's methods x aligners, the baseline, then (``extras``) the extra aligners for every method."""
+    p = cfg.pipeline
+    combos = [Combination(p.baseline.method, p.baseline.aligner)]
+    combos += [Combination(m, a) for m in p.methods for a in p.aligners]
+    if extras:
+        combos += [Combination(m, a) for m in p.methods for a in p.extra_aligners]
+    return combos
+
+
+def selected_combinations(cfg: DictConfig) -> list[Combination]:
+    """Combinations matching the ``+method``/``+aligner`` picks (all of the pipeline's when none is given).
+
+    A pick outside the pipeline's lists (e.g. ``+aligner=sift_study``) is run as given: with the picked method, or
+    with the baseline's method when the aligner uses no detections, or else with every mask method.
+    """
+    method = cfg.method.name if cfg.get("method") else None
+    aligner = cfg.aligner.name if cfg.get("aligner") else None
+    combos = [c for c in all_combinations(cfg)
+              if (method is None or c.method == method) and (aligner is None or c.aligner == aligner)]
+    if combos or aligner is None:
+        return combos
+    if method is not None:
+        return [Combination(method, aligner)]
+    if not uses_detections(cfg.aligner):
+        return [Combination(cfg.pipeline.baseline.method, aligner)]
+    return [Combination(m, aligner) for m in cfg.pipeline.methods]
+
+
+def scored_combinations(cfg: DictConfig) -> list[Combination]:
+    """What score and report read: every combination of the pipeline, then one picked on the command line
+    (``+aligner=sift_study``), which is scored too when it has a file."""
+    return list(dict.fromkeys(all_combinations(cfg) + selected_combinations(cfg)))
+
+
+def uses_detections(aligner_cfg: DictConfig) -> bool:
+    """The aligner class's own ``uses_detections`` attribute (no second copy of it in the config)."""
+    return bool(get_class(aligner_cfg.impl._target_).uses_detections)
+
+
+def component(cfg: DictConfig, group: str, name: str) -> DictConfig:
+    """The composed config of one group option, taken from the command line if picked there."""
+    picked = cfg.get(group)
+    if picked is not None and picked.name == name:
+        return picked
+    return compose(config_name="config", overrides=_task_overrides() + [f"+{group}={name}"])[group]
+
+
+def _task_overrides() -> list[str]:
+    """The run's command-line overrides without its method/aligner picks (so composed components see the rest)."""
+    if not HydraConfig.initialized():
+        return []
+    keep = []
+    for o in HydraConfig.get().overrides.task:
+        key = o.lstrip("+~").split("=", 1)[0]
+        if key not in ("method", "aligner"):
+            keep.append(o)
+    return keep
+
+
+def selected_methods(cfg: DictConfig) -> list[str]:
+    """The mask method picked with ``+method=...``, or every mask method of the pipeline."""
+    return [cfg.method.name] if cfg.get("method") else list(cfg.pipeline.methods)
+
+
+# What produced a result (report headers).
+
+def params_hash(cfg: DictConfig) -> str:
+    """sha256 of the composed, resolved configuration (minus Hydra's own settings), first 12 hex digits."""
+    text = json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def git_revision() -> str:
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=PROJECT_ROOT, capture_output=True,
+                             text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=PROJECT_ROOT,
+                               capture_output=True, text=True, check=True).stdout.strip()
+        return rev + ("+uncommitted" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
