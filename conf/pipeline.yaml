@@ -24,5 +24,12 @@ layout:
   alignment: alignment
   figures: figures
   scores: scores.json
+  cdf: cdf.csv            # the CDF grid per combination (DVC plots)
+  stats: stats.json       # the report's statistics (representatives, tests, verdict)
   report: report.md
+  report_html: report.html
+  navigation: navigation  # the navigate stage's folder
+  summary: summary.md     # across datasets, under <results>/
   method_metrics: method_metrics.json   # mask quality and detector mAP per method (DVC metrics)
+  metrics: metrics.json   # inside a method's masks or models folder
+  fold: fold{index}       # per-fold file stem inside masks, models, detections, training (python str.format)

@@ -47,6 +47,15 @@ class Layout:
     def seed_root(self) -> Path:
         return self.root / self.names["seeds"] / str(self.seed)
 
+    def fold(self, index: int) -> str:
+        """The per-fold file stem (``fold0``) inside masks, models, detections and training folders."""
+        return self.names["fold"].format(index=int(index))
+
+    @property
+    def results_root(self) -> Path:
+        """``<results>/``, above every dataset's folder (the cross-dataset summary lives there)."""
+        return self.root.parent
+
     def masks_of(self, method: str) -> Path:
         return self.masks / method
 
