@@ -306,14 +306,10 @@ stages:
       - src/landmarks/data
       - src/landmarks/detect
       - src/landmarks/evaluate
-      - src/landmarks/masks
       - src/landmarks/navigation
       - stages/__init__.py
-      - stages/align.py
       - stages/cli.py
-      - stages/infer.py
       - stages/navigate.py
-      - stages/train.py
       # the representatives' aligners are known only at run time (and fused composes others): track them all
       - conf/aligner
     params:

@@ -13,6 +13,7 @@ from landmarks.align.base import Alignment
 from landmarks.artifacts import ArtifactError
 from landmarks.data.synthetic import Camera, Pose, Route, make_route, make_world, render
 from landmarks.detect.detections import Detections
+from landmarks.data.records import DataError
 from landmarks.navigation import (
     AlignerSensor,
     DelayQueue,
@@ -29,6 +30,9 @@ from landmarks.navigation import (
     step_errors,
     teach,
 )
+from landmarks.navigation.combinations import combinations_to_drive, detector_methods, fixed_latencies, latencies
+from landmarks.navigation.experiment import Condition, build_sensors, driven_conditions, parse_time
+from landmarks.navigation.teach_map import TeachMap
 
 PPR = 300.0  # px per rad of an imaginary camera, for the sensors that need no images
 
@@ -218,6 +222,10 @@ def test_measured_latency_comes_from_the_sensor_seconds():
 # ---- sensors -----------------------------------------------------------------------------------------------------
 
 
+def empty_detections(images):
+    return [Detections.empty(*image.shape[:2]) for image in images]
+
+
 class StubLandmarkAligner:
     """Stands in for a landmark aligner: checks it got detections and reports a fixed shift."""
 
@@ -234,9 +242,9 @@ class StubLandmarkAligner:
 def test_landmark_sensor_detects_each_map_image_once_and_each_view_once():
     calls = []
 
-    def detector(image):
-        calls.append(int(image[0, 0, 0]))
-        return Detections.empty(*image.shape[:2])
+    def detector(images):
+        calls.extend(int(image[0, 0, 0]) for image in images)
+        return [Detections.empty(*image.shape[:2]) for image in images]
 
     taught = teach(straight(10.0), 1.0, 1.0, 0.0, render=lambda pose, t, k: np.full((8, 16, 3), k, np.uint8))
     sensor = AlignerSensor(StubLandmarkAligner(4.0), detector, name="stub")
@@ -254,7 +262,7 @@ def test_landmark_sensor_detects_each_map_image_once_and_each_view_once():
 def test_landmark_sensor_drives_a_repeat_with_a_stub_detector():
     """The landmark code path end to end: images rendered per measurement, detections, measured seconds."""
     taught = teach(straight(8.0), 1.0, 1.0, 0.0, render=lambda pose, t, k: np.zeros((8, 16, 3), np.uint8))
-    sensor = AlignerSensor(StubLandmarkAligner(0.0), lambda img: Detections.empty(*img.shape[:2]), name="stub")
+    sensor = AlignerSensor(StubLandmarkAligner(0.0), empty_detections, name="stub")
     sensor.teach(taught.maps)
     frames = []
 
@@ -291,7 +299,113 @@ def test_sift_sensor_holds_a_drifting_robot_on_a_short_rendered_path():
     assert with_sift.lateral_max < 0.6 and without.lateral_max > 4 * with_sift.lateral_max
 
 
-# ---- the stage and its report section -----------------------------------------------------------------------------
+def test_sensors_sharing_a_detector_share_one_teach_map():
+    """A landmark aligner and the fused one on it detect each map image once between them (one teach-time map)."""
+    calls = []
+
+    def detector(images):
+        calls.extend(int(image[0, 0, 0]) for image in images)
+        return empty_detections(images)
+
+    class StubSift:
+        uses_detections = False
+
+        def __call__(self, map_img, query_img, map_det, query_det):
+            assert map_det is None and query_det is None
+            return Alignment(1.0, 3, True)
+
+    aligners = {"optflow-template": StubLandmarkAligner(2.0), "optflow-fused": StubLandmarkAligner(3.0),
+                "none-sift": StubSift()}
+    sensors = build_sensors(["perfect", "optflow-template", "none", "optflow-fused", "none-sift"], aligners,
+                            {"optflow": detector}, PPR, 13.0)
+    assert list(sensors) == ["perfect", "optflow-template", "none", "optflow-fused", "none-sift"]
+    assert isinstance(sensors["perfect"], PerfectSensor) and sensors["perfect"].depth_m == 13.0
+    assert isinstance(sensors["none"], NoCorrection)
+    assert sensors["optflow-template"].map is sensors["optflow-fused"].map
+    assert sensors["optflow-template"].map is not sensors["none-sift"].map
+    taught = teach(straight(6.0), 1.0, 1.0, 0.0, render=lambda pose, t, k: np.full((8, 16, 3), k, np.uint8))
+    for sensor in sensors.values():
+        sensor.teach(taught.maps)
+    view = Frame((2.0, 0.0, 0.0), 0.0, np.full((8, 16, 3), 100, np.uint8))
+    shifts = [sensors[name].measure(2, view).shift_px for name in ("optflow-template", "optflow-fused", "none-sift")]
+    assert shifts == [2.0, 3.0, 1.0]
+    assert calls == [2, 100, 100]  # map image 2 once for both; the view once per sensor (each runs its own network)
+    sensors["optflow-fused"].teach(taught.maps)  # taught again with the same images: nothing detected again
+    sensors["optflow-fused"].measure(2, view)
+    assert calls == [2, 100, 100, 100]
+
+
+def test_teach_map_detects_recorded_maps_at_once_and_others_on_first_use():
+    calls = []
+
+    def detector(images):
+        calls.append([int(image[0, 0, 0]) for image in images])
+        return empty_detections(images)
+
+    images = {k: np.full((8, 16, 3), k, np.uint8) for k in range(3)}
+    recorded = TeachMap.record(images, detector)
+    assert calls == [[0, 1, 2]] and recorded.map_detections(1) is recorded.detections[1]
+    lazy = TeachMap(images, detector=detector)
+    assert lazy.map_detections(2) is lazy.map_detections(2) and calls == [[0, 1, 2], [2]]
+    assert TeachMap(images).map_detections(0) is None  # no detector: only what was recorded
+    lazy.use_images({**images, 2: images[2].copy()})  # another image under key 2: its detections are stale
+    assert 2 not in lazy.detections
+    lazy.map_detections(2)
+    assert calls == [[0, 1, 2], [2], [2]]
+
+
+# ---- which combinations, their latencies, the stage and its report ---------------------------------------------------
+
+
+def test_combinations_expand_from_the_report():
+    reps = ["none-sift", "optflow-template", "temporal-conv"]
+    scores = {"optflow-template": {"auc_at_threshold": 0.8, "f_at_threshold": 0.9},
+              "temporal-conv": {"auc_at_threshold": 0.7, "f_at_threshold": 0.95}}
+    requested = ["perfect", "none", "none-sift", "representatives", "best-fused"]
+    assert combinations_to_drive(requested, reps, scores, "none") == ["perfect", "none", "none-sift",
+                                                                      "optflow-template", "temporal-conv",
+                                                                      "optflow-fused"]
+    assert combinations_to_drive(["perfect", "best-fused"], ["none-sift"], {}, "none") == ["perfect"]  # skipped
+    with pytest.raises(DataError, match="'sift' is not perfect, none"):
+        combinations_to_drive(["sift"], [], {}, "none")
+    with pytest.raises(DataError, match="nothing to run"):
+        combinations_to_drive(["best-fused"], [], {}, "none")
+
+
+def test_only_mask_methods_get_a_detector():
+    class StubSift:
+        uses_detections = False
+
+    aligners = {"none-sift": StubSift(), "optflow-template": StubLandmarkAligner(0.0),
+                "optflow-fused": StubLandmarkAligner(0.0), "temporal-conv": StubLandmarkAligner(0.0)}
+    assert detector_methods(aligners, "none") == ["optflow", "temporal"]
+    with pytest.raises(DataError, match="none-template: aligner 'template' needs detections"):
+        detector_methods({"none-template": StubLandmarkAligner(0.0)}, "none")
+
+
+def test_latencies_measured_fixed_one_value_or_from_the_scores():
+    names = ["perfect", "none", "none-sift", "optflow-template"]
+    table = {"sift": 0.08, "landmark": 0.16}
+    assert latencies("measured", names, table, {}) == dict.fromkeys(names) == latencies(None, names, table, {})
+    assert latencies(0.25, names, table, {}) == dict.fromkeys(names, 0.25)
+    assert latencies("fixed", names, table, {}) == {"perfect": 0.0, "none": 0.0, "none-sift": 0.08,
+                                                    "optflow-template": 0.16}
+    scores = {"none-sift": {"total_s": 0.12}, "optflow-template": {"total_s": 0.4}}
+    assert latencies("scores", names, table, scores) == {"perfect": 0.0, "none": 0.0, "none-sift": 0.12,
+                                                         "optflow-template": 0.4}
+    with pytest.raises(DataError, match=r"x/scores.json: no timing for 'optflow-template'"):
+        latencies("scores", names, table, {"none-sift": {"total_s": 0.1}}, "x/scores.json")
+
+
+def test_conditions_and_times():
+    assert parse_time(1651312800) == parse_time("2022-04-30T10:00:00Z") == parse_time("2022-04-30T10:00:00")
+    with pytest.raises(DataError, match="'noon' is not an ISO 8601 time"):
+        parse_time("noon")
+    conditions = [Condition("day", 0.0, 3), Condition("night", 1.0, 1)]
+    assert driven_conditions(conditions, closed=True) == conditions
+    assert [c.laps for c in driven_conditions(conditions, closed=False)] == [1, 1]  # an open path: once
+    with pytest.raises(DataError, match="names must be unique"):
+        driven_conditions([Condition("day", 0.0, 1), Condition("day", 1.0, 1)], closed=True)
 
 
 @pytest.fixture(scope="module")
@@ -304,39 +418,31 @@ def hydra_cfg():
         yield lambda overrides=(): compose(config_name="config", overrides=list(overrides))
 
 
-def layout_at(root):
-    from landmarks.artifacts import Layout
-
-    return Layout(root, {"scores": "scores.json", "models": "models", "seeds": "seeds"}, 0, "none")
-
-
-def test_combinations_expand_from_the_report_and_missing_artifacts_stop_in_one_line(hydra_cfg, tmp_path):
+def test_missing_artifacts_and_bad_combinations_stop_the_stage_in_one_line(hydra_cfg, tmp_path):
+    """Every failure comes before the world is built or anything is driven."""
     from stages.cli import StageError
-    from stages.navigate import SensorBuilder, resolve_combinations
+    from stages.navigate import run as run_stage
 
-    cfg = hydra_cfg(["navigate.combinations=[perfect,none,none-sift,representatives,best-fused]"])
-    layout = layout_at(tmp_path)
-    with pytest.raises(StageError, match="stats.json: missing"):
-        resolve_combinations(cfg, layout)
-    reps = ["none-sift", "optflow-template", "temporal-conv"]
-    (tmp_path / "stats.json").write_text(json.dumps({"representatives": reps}))
-    scores = {"optflow-template": {"auc_at_threshold": 0.8, "f_at_threshold": 0.9},
-              "temporal-conv": {"auc_at_threshold": 0.7, "f_at_threshold": 0.95}}
-    (tmp_path / "scores.json").write_text(json.dumps(scores))
-    assert resolve_combinations(cfg, layout) == ["perfect", "none", "none-sift", "optflow-template", "temporal-conv",
-                                                 "optflow-fused"]
-    builder = SensorBuilder(cfg, layout, PPR)
-    with pytest.raises(ArtifactError, match=r"models/optflow/fold0.pt: missing"):
-        builder.build("optflow-template")
+    def stage(*combinations):
+        run_stage(hydra_cfg([f"pipeline.results={tmp_path}", f"navigate.combinations=[{','.join(combinations)}]"]))
+
+    with pytest.raises(ArtifactError, match="stats.json: missing"):
+        stage("perfect", "representatives")
+    (tmp_path / "synthetic").mkdir()
+    (tmp_path / "synthetic" / "stats.json").write_text(json.dumps({"representatives": ["none-sift", "optflow-conv"]}))
+    with pytest.raises(ArtifactError, match="scores.json: missing"):
+        stage("best-fused")
+    with pytest.raises(ArtifactError, match=r"seeds/0/models/optflow/fold0.pt: missing"):
+        stage("perfect", "optflow-template")
     with pytest.raises(StageError, match="cannot build aligner 'nosuch'"):
-        builder.build("none-nosuch")
-    with pytest.raises(StageError, match="needs detections"):
-        builder.build("none-template")
+        stage("none-nosuch")
+    with pytest.raises(DataError, match="needs detections"):
+        stage("none-template")
+    assert not (tmp_path / "synthetic" / "navigation").exists()
 
 
 def test_stage_writes_its_outputs_and_its_report(hydra_cfg, tmp_path):
     from stages.cli import layout_of
-    from stages.navigate import navigation_dir
     from stages.navigate import run as run_stage
 
     cfg = hydra_cfg([f"pipeline.results={tmp_path}", "dataset.loader.width=160", "dataset.loader.height=80",
@@ -346,7 +452,8 @@ def test_stage_writes_its_outputs_and_its_report(hydra_cfg, tmp_path):
 
     layout = layout_of(cfg)
     run_stage(cfg)
-    out = navigation_dir(layout)
+    out = layout.navigation
+    assert out == tmp_path / "synthetic" / "navigation"
     summary = json.loads((out / "summary.json").read_text())
     assert [r["run"] for r in summary["runs"]] == ["day/perfect", "day/none", "day/none-sift"]
     assert summary["runs"][0]["laps"] == 1 and summary["settings"]["closed"] is False  # an open path: one lap
@@ -367,11 +474,9 @@ def test_stage_writes_its_outputs_and_its_report(hydra_cfg, tmp_path):
 def test_fixed_latencies_per_combination_from_the_config():
     from omegaconf import OmegaConf
 
-    from stages.navigate import fixed_latencies
-
     conf = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf/navigate.yaml")
     assert conf.repeat.latency_s == "fixed"  # the default: the same trajectories on any machine
-    table = OmegaConf.create({**OmegaConf.to_container(conf.latencies), "optflow-template": 0.3})
+    table = {**OmegaConf.to_container(conf.latencies), "optflow-template": 0.3}
     out = fixed_latencies(table, ["perfect", "none", "none-sift", "temporal-fused", "optflow-template"])
     assert out == {"perfect": 0.0, "none": 0.0, "none-sift": conf.latencies.sift,
                    "temporal-fused": conf.latencies.landmark, "optflow-template": 0.3}

@@ -27,6 +27,7 @@ import numpy as np
 
 from landmarks.navigation.path import wrap_angle
 from landmarks.navigation.teach import MapFrame
+from landmarks.navigation.teach_map import Detector, TeachMap
 
 
 @dataclass(frozen=True)
@@ -108,55 +109,45 @@ class PerfectSensor:
 class AlignerSensor:
     """Any aligner of the project (``aligner(map_img, query_img, map_det, query_det) -> Alignment``).
 
-    detector: ``image -> Detections`` for aligners with ``uses_detections`` (landmark aligners, fused); None for
-        the SIFT baseline. Map detections are computed once per map image (on its first use, outside the
-        measured time, as at teach time); the current view's detections are computed live and belong to
-        ``seconds``. Comparing one view with several map images (the along-path search) detects it only once,
-        so the seconds of those measurements add up to the robot's real cost.
-    map_cache: a dict of map detections (map index -> Detections) to share between sensors with the same detector
-        and the same map (e.g. a landmark aligner and the fused aligner built on it); None: a private one.
+    detector: ``images -> [Detections]`` for aligners with ``uses_detections`` (landmark aligners, fused); None
+        for the SIFT baseline. Map detections live in a ``TeachMap``, computed once per map image (on its first
+        use, outside the measured time, as at teach time); the current view's detections are computed live and
+        belong to ``seconds``. Comparing one view with several map images (the along-path search) detects it only
+        once, so the seconds of those measurements add up to the robot's real cost.
+    teach_map: a ``TeachMap`` holding the same detector, shared between sensors that see the same map (e.g. a
+        landmark aligner and the fused aligner built on it) so each map image is detected once; None: a private one.
     """
 
     needs_images = True
 
-    def __init__(self, aligner: Callable, detector: Callable | None = None, name: str = "aligner",
-                 map_cache: dict | None = None) -> None:
+    def __init__(self, aligner: Callable, detector: Detector | None = None, name: str = "aligner",
+                 teach_map: TeachMap | None = None) -> None:
         self.aligner, self.detector, self.name = aligner, detector, name
         self.uses_detections = bool(getattr(aligner, "uses_detections", False))
         if self.uses_detections and detector is None:
             raise ValueError(f"{name}: the aligner uses detections, so the sensor needs a detector")
-        self._maps: list[MapFrame] = []
-        self._shared = map_cache is not None
-        self._map_det: dict[int, object] = {} if map_cache is None else map_cache
+        self.map = TeachMap({}, detector=detector) if teach_map is None else teach_map
         self._last: tuple[Frame | None, object] = (None, None)
 
     def teach(self, maps: Sequence[MapFrame]) -> None:
         if any(m.image is None for m in maps):
             raise ValueError(f"{self.name}: map frames carry no images; teach with a render function")
-        self._maps, self._last = list(maps), (None, None)
-        if not self._shared:
-            self._map_det.clear()
+        self.map.use_images({m.index: m.image for m in maps})
+        self._last = (None, None)
 
     def measure(self, map_index: int, frame: Frame) -> Measurement:
         if frame.image is None:
             raise ValueError(f"{self.name}: the current frame carries no image")
-        map_det = self._map_detections(map_index)
+        if self.uses_detections:
+            self.map.map_detections(map_index)  # teach-time work: before the clock starts
         t0 = time.perf_counter()
-        query_det = self._query_detections(frame)
-        result = self.aligner(self._maps[map_index].image, frame.image, map_det, query_det)
+        result, _ = self.map.align(map_index, frame.image, self.detector, self.aligner, self._query_detections(frame))
         seconds = time.perf_counter() - t0
         return Measurement(float(result.shift_px), bool(result.ok), seconds, float(result.votes))
-
-    def _map_detections(self, index: int):
-        if not self.uses_detections:
-            return None
-        if index not in self._map_det:
-            self._map_det[index] = self.detector(self._maps[index].image)
-        return self._map_det[index]
 
     def _query_detections(self, frame: Frame):
         if not self.uses_detections:
             return None
         if self._last[0] is not frame:
-            self._last = (frame, self.detector(frame.image))
+            self._last = (frame, self.detector([frame.image])[0])
         return self._last[1]

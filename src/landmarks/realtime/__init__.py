@@ -10,8 +10,8 @@
 - :func:`align_in_flight`: several frames in flight, one single-threaded detector each: throughput on 2 cores.
 """
 
-from landmarks.realtime.profile import FastDetector, SpeedProfile, apply_profile
+from landmarks.navigation.teach_map import TeachMap  # the one teach-time map, shared with navigation
 from landmarks.realtime.in_flight import InFlightRun, align_in_flight
-from landmarks.realtime.teach_map import TeachMap
+from landmarks.realtime.profile import FastDetector, SpeedProfile, apply_profile
 
 __all__ = ["FastDetector", "InFlightRun", "SpeedProfile", "TeachMap", "align_in_flight", "apply_profile"]

@@ -17,7 +17,7 @@ from typing import Sequence
 import numpy as np
 
 from landmarks.align.base import Aligner, Alignment
-from landmarks.realtime.teach_map import Detector, FrameTiming, TeachMap
+from landmarks.navigation.teach_map import Detector, FrameTiming, TeachMap
 
 
 @dataclass(frozen=True)
