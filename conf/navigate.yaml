@@ -1,5 +1,5 @@
 # @package navigate
-# Teach and repeat in simulation (stages/navigate.py): does a robot get home with these landmarks?
+# Teach and repeat in simulation (landmarks.navigation.experiment): does a robot get home with these landmarks?
 # Teach once in the synthetic dataset's own world, then repeat under other conditions with odometry error, each
 # combination correcting its heading from its own shift measurements (BearNav). Times are UTC (the world's
 # solar time is UTC + utc_offset_h, 0 by default).
@@ -10,7 +10,7 @@ path:
   start_m: 0.0
   length_m: null            # null: the whole closed loop, driven `laps` times; e.g. 40: an open path (1 lap)
 # Repeats. Budget: the image-based runs cost about (frames x per-frame cost) of wall time, frames =
-# laps x 60 m x camera_hz / speed_mps; see stages/navigate.py for the cost model behind these defaults.
+# laps x 60 m x camera_hz / speed_mps; see landmarks/navigation/experiment.py for the cost model.
 conditions:
   - {name: afternoon, time: "2022-04-30T14:00:00Z", laps: 3}     # 4 h after the teach: convergence over laps
   - {name: night, time: "2022-04-30T22:00:00Z", laps: 1}         # street lamps and lit windows only

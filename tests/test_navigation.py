@@ -1,4 +1,5 @@
-"""Teach and repeat in simulation: steering sign, dead reckoning, convergence, latency, sensors, the stage."""
+"""Teach and repeat in simulation: steering sign, dead reckoning, convergence, latency, sensors, the teach-time map,
+which combinations and latencies, the stage."""
 
 from __future__ import annotations
 
@@ -11,9 +12,9 @@ import pytest
 
 from landmarks.align.base import Alignment
 from landmarks.artifacts import ArtifactError
+from landmarks.data.records import DataError
 from landmarks.data.synthetic import Camera, Pose, Route, make_route, make_world, render
 from landmarks.detect.detections import Detections
-from landmarks.data.records import DataError
 from landmarks.navigation import (
     AlignerSensor,
     DelayQueue,
