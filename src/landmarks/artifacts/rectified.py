@@ -1,20 +1,24 @@
-"""Reading the rectify stage's artifact: the one description of the dataset every later stage uses."""
+"""The rectify stage's artifact, the one description of the dataset every later stage uses: its writer
+(:func:`write_rectified`) and its reader (:class:`Rectified`)."""
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from landmarks.artifacts.atomic import write_bytes_atomic, write_csv_atomic, write_json_atomic
 from landmarks.artifacts.errors import ArtifactError, require
 from landmarks.data.imageio import read_label_png, read_rgb
 from landmarks.data.records import ImageRecord, Pair
 from landmarks.data.rectify import pyramid_down
+from landmarks.data.rectify_dataset import RectifyPlan, rectify_images
 from landmarks.data.split import Fold
 
 RECORDS_CSV, PAIRS_CSV, FOLDS_JSON, META_JSON = "records.csv", "pairs.csv", "folds.json", "meta.json"
@@ -43,6 +47,52 @@ def read_provenance(folder: Path) -> str | None:
         return json.loads((folder / PROVENANCE_JSON).read_text()).get("rectified")
     except (OSError, ValueError, AttributeError):
         return None
+
+
+def write_image(out: Path, image_id: str, image: bytes, labels: bytes | None) -> None:
+    """One rectified image (and its labels) into the artifact folder ``out`` (see ``rectify_images``)."""
+    write_bytes_atomic(out / IMAGES_DIR / f"{image_id}.png", image)
+    if labels is not None:
+        write_bytes_atomic(out / LABELS_DIR / f"{image_id}.png", labels)
+
+
+def write_rectified(out: Path, plan: RectifyPlan, source: str | None, n_jobs: int = 1) -> str:
+    """Rectify the plan's images into ``out`` and write its tables and meta.json; the artifact's identity.
+    ``source`` is the configured root, not the resolved path: outputs must not depend on the clone's location."""
+    dataset, folds = plan.dataset, plan.folds
+    digests = rectify_images(plan, functools.partial(write_image, out), n_jobs)
+    write_csv_atomic(out / RECORDS_CSV, plan.records)
+    write_csv_atomic(out / PAIRS_CSV, plan.pairs)
+    write_json_atomic(out / FOLDS_JSON, [
+        {"index": f.index, "train_ids": list(f.train_ids), "eval_pair_ids": list(f.eval_pair_ids)} for f in folds
+    ])
+    tables = tables_digest(out)
+    params = {**asdict(plan.params), "size": list(plan.size), "calibration": plan.calibration}
+    identity = rectified_identity(tables, digests, params)
+    write_json_atomic(out / META_JSON, {
+        # What every later artifact records and is checked against (Rectified.check_made_from).
+        "identity": identity,
+        "tables_digest": tables,
+        "warnings": list(dataset.meta.get("warnings", [])),
+        "dataset": dataset.name,
+        "source_size": [dataset.width, dataset.height],
+        "working_size": list(plan.size),
+        "eval_width": plan.eval_width,
+        "pyramid_levels": plan.params.pyramid_levels,
+        "gt_scale_source_to_eval": plan.scale,
+        "n_images": len(dataset.records),
+        "n_places": len(dataset.places),
+        "n_traversals": len(dataset.traversals),
+        "n_pairs": len(dataset.pairs),
+        "n_eval_pairs": sum(len(f.eval_pair_ids) for f in folds),
+        "has_ground_truth": dataset.has_ground_truth,  # False: pairs to align, not to score (gt_px empty)
+        "n_folds": len(folds),
+        "has_labels": dataset.read_labels is not None,
+        "source": source,
+        # Scalars only: a loader's meta may hold objects (the synthetic world) and absolute paths.
+        "source_meta": {k: v for k, v in dataset.meta.items() if k != "source" and isinstance(v, (int, float, str, bool))},
+    })
+    return identity
 
 
 @dataclass
