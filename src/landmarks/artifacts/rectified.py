@@ -102,7 +102,7 @@ class Rectified:
     root: Path
 
     @classmethod
-    def open(cls, root: Path) -> "Rectified":
+    def open(cls, root: Path) -> Rectified:
         """Open the artifact and check that its tables are the ones its meta.json describes (a truncated or replaced
         pairs.csv, a corrupt meta.json: one line, before anything is computed from them)."""
         require(root / META_JSON, "python -m stages.rectify")
