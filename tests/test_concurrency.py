@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 from conftest import PROJECT_ROOT
 
+from landmarks.artifacts import ArtifactError
 from landmarks.artifacts.atomic import (
     HOST,
     STALE_AGE_S,
@@ -22,7 +23,6 @@ from landmarks.artifacts.atomic import (
     output_lock,
     write_bytes_atomic,
 )
-from stages.cli import StageError
 
 CORPUS = PROJECT_ROOT / "tests" / "corpus"
 ROUNDS = 40  # rounds of two concurrent atomic_dir writers (each round: two fresh processes)
@@ -104,7 +104,7 @@ def test_a_second_writer_waits_or_fails_in_one_line(tmp_path):
             try:
                 with output_lock(target, wait_s=0.3):
                     queue.put("got it")
-            except StageError as exc:
+            except ArtifactError as exc:
                 queue.put(f"error: {exc}")
 
         p = ctx.Process(target=try_lock)
