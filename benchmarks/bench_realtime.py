@@ -25,6 +25,7 @@ import statistics
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -36,10 +37,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from landmarks.artifacts.atomic import write_json_atomic
 from landmarks.artifacts.rectified import Rectified  # noqa: E402
+from landmarks.detect.detector import DetectorSpec, load_detector  # noqa: E402
 from landmarks.realtime import FastDetector, SpeedProfile, TeachMap  # noqa: E402
 from landmarks.realtime.in_flight import align_in_flight  # noqa: E402
-from stages.cli import CONFIG_DIR, layout_of  # noqa: E402
-from stages.infer import load_detector  # noqa: E402
+from stages.cli import CONFIG_DIR, layout_of, resolve_path  # noqa: E402
 
 PROFILES = [  # cumulative levers; the first is the pipeline's own inference setting (its precision: infer.precision)
     SpeedProfile("pipeline (eager, 2 threads)", threads=2, precision="auto"),
@@ -111,7 +112,10 @@ def main() -> None:
     threshold = float(cfg.score.failure_px) * rect.meta["eval_width"] / float(cfg.score.reference_width)
     gts = [p.gt_px for p in pairs]
     aligners = {name: instantiate(c.impl) for name, c in aligner_cfgs.items()}
-    model = load_detector(cfg, layout.model_of(args.method) / f"fold{fold.index}.pt")
+    weights = cfg.model.get("weights")  # the detector built as the infer stage builds it
+    spec = DetectorSpec(partial(instantiate, cfg.model.builder, _convert_="all"),
+                        resolve_path(weights) if weights else None, int(cfg.seed))
+    model = load_detector(spec, layout.model_of(args.method) / f"{layout.fold(fold.index)}.pt")
     print(f"{args.dataset}, {args.method} detector (fold {fold.index}), {len(pairs)} pairs, {len(maps)} map images, "
           f"evaluation size {images[pairs[0].map_id].shape[1]}x{images[pairs[0].map_id].shape[0]}, "
           f"torch {torch.__version__}, {os.cpu_count()} CPUs")

@@ -12,3 +12,6 @@ threads: 2
 # or float32 / bfloat16 to force one (landmarks.detect.precision). Channels-last weights speed up CPU convolutions.
 precision: auto
 channels_last: true
+# Per-epoch training checkpoints (resume after an interruption; relative to the project root). Only a cache: a
+# finished model removes its checkpoints, and their names hash what the training depends on.
+checkpoints: .checkpoints

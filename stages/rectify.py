@@ -39,7 +39,7 @@ from landmarks.artifacts.rectified import (
 from landmarks.data.conditions import image_conditions, pair_conditions
 from landmarks.data.imageio import encode_png
 from landmarks.data.records import Dataset
-from landmarks.data.rectify import Calibration, eval_scale, rectify_image, working_size
+from landmarks.data.rectify import Calibration, eval_scale, pyramid_size, rectify_image, working_size
 from landmarks.data.split import check_folds
 from stages.cli import StageError, layout_of, resolve_path, stage_main
 
@@ -177,7 +177,7 @@ def run(cfg: DictConfig) -> None:
         write_json_atomic(out / FOLDS_JSON, [
             {"index": f.index, "train_ids": list(f.train_ids), "eval_pair_ids": list(f.eval_pair_ids)} for f in folds
         ])
-        eval_width = int(np.ceil(size[0] / 2 ** params["pyramid_levels"]))
+        eval_width = pyramid_size(*size, params["pyramid_levels"])[0]
         tables = tables_digest(out)
         identity = rectified_identity(tables, digests, {**params, "size": list(size), "calibration": calibration})
         write_json_atomic(out / META_JSON, {

@@ -469,14 +469,14 @@ def test_detections_that_do_not_match_the_images(tiny, tmp_path):
 def test_corrupt_checkpoint_is_reported_and_training_starts_over(tiny, tmp_path):
     """A checkpoint is a cache of training time: a damaged one is reported in one line and ignored, and the model
     is the same as without it."""
-    from stages.train import CHECKPOINTS
+    from stages.cli import resolve_path
 
     results = tmp_path / "results"
     shutil.copytree(tiny, results)
     reference = (tiny / "synthetic" / "seeds" / "0" / "models" / "optflow" / "fold0.pt").read_bytes()
     # the stage names its checkpoint by a hash of its inputs: find it by making one first (interrupting is
     # the test_faults job; here we plant a damaged file under every name the stage could look for)
-    folder = CHECKPOINTS / "synthetic" / "optflow"
+    folder = resolve_path(_tiny_config(results).train.checkpoints) / "synthetic" / "optflow"
     folder.mkdir(parents=True, exist_ok=True)
     key = _training_key(results)
     planted = folder / f"fold0-{key}.pt"
@@ -491,14 +491,24 @@ def test_corrupt_checkpoint_is_reported_and_training_starts_over(tiny, tmp_path)
     assert not planted.exists()
 
 
-def _training_key(results: Path) -> str:
-    """The checkpoint key the train stage computes for the tiny world's optflow fold 0."""
+def _tiny_config(results: Path):
     from hydra import compose, initialize_config_dir
     from tiny import TINY
 
     from stages.cli import CONFIG_DIR
-    from stages.train import training_key
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[*TINY, f"pipeline.results={results}", "+method=optflow"])
-    return training_key(cfg, results / "synthetic" / "masks" / "optflow" / "fold0.json", 0)
+        return compose(config_name="config", overrides=[*TINY, f"pipeline.results={results}", "+method=optflow"])
+
+
+def _training_key(results: Path) -> str:
+    """The checkpoint key the train stage computes for the tiny world's optflow fold 0."""
+    from omegaconf import OmegaConf
+
+    from landmarks.detect.checkpoint import training_key
+    from landmarks.detect.train_folds import TrainingSettings
+
+    cfg = _tiny_config(results)
+    settings = TrainingSettings.of(OmegaConf.to_container(cfg.train, resolve=True),
+                                   OmegaConf.to_container(cfg.model, resolve=True), cfg.seed, cfg.train.checkpoints)
+    return training_key(settings.depends_on, results / "synthetic" / "masks" / "optflow" / "fold0.json", 0)

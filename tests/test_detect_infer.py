@@ -7,13 +7,14 @@ import pytest
 import torch
 from torchvision.ops import box_iou
 
+from landmarks.data.rectify import pyramid_down, pyramid_size
 from landmarks.detect import rle
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import detect, filter_detections, predict
 from landmarks.detect.metrics import METRIC_NAMES, mean_average_precision
 from landmarks.detect.model import build_model
 from landmarks.detect.precision import mixed_precision, native_bfloat16, resolve_precision
-from landmarks.detect.preprocess import downsample_masks, preprocess_sample, pyramid_down
+from landmarks.detect.preprocess import downsample_masks, preprocess_sample
 from landmarks.detect.train import split_train_val
 
 torch.set_num_threads(1)
@@ -62,9 +63,10 @@ def test_predict_and_detect_shapes_and_mode_restored():
         np.testing.assert_allclose(f.scores, expected.scores, rtol=1e-5)
         np.testing.assert_array_equal(f.masks, expected.masks)
     assert model.roi_heads.score_thresh == 0.05
-    # Original-resolution images: detections at half size.
+    # Working-resolution images: detections at the evaluation size, ``levels`` pyramid steps down.
     big = [np.zeros((128, 256, 3), np.uint8)]
-    assert detect(model, big, downsample=True)[0].image_shape == (64, 128)
+    assert detect(model, big, levels=1)[0].image_shape == (64, 128)
+    assert detect(model, big, levels=2)[0].image_shape == (32, 64)
 
 
 def test_rle_round_trip_and_json():
@@ -98,15 +100,32 @@ def test_map_perfect_half_and_empty():
 
 def test_preprocessing_halves_images_and_masks_by_area():
     image = np.zeros((40, 81, 3), np.uint8)
-    assert pyramid_down(image).shape == (20, 41, 3)
+    assert pyramid_down(image, 1).shape == (20, 41, 3)
     masks = np.zeros((3, 40, 80), bool)
     masks[0, 0:4, 0:4] = True          # a 2x2 block of output pixels
     masks[1, 0:4, 0:1] = True          # one column: a quarter of each output pixel, vanishes
     masks[2, 10:11, 10:12] = True      # half of one output pixel: not more than half, vanishes
     small = downsample_masks(masks, (20, 40))
     assert small[0].sum() == 4 and small[1].sum() == 0 and small[2].sum() == 0
-    img, kept = preprocess_sample(np.zeros((40, 80, 3), np.uint8), masks)
+    img, kept = preprocess_sample(np.zeros((40, 80, 3), np.uint8), masks, 1)
     assert img.shape == (20, 40, 3) and kept.shape == (1, 20, 40)
+
+
+@pytest.mark.parametrize("levels", [0, 1, 2, 3])
+def test_one_pyramid_for_images_training_samples_and_sizes(levels):
+    """Training samples, detector inputs and the evaluation size all come from ``landmarks.data.rectify``."""
+    image = np.random.default_rng(0).integers(0, 255, (45, 83, 3), dtype=np.uint8)
+    masks = np.zeros((1, 45, 83), bool)
+    masks[0, :24, :40] = True
+    small = pyramid_down(image, levels)
+    assert small.shape[1::-1] == pyramid_size(83, 45, levels)
+    img, kept = preprocess_sample(image, masks, levels)
+    np.testing.assert_array_equal(img, small)
+    assert kept.shape == (1, *small.shape[:2])
+    with pytest.raises(ValueError, match="H x W x 3 uint8"):
+        pyramid_down(image.astype(np.float32), levels)
+    with pytest.raises(ValueError, match="integer >= 0"):
+        pyramid_down(image, -1)
 
 
 def test_split_train_val_is_a_seeded_partition():

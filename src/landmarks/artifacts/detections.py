@@ -8,6 +8,7 @@ from pathlib import Path
 from landmarks.artifacts.errors import require
 from landmarks.artifacts.rectified import Rectified, read_provenance
 from landmarks.data.records import DataError
+from landmarks.data.rectify import pyramid_size
 from landmarks.detect.detections import Detections
 from landmarks.detect.rle import detections_from_dict
 
@@ -37,8 +38,8 @@ def check_matches_images(path: Path, detections: dict, fold, rect: Rectified) ->
         raise DataError(f"{path}: no detections for {len(missing)} evaluation images (e.g. {missing[0]}); "
                         "re-run `python -m stages.infer`")
     w, h = rect.meta["working_size"]
-    levels = rect.meta.get("pyramid_levels", 0)
-    expected = ((h + 2**levels - 1) // 2**levels, (w + 2**levels - 1) // 2**levels)
+    eval_w, eval_h = pyramid_size(w, h, int(rect.meta.get("pyramid_levels", 0)))
+    expected = (eval_h, eval_w)
     for image_id, (dets, _) in detections.items():
         if tuple(dets.image_shape) != expected:
             raise DataError(f"{path}: detections of {image_id} are for a {dets.image_shape[1]}x{dets.image_shape[0]} "

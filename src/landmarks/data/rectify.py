@@ -40,11 +40,28 @@ def rectify_image(img: np.ndarray, size: tuple[int, int], calibration: Calibrati
     return cv2.resize(img, size, interpolation=cv2.INTER_AREA)
 
 
-def pyramid_down(img: np.ndarray, levels: int = 1) -> np.ndarray:
-    """``levels`` steps down the Gaussian pyramid (each: blur, then half size): the evaluation resolution."""
-    for _ in range(levels):
+def pyramid_down(img: np.ndarray, levels: int) -> np.ndarray:
+    """``levels`` steps down the Gaussian pyramid (each: blur, then half size): the evaluation resolution.
+
+    The one pyramid of the project: rectified evaluation images, the detector's training samples and inputs, the
+    aligners and the navigation sensors all go through it, so they share one size (``pyramid_size``).
+    """
+    img = np.asarray(img)
+    if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
+        raise ValueError(f"expected an H x W x 3 uint8 image, got {img.dtype} of shape {img.shape}")
+    if int(levels) != levels or levels < 0:
+        raise ValueError(f"pyramid levels must be an integer >= 0, got {levels!r}")
+    img = np.ascontiguousarray(img)
+    for _ in range(int(levels)):
         img = cv2.pyrDown(img)
     return img
+
+
+def pyramid_size(width: int, height: int, levels: int) -> tuple[int, int]:
+    """(width, height) of an image ``levels`` steps down the pyramid: ``cv2.pyrDown`` rounds odd sizes up."""
+    for _ in range(int(levels)):
+        width, height = (width + 1) // 2, (height + 1) // 2
+    return int(width), int(height)
 
 
 def eval_scale(src_width: int, working_width: int, levels: int = 1) -> float:

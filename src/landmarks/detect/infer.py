@@ -1,9 +1,9 @@
 """Running the detector: images in, ``Detections`` out, filtered as in the study.
 
-Images are H x W x 3 uint8 RGB at the evaluation resolution, i.e. already one level down the Gaussian pyramid
-(``preprocess.pyramid_down``), the same resolution the detector was trained on; the detections are in those
-images' pixels. ``detect(..., downsample=True)`` takes original-resolution images and applies ``pyramid_down``
-itself; the detections are then still at the half-size evaluation resolution.
+Images are H x W x 3 uint8 RGB at the evaluation resolution, i.e. already down the Gaussian pyramid
+(``landmarks.data.rectify.pyramid_down``), the same resolution the detector was trained on; the detections are in
+those images' pixels. ``detect(..., levels=k)`` takes working-resolution images and applies ``pyramid_down(image,
+k)`` itself; the detections are then still at the evaluation resolution.
 
 The study's filters (``filter_detections``): keep detections scoring at least 0.5, and drop those whose mask
 covers more than a third of the image (the area of the thresholded mask, not of the box). A pixel belongs to
@@ -19,9 +19,9 @@ import numpy as np
 import torch
 from torchvision.models.detection import MaskRCNN
 
+from landmarks.data.rectify import pyramid_down
 from landmarks.detect.detections import Detections
 from landmarks.detect.precision import mixed_precision
-from landmarks.detect.preprocess import pyramid_down
 
 
 def to_tensor(image: np.ndarray) -> torch.Tensor:
@@ -103,17 +103,16 @@ def detect(
     max_area_fraction: float = 1 / 3,
     mask_threshold: float = 0.5,
     batch_size: int = 4,
-    downsample: bool = False,
+    levels: int = 0,
     precision: str = "float32",
 ) -> list[Detections]:
     """Filtered detections for each image (see the module docstring for resolutions and filters).
 
-    downsample: False: ``images`` are at the evaluation resolution. True: they are originals, and
-        ``pyramid_down`` is applied first.
+    levels: 0: ``images`` are at the evaluation resolution. k > 0: they are at the working resolution, and go
+        ``k`` steps down the pyramid first (the rectified artifact's ``pyramid_levels``).
     precision: as for ``predict``.
     """
-    if downsample:
-        images = [pyramid_down(image) for image in images]
+    images = [pyramid_down(image, levels) for image in images] if levels else images
     raw = predict(model, images, batch_size=batch_size, mask_threshold=mask_threshold, min_score=min_score,
                   precision=precision)
     return [filter_detections(d, min_score=min_score, max_area_fraction=max_area_fraction) for d in raw]

@@ -1,16 +1,14 @@
-"""The detector's preprocessing: one level down the Gaussian pyramid, for images and their instance masks.
+"""The detector's preprocessing: training pairs brought down the Gaussian pyramid to the evaluation resolution.
 
-As in the study, the network never sees the original images: every image goes one level down the Gaussian
-pyramid first (``cv2.pyrDown``: a 5x5 Gaussian blur, then every second row and column), so a 640 x 320 image
-becomes 320 x 160. That half-size image is the *evaluation resolution*: the detector is trained on it, the
-aligners work on it, and ``Detections`` (boxes and masks) are expressed in its pixels.
+As in the study, the network never sees the working-resolution images: every image goes ``levels`` steps down the
+Gaussian pyramid first (``landmarks.data.rectify.pyramid_down``; the study's one level turns a 640 x 320 image into
+320 x 160). That image is the *evaluation resolution*: the detector is trained on it, detects on it
+(``Rectified.eval_image``), the aligners work on it, and ``Detections`` (boxes and masks) are in its pixels. The
+levels are the rectified artifact's ``meta["pyramid_levels"]``, so training and evaluation cannot disagree.
 
-Training masks are brought to the same grid by area: a half-size pixel belongs to an instance when more than
-half of the original pixels under it do (for even sizes: at least 3 of its 2 x 2 block). Instances that
-vanish (thinner than about two original pixels) are dropped, since an empty mask has no box to learn.
-
-Use ``preprocess_sample`` for training pairs and ``pyramid_down`` for the images to detect on, so both
-paths go through the same function.
+Training masks are brought to the same grid by area: an evaluation pixel belongs to an instance when more than
+half of the working pixels under it do (one level, even sizes: at least 3 of its 2 x 2 block). Instances that
+vanish (thinner than about two working pixels a level) are dropped, since an empty mask has no box to learn.
 """
 
 from __future__ import annotations
@@ -18,20 +16,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from landmarks.data import rectify
-
-
-def half_size(height: int, width: int) -> tuple[int, int]:
-    """(height, width) one pyramid level down: ``cv2.pyrDown``'s default size, rounding odd sizes up."""
-    return (height + 1) // 2, (width + 1) // 2
-
-
-def pyramid_down(image: np.ndarray) -> np.ndarray:
-    """H x W x 3 uint8 image -> ceil(H/2) x ceil(W/2) x 3 uint8, blurred and subsampled (``cv2.pyrDown``)."""
-    image = np.asarray(image)
-    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
-        raise ValueError(f"expected an H x W x 3 uint8 image, got {image.dtype} of shape {image.shape}")
-    return rectify.pyramid_down(np.ascontiguousarray(image), levels=1)
+from landmarks.data.rectify import pyramid_down
 
 
 def downsample_masks(masks: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
@@ -47,16 +32,16 @@ def downsample_masks(masks: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return out
 
 
-def preprocess_sample(image: np.ndarray, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A training pair at the original resolution -> the same pair at the evaluation resolution.
+def preprocess_sample(image: np.ndarray, masks: np.ndarray, levels: int) -> tuple[np.ndarray, np.ndarray]:
+    """A training pair at the working resolution -> the same pair ``levels`` pyramid steps down.
 
     image: H x W x 3 uint8. masks: (N, H, W) bool instance masks of that image (N may be 0).
-    Returns (pyramid_down(image), masks downsampled by area, with the instances that vanished removed).
+    Returns (pyramid_down(image, levels), masks downsampled by area, with the instances that vanished removed).
     """
     masks = np.asarray(masks, dtype=bool)
     if masks.shape[1:] != np.shape(image)[:2]:
         raise ValueError(f"masks of shape {masks.shape} do not match an image of shape {np.shape(image)}")
-    small = pyramid_down(image)
+    small = pyramid_down(image, levels)
     small_masks = downsample_masks(masks, small.shape[:2])
     keep = small_masks.any(axis=(1, 2))
     return small, small_masks[keep]

@@ -1,0 +1,46 @@
+"""A detector to train or to run: the configured Mask R-CNN, seeded, with its pretrained or trained weights."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from torchvision.models.detection import MaskRCNN
+
+from landmarks.artifacts.errors import require
+from landmarks.detect.weights import WeightsError, load_state_dict
+
+
+@dataclass(frozen=True)
+class DetectorSpec:
+    """How to build the detector: ``builder(weights=...)`` makes the untrained model (``model.build_model`` with
+    the configured arguments); ``weights``: the pretrained file it starts from (None: from scratch); ``seed``:
+    seeds the model's initialisation, which is part of the seeded run."""
+
+    builder: Callable[..., MaskRCNN]
+    weights: Path | None
+    seed: int
+
+
+def build_detector(spec: DetectorSpec) -> MaskRCNN:
+    """The untrained detector. A missing weights file: ``WeightsError`` naming it and the command that fetches it."""
+    if spec.weights is not None and not Path(spec.weights).is_file():
+        raise WeightsError(f"{spec.weights}: weights file missing; run `python -m stages.fetch_weights` "
+                           "(or set model.weights=null)")
+    torch.manual_seed(spec.seed)
+    return spec.builder(weights=str(spec.weights) if spec.weights is not None else None)
+
+
+def load_detector(spec: DetectorSpec, path: Path) -> MaskRCNN:
+    """The trained detector of ``path`` (a fold's ``.pt``), in eval mode. Built exactly as for training (same
+    pretrained layout, e.g. frozen batch norm), then the trained weights. ``WeightsError`` (one line naming the
+    file) for a damaged file or one that does not fit the model."""
+    require(path, "python -m stages.train")
+    model = build_detector(spec)
+    try:
+        model.load_state_dict(load_state_dict(path))
+    except RuntimeError as exc:
+        raise WeightsError(f"{path}: checkpoint does not fit the configured model ({str(exc).splitlines()[0]})") from None
+    return model.eval()

@@ -1,0 +1,87 @@
+"""Detections of a mask method: each fold's detector on the evaluation images of that fold's pairs.
+
+``detect_method`` writes ``<detections>/<method>/<fold>.json`` (image id -> scores, boxes, RLE masks at the
+evaluation resolution, and the seconds the network took on that one image), filtered as in the study, the
+provenance, and ``gallery.png``: map | query pairs with their detections.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_json_atomic
+from landmarks.artifacts.layout import Layout
+from landmarks.artifacts.rectified import PROVENANCE_JSON, Rectified, read_provenance
+from landmarks.data.imageio import encode_png
+from landmarks.detect.detector import DetectorSpec, load_detector
+from landmarks.detect.infer import detect
+from landmarks.detect.rle import detections_from_dict, detections_to_dict
+from landmarks.evaluate.gallery import label, overlay_masks, tile
+
+GALLERY_PNG = "gallery.png"
+GALLERY_PAIRS = 6
+
+
+@dataclass(frozen=True)
+class InferenceSettings:
+    """The study's filters (see ``landmarks.detect.infer.detect``) and the arithmetic precision."""
+
+    min_score: float
+    max_area_fraction: float
+    mask_threshold: float
+    precision: str
+
+
+@dataclass(frozen=True)
+class InferenceSummary:
+    """What a run found: detections per image and the network's seconds per image, over every image."""
+
+    counts: list[int]
+    seconds: list[float]
+
+    def line(self, method: str) -> str:
+        return (f"{method}: {np.mean(self.counts):.2f} detections/image over {len(self.counts)} images, "
+                f"{1e3 * np.mean(self.seconds):.0f} ms/image")
+
+
+def detect_method(layout: Layout, rect: Rectified, method: str, detector: DetectorSpec,
+                  settings: InferenceSettings) -> InferenceSummary:
+    """Detect with every fold's trained detector of ``method`` on that fold's evaluation images, and publish."""
+    pairs = {p.pair_id: p for p in rect.pairs}
+    models = layout.model_of(method)
+    if models.is_dir():
+        rect.check_made_from(models, read_provenance(models), f"python -m stages.train +method={method}")
+    seconds, counts = [], []
+    with atomic_dir(layout.detections_of(method)) as out:
+        gallery_rows = []
+        for fold in rect.folds:
+            stem = layout.fold(fold.index)
+            model = load_detector(detector, models / f"{stem}.pt")
+            fold_pairs = [pairs[i] for i in fold.eval_pair_ids]
+            found = {}
+            for image_id in sorted({i for p in fold_pairs for i in (p.map_id, p.query_id)}):
+                image = rect.eval_image(image_id)
+                t0 = time.perf_counter()
+                (det,) = detect(model, [image], min_score=settings.min_score,
+                                max_area_fraction=settings.max_area_fraction, mask_threshold=settings.mask_threshold,
+                                precision=settings.precision)
+                dt = time.perf_counter() - t0
+                seconds.append(dt)
+                counts.append(len(det))
+                found[image_id] = {**detections_to_dict(det), "seconds": dt}
+            write_json_atomic(out / f"{stem}.json", found)
+            for p in fold_pairs[:: max(1, len(fold_pairs) // GALLERY_PAIRS)][: GALLERY_PAIRS // len(rect.folds) + 1]:
+                gallery_rows.append([overlay(rect, p.map_id, found, "map"), overlay(rect, p.query_id, found, "query")])
+        write_bytes_atomic(out / GALLERY_PNG, encode_png(tile(gallery_rows[:GALLERY_PAIRS])))
+        write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
+        rect.check_unchanged()  # a rectify meanwhile: publish nothing
+    return InferenceSummary(counts, seconds)
+
+
+def overlay(rect: Rectified, image_id: str, found: dict, role: str) -> np.ndarray:
+    """The evaluation image with its detections drawn, labelled with its role and count."""
+    det = detections_from_dict(found[image_id])
+    return label(overlay_masks(rect.eval_image(image_id), det.masks), f"{role} {image_id}: {len(det)}")

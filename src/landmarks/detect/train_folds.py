@@ -1,0 +1,163 @@
+"""Training a mask method's detectors: one Mask R-CNN per fold, on that fold's generated masks.
+
+``train_method`` writes ``<models>/<method>/<fold>.pt`` (weights), ``metrics.json`` (per fold: images, epochs,
+seconds per epoch, the last epoch's validation box/mask mAP) and the provenance, and logs every epoch with DVCLive
+under ``<training>/<method>/<fold>/``. The training samples go ``rect.meta["pyramid_levels"]`` steps down the
+pyramid, the very size ``Rectified.eval_image`` gives the detector at inference. Interrupted training resumes from
+its last epoch (``checkpoint``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from landmarks.artifacts.atomic import atomic_dir, write_json_atomic
+from landmarks.artifacts.errors import require
+from landmarks.artifacts.layout import Layout
+from landmarks.artifacts.rectified import PROVENANCE_JSON, Rectified
+from landmarks.data.records import DataError
+from landmarks.detect.checkpoint import checkpoint_path, load_checkpoint, save_torch, training_key
+from landmarks.detect.detector import DetectorSpec, build_detector
+from landmarks.detect.preprocess import preprocess_sample
+from landmarks.detect.train import fit, split_train_val
+from landmarks.masks.coco import from_coco
+
+
+class TrainingFailed(ValueError):
+    """A fold's training diverged or a training setting is unusable; one line naming the masks file and fold."""
+
+
+@dataclass(frozen=True)
+class TrainingSettings:
+    """``fit``'s settings (see ``landmarks.detect.train``), where checkpoints go, and ``depends_on``: the model and
+    training settings and seed as configured (JSON values), hashed into the checkpoints' names."""
+
+    epochs: int
+    batch_size: int
+    lr: float
+    warmup_iters: int
+    val_fraction: float
+    skip_empty: bool
+    device: str
+    precision: str
+    channels_last: bool
+    seed: int
+    checkpoints: Path
+    depends_on: dict
+
+    @classmethod
+    def of(cls, train: Mapping, model: Mapping, seed: int, checkpoints: Path) -> TrainingSettings:
+        """From the ``train`` and ``model`` settings as plain mappings (extra keys, e.g. threads, are ignored)."""
+        picked = {f.name: train[f.name] for f in fields(cls) if f.name not in ("seed", "checkpoints", "depends_on")}
+        # Where checkpoints go does not change what is trained: kept out of their names.
+        depends_on = {"model": dict(model), "train": {k: v for k, v in train.items() if k != "checkpoints"},
+                      "seed": seed}
+        return cls(**picked, seed=int(seed), checkpoints=Path(checkpoints), depends_on=depends_on)
+
+
+def load_masks(path: Path, rect: Rectified) -> dict:
+    """A fold's COCO masks (image id -> (N, H, W) bool), checked against the rectified images (one-line DataError
+    naming the file)."""
+    require(path, "python -m stages.generate_masks")
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise DataError(f"{path}: unreadable mask file ({exc})") from None
+    info = doc.get("info") if isinstance(doc, dict) else None
+    rect.check_made_from(path, info.get("rectified") if isinstance(info, dict) else None,
+                         "python -m stages.generate_masks")
+    masks = from_coco(doc, source=str(path))
+    if not masks:
+        raise DataError(f"{path}: mask file lists no images")
+    w, h = rect.meta["working_size"]
+    for image_id, m in masks.items():
+        if image_id not in rect.record_by_id:
+            raise DataError(f"{path}: masks for unknown image {image_id!r}")
+        if m.shape[1:] != (h, w):
+            raise DataError(f"{path}: masks of {image_id} are {m.shape[2]}x{m.shape[1]}, its image is {w}x{h}")
+    return masks
+
+
+def training_samples(rect: Rectified, masks: dict) -> list[tuple]:
+    """(image, masks) pairs in image-id order, at the evaluation resolution of ``rect``."""
+    levels = int(rect.meta["pyramid_levels"])
+    return [preprocess_sample(rect.image(i), masks[i], levels) for i in sorted(masks)]
+
+
+def train_method(layout: Layout, rect: Rectified, method: str, detector: DetectorSpec,
+                 settings: TrainingSettings) -> dict:
+    """Train and publish every fold's detector of ``method``; returns the metrics written (fold stem -> dict).
+    The finished models are the artifact: their checkpoints are removed once it is published."""
+    results, checkpoints = {}, []
+    with atomic_dir(layout.model_of(method)) as out:
+        for fold in rect.folds:
+            stem = layout.fold(fold.index)
+            results[stem], ckpt = train_fold(layout, rect, method, fold.index, detector, settings, out)
+            checkpoints.append(ckpt)
+        write_json_atomic(out / layout.names["metrics"], results)
+        write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
+        rect.check_unchanged()  # a rectify meanwhile: publish nothing
+    for ckpt in checkpoints:
+        ckpt.unlink(missing_ok=True)
+    return results
+
+
+def train_fold(layout: Layout, rect: Rectified, method: str, fold: int, detector: DetectorSpec,
+               settings: TrainingSettings, out: Path) -> tuple[dict, Path]:
+    """Train fold ``fold``'s detector (resuming from its checkpoint), save its weights under ``out``; returns its
+    metrics and the checkpoint path."""
+    from dvclive import Live  # heavy, and only training logs with it
+
+    stem = layout.fold(fold)
+    masks_file = layout.masks_of(method) / f"{stem}.json"
+    samples = training_samples(rect, load_masks(masks_file, rect))
+    train_idx, val_idx = split_train_val(len(samples), settings.val_fraction, settings.seed)
+    model = build_detector(detector)
+    ckpt = checkpoint_path(settings.checkpoints, rect.meta["dataset"], method, stem,
+                           training_key(settings.depends_on, masks_file, fold))
+    resume = load_checkpoint(ckpt)
+    live = Live(dir=str(layout.training_of(method) / stem), save_dvc_exp=False, dvcyaml=None, report=None)
+    for past in (resume or {}).get("history", []):  # replay a resumed run's epochs so the curves are whole
+        log_epoch(live, past)
+    epoch_seconds = list((resume or {}).get("epoch_seconds", []))
+    started = time.perf_counter()
+
+    def on_epoch(epoch: int, state: dict) -> None:
+        nonlocal started
+        epoch_seconds.append(time.perf_counter() - started)
+        state["epoch_seconds"] = list(epoch_seconds)
+        save_torch(ckpt, state)
+        log_epoch(live, state["metrics"])
+        started = time.perf_counter()
+
+    if resume is not None:
+        print(f"{method} fold {fold}: resuming after epoch {resume['epoch']} from {ckpt}")
+    try:
+        state = fit(model, [samples[i] for i in train_idx], [samples[i] for i in val_idx],
+                    epochs=settings.epochs, batch_size=settings.batch_size, lr=settings.lr,
+                    warmup_iters=settings.warmup_iters, seed=settings.seed, device=settings.device,
+                    resume_state=resume, on_epoch=on_epoch, skip_empty=settings.skip_empty,
+                    precision=settings.precision, channels_last=settings.channels_last)
+    except (FloatingPointError, ValueError) as exc:  # a diverged run, or a bad train.* value; epochs done are kept
+        raise TrainingFailed(f"{masks_file}: training {method} fold {fold} failed: {exc}") from None
+    live.end()
+    save_torch(out / f"{stem}.pt", state["model"])
+    final = state["history"][-1] if state["history"] else {}
+    metrics = {"n_images": len(samples), "n_train": len(train_idx), "n_val": len(val_idx),
+               "n_masks": int(sum(len(s[1]) for s in samples)), "epochs": int(state["epoch"]),
+               "precision": state["config"]["precision"],
+               "seconds_per_epoch": float(sum(epoch_seconds) / max(len(epoch_seconds), 1)),
+               "final": {k: float(v) for k, v in final.items() if isinstance(v, (int, float))}}
+    return metrics, ckpt
+
+
+def log_epoch(live, metrics: dict) -> None:
+    """One DVCLive step of an epoch's numeric metrics."""
+    for key, value in metrics.items():
+        if isinstance(value, (int, float)):
+            live.log_metric(key, float(value))
+    live.next_step()
