@@ -161,7 +161,6 @@ stages:
       - stages/__init__.py
       - stages/cli.py
       - stages/infer.py
-      - stages/train.py
     params:
       - conf/infer.yaml:
       - conf/model/mobilenet.yaml:
@@ -311,9 +310,7 @@ stages:
       - stages/__init__.py
       - stages/align.py
       - stages/cli.py
-      - stages/infer.py
       - stages/navigate.py
-      - stages/train.py
       # the representatives' aligners are known only at run time (and fused composes others): track them all
       - conf/aligner
     params:

@@ -279,11 +279,16 @@ class SensorBuilder:
                            "python -m stages.train")  # before importing torch: a missing model fails fast
             import torch
 
+            from functools import partial
+
+            from landmarks.detect.detector import DetectorSpec, load_detector
             from landmarks.detect.infer import detect
-            from stages.infer import load_detector
+            from stages.cli import resolve_path
 
             torch.set_num_threads(int(self.cfg.infer.threads))
-            model = load_detector(self.cfg, path)
+            weights = self.cfg.model.get("weights")  # the detector built as the infer stage builds it
+            model = load_detector(DetectorSpec(partial(instantiate, self.cfg.model.builder, _convert_="all"),
+                                               resolve_path(weights) if weights else None, int(self.cfg.seed)), path)
             inf = self.cfg.infer
             self._detectors[method] = lambda image: detect(model, [image], min_score=inf.min_score,
                                                           max_area_fraction=inf.max_area_fraction,
