@@ -8,6 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from conftest import PROJECT_ROOT
+from omegaconf import OmegaConf
 
 from landmarks.artifacts.layout import Layout
 from landmarks.artifacts.rectified import Rectified
@@ -24,8 +26,7 @@ from landmarks.masks.coco import to_coco
 
 torch.set_num_threads(1)
 WORKING = (128, 64)  # width, height
-NAMES = {"seeds": "seeds", "rectified": "rectified", "masks": "masks", "models": "models", "training": "training",
-         "detections": "detections", "metrics": "metrics.json", "fold": "fold{index}"}
+NAMES = OmegaConf.to_container(OmegaConf.load(PROJECT_ROOT / "conf" / "pipeline.yaml").layout)  # the results layout
 SMALL = dict(min_size=16, max_size=64, anchor_sizes=(4, 8, 16, 32, 64), rpn_pre_nms_top_n_train=50,
              rpn_pre_nms_top_n_test=50, rpn_post_nms_top_n_train=20, rpn_post_nms_top_n_test=20,
              rpn_batch_size_per_image=16, box_batch_size_per_image=8, box_detections_per_img=5, box_score_thresh=0.0)

@@ -1,9 +1,9 @@
 """Rectification: undistort with a calibration (when a dataset has one) and resize to the working resolution.
 
 The pipeline works at two resolutions, as the study does: masks are generated at the *working* resolution (default
-640 px wide) and the network and the alignment run one Gaussian-pyramid level down (half size, blurred: 320 px
-wide). Every ground-truth shift is scaled by the same factors, so errors are always reported in pixels at the
-evaluation width.
+640 px wide) and the network and the alignment run ``rectify.pyramid_levels`` Gaussian-pyramid levels down (the
+study's one: half size, blurred, 320 px wide), through ``pyramid_down``, whose size is ``pyramid_size``. Every
+ground-truth shift is scaled by the same factors, so errors are always reported in pixels at the evaluation width.
 """
 
 from __future__ import annotations
