@@ -14,6 +14,7 @@ stages:
         - src/landmarks/__init__.py
         - src/landmarks/artifacts
         - src/landmarks/data
+        - src/landmarks/detect
         - stages/__init__.py
         - stages/cli.py
         - stages/rectify.py
@@ -78,6 +79,7 @@ stages:
       - src/landmarks/__init__.py
       - src/landmarks/artifacts
       - src/landmarks/data
+      - src/landmarks/detect
       - src/landmarks/evaluate
       - src/landmarks/masks
       - stages/__init__.py
@@ -136,6 +138,7 @@ stages:
         - src/landmarks/__init__.py
         - src/landmarks/artifacts
         - src/landmarks/data
+        - src/landmarks/detect
         - stages/__init__.py
         - stages/cli.py
         - stages/collect_metrics.py
@@ -161,7 +164,6 @@ stages:
       - stages/__init__.py
       - stages/cli.py
       - stages/infer.py
-      - stages/train.py
     params:
       - conf/infer.yaml:
       - conf/model/mobilenet.yaml:
@@ -239,6 +241,7 @@ stages:
         - src/landmarks/__init__.py
         - src/landmarks/artifacts
         - src/landmarks/data
+        - src/landmarks/detect
         - src/landmarks/evaluate
         - stages/__init__.py
         - stages/cli.py

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Callable
 
 import hydra
+import hydra.utils
 from hydra import compose
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import InstantiationException
@@ -207,3 +208,12 @@ def git_revision() -> str:
         return rev + ("+uncommitted" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def detector_spec(cfg: DictConfig):
+    """The configured detector: ``model.builder``'s ``_target_``, its pretrained weights, the run's seed."""
+    from landmarks.detect.detector import DetectorSpec  # torch: only for the stages that build a detector
+
+    weights = cfg.model.get("weights")
+    return DetectorSpec(functools.partial(hydra.utils.instantiate, cfg.model.builder, _convert_="all"),
+                        resolve_path(weights) if weights else None, int(cfg.seed))

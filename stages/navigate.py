@@ -20,7 +20,7 @@ from landmarks.navigation import OdometryError, RepeatSettings
 from landmarks.navigation.combinations import combinations_to_drive, detector_methods, latencies
 from landmarks.navigation.experiment import REFERENCES, Condition, NavigationSettings, navigate, parse_time
 from landmarks.navigation.report import navigation_report, provenance
-from stages.cli import StageError, component, git_revision, layout_of, params_hash, resolve_path, stage_main
+from stages.cli import StageError, component, detector_spec, git_revision, layout_of, params_hash, stage_main
 
 
 def settings_of(cfg: DictConfig) -> NavigationSettings:
@@ -46,13 +46,16 @@ def aligner_of(cfg: DictConfig, name: str):
 
 
 def detector_of(cfg: DictConfig, layout: Layout, method: str):
-    checkpoint = require(layout.model_of(method) / f"{layout.fold(cfg.navigate.fold)}.pt", "python -m stages.train")
-    from landmarks.navigation.detector import live_detector, load_detector  # torch: once a model is there
+    import torch
 
-    weights = cfg.model.get("weights")  # the pretrained weights it was trained from decide its layout
-    weights = str(require(resolve_path(weights), "python -m stages.fetch_weights")) if weights else None
-    model = load_detector(checkpoint, lambda: instantiate(cfg.model.builder, weights=weights, _convert_="all"),
-                          cfg.infer.threads)
+    from landmarks.detect.detector import live_detector, load_detector  # torch: once a model is there
+    from landmarks.detect.weights import WeightsError
+
+    torch.set_num_threads(int(cfg.infer.threads))
+    try:
+        model = load_detector(detector_spec(cfg), layout.model_of(method) / f"{layout.fold(cfg.navigate.fold)}.pt")
+    except WeightsError as exc:
+        raise StageError(str(exc)) from None
     inf = cfg.infer
     return live_detector(model, min_score=inf.min_score, max_area_fraction=inf.max_area_fraction,
                          mask_threshold=inf.mask_threshold, precision=inf.precision)

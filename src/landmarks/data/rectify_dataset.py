@@ -20,7 +20,7 @@ from tqdm import tqdm
 from landmarks.data.conditions import image_conditions, pair_conditions
 from landmarks.data.imageio import encode_png
 from landmarks.data.records import DataError, Dataset
-from landmarks.data.rectify import Calibration, eval_scale, rectify_image, working_size
+from landmarks.data.rectify import Calibration, eval_scale, pyramid_size, rectify_image, working_size
 from landmarks.data.split import Fold, check_folds
 
 PAIR_COLUMNS = ["pair_id", "map_id", "query_id", "gt_px"]
@@ -105,7 +105,7 @@ class RectifyPlan:
 
     @property
     def eval_width(self) -> int:
-        return int(np.ceil(self.size[0] / 2 ** self.params.pyramid_levels))
+        return pyramid_size(*self.size, self.params.pyramid_levels)[0]
 
 
 def plan_rectify(dataset: Dataset, split: Callable[[Dataset], list[Fold]], params: RectifyParams,
