@@ -27,7 +27,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from landmarks.data.records import DataError
-from landmarks.data.rectify import pyramid_down
+from landmarks.data.rectify import pyramid_down, pyramid_size
 from landmarks.data.synthetic import Camera, Pose, World, render
 from landmarks.navigation.metrics import run_metrics, step_errors
 from landmarks.navigation.odometry import OdometryError
@@ -113,10 +113,8 @@ def driven_conditions(conditions: Sequence[Condition], closed: bool) -> list[Con
 
 
 def eval_camera(camera: Camera, levels: int) -> Camera:
-    """The camera at the evaluation size (pyrDown rounds odd sizes up)."""
-    w, h = camera.width, camera.height
-    for _ in range(levels):
-        w, h = (w + 1) // 2, (h + 1) // 2
+    """The camera at the evaluation size (the pipeline's one pyramid)."""
+    w, h = pyramid_size(camera.width, camera.height, levels)
     return Camera(w, h, camera.hfov_deg, camera.height_m)
 
 
