@@ -1,7 +1,8 @@
-"""Cross-dataset summary: every combination's mean error and failure rate on each dataset that has scores.
+"""Stage `summary`: every combination's mean and median error and failure rate on each dataset of
+``pipeline.datasets`` that has scores (``landmarks.evaluate.summary``).
 
-``python -m stages.summary`` writes ``<results>/summary.md``; the report stage refreshes it after each dataset's
-report (it is a convenience view over the datasets' ``scores.json``, not a cached artifact of its own).
+Reads each dataset's ``layout.scores``; writes ``layout.results_root / layout.names["summary"]`` (``<results>/
+summary.md``), a DVC stage of its own after every dataset's score stage.
 """
 
 from __future__ import annotations
@@ -11,41 +12,23 @@ import json
 from omegaconf import DictConfig
 
 from landmarks.artifacts.atomic import write_text_atomic
-from landmarks.evaluate.errors import Scores
-from landmarks.evaluate.tables import cross_dataset_table, to_markdown
-from stages.cli import CONFIG_PATH, layout_of, resolve_path, stage_main
-
-
-def known_datasets() -> list[str]:
-    return sorted(p.stem for p in (CONFIG_PATH / "dataset").glob("*.yaml"))
-
-
-def write_summary(cfg: DictConfig) -> str | None:
-    scores = {}
-    for name in known_datasets():
-        path = layout_of(cfg, name).scores
-        if path.is_file():
-            raw = json.loads(path.read_text())
-            if any(v.get("ground_truth") is False for v in raw.values()):
-                continue  # aligned without ground truth: nothing to compare
-            scores[name] = {k: Scores.from_dict(v) for k, v in raw.items()}
-    if not scores:
-        return None
-    table = cross_dataset_table(scores, metrics=("mean_error_px", "median_error_px", "failure_rate"))
-    md = "\n".join([
-        "# Cross-dataset summary", "",
-        f"Mean / median absolute error in pixels at {cfg.score.reference_width} px wide and failure rate "
-        f"(error > {cfg.score.failure_px:g} px) per combination and dataset.", "",
-        to_markdown(table), "",
-    ])
-    path = resolve_path(cfg.pipeline.results) / "summary.md"
-    write_text_atomic(path, md)
-    return str(path)
+from landmarks.evaluate.summary import cross_dataset_summary
+from stages.cli import layout_of, stage_main
 
 
 def run(cfg: DictConfig) -> None:
-    path = write_summary(cfg)
-    print(f"summary -> {path}" if path else "no dataset has scores yet")
+    layouts = {name: layout_of(cfg, name) for name in cfg.pipeline.datasets}
+    scores = {name: json.loads(lay.scores.read_text()) for name, lay in layouts.items() if lay.scores.is_file()}
+    for name in layouts.keys() - scores.keys():
+        print(f"note: {name} has no scores yet ({layouts[name].scores}); left out")
+    md = cross_dataset_summary(scores, failure_px=cfg.score.failure_px, reference_width=cfg.score.reference_width)
+    if md is None:
+        print("no dataset has scores yet")
+        return
+    layout = layout_of(cfg)
+    path = layout.results_root / layout.names["summary"]
+    write_text_atomic(path, md)
+    print(f"summary -> {path}")
 
 
 main = stage_main(run)

@@ -9,6 +9,7 @@ Pixel lengths taken as parameters are at ``reference_width`` and scaled to ``wid
 
 from __future__ import annotations
 
+import io
 from collections.abc import Iterable, Mapping
 
 import numpy as np
@@ -355,3 +356,10 @@ def plot_error_by_hour(
     if title:
         fig.suptitle(title)
     return fig
+
+
+def figure_png(fig: Figure, dpi: int = 110) -> bytes:
+    """``fig`` as PNG bytes (the reports embed their figures in their HTML and write them under ``figures/``)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
