@@ -127,6 +127,13 @@ def test_score_and_report_aggregate_two_seeds(tmp_path):
     assert "## By condition" in report and "figures/cdf_grid_night.png" in report
     assert (root / "figures" / "cdf_grid_day.png").is_file() and (root / "figures" / "error_by_hour.png").is_file()
 
+    # the cross-dataset summary is a stage of its own (DVC knows its inputs); the report no longer writes it
+    assert not (results / "summary.md").exists()
+    _stage("summary", results)
+    summary = (results / "summary.md").read_text()
+    assert summary.startswith("# Cross-dataset summary") and "synthetic" in summary
+    assert all(name in summary for name in est)
+
 
 def test_analysis_with_one_seed_says_the_seeds_are_not_measured():
     from landmarks.evaluate.analysis import Runs, analyse

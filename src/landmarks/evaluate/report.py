@@ -80,9 +80,19 @@ class Report:
     message: str
 
 
+def scored_runs(runs: Runs, settings: ScoreSettings, scored) -> Runs:
+    """``runs`` with the no-information reference added, restricted to the combinations in ``scored`` (the keys of
+    ``scores.json``), as the report analyses them."""
+    runs = runs.with_constant(settings.reference_name, settings.reference_shift_px)
+    runs = dataclasses.replace(runs, estimate={k: v for k, v in runs.estimate.items() if k in scored})
+    if not runs.estimate:
+        raise ArtifactError("no alignment results for the combinations of scores.json; re-run score")
+    return runs
+
+
 def analyse_study(runs: Runs, settings: ScoreSettings, *, study: list[str], baseline: str, width: float) -> Analysis:
-    """:func:`~landmarks.evaluate.analysis.analyse` with the settings of ``conf/score.yaml`` (``runs`` must hold the
-    no-information reference, see :meth:`Runs.with_constant`); the report and the notebook both call this."""
+    """:func:`~landmarks.evaluate.analysis.analyse` with the settings of ``conf/score.yaml`` on :func:`scored_runs`;
+    the report and the notebook both call this."""
     return analyse(runs, study=study, baseline=baseline, reference=settings.reference_name,
                    tie_tolerance=settings.tie_tolerance, alpha=settings.alpha, n_permutations=settings.permutations,
                    **settings.bootstrap, **settings.scaling(width))
@@ -129,10 +139,7 @@ def build_report(inputs: ReportInputs, runs: Runs, settings: ReportSettings) -> 
     """The report of a scored dataset from every seed's ``runs`` (combinations without scores are left out)."""
     rect, s, fig_dir = inputs.rect, settings.score, inputs.figures_dir
     scores = {k: Scores.from_dict(v) for k, v in inputs.score_dicts.items()}
-    runs = runs.with_constant(s.reference_name, s.reference_shift_px)
-    runs = dataclasses.replace(runs, estimate={k: v for k, v in runs.estimate.items() if k in scores})
-    if not runs.estimate:
-        raise ArtifactError("no alignment results for the combinations of scores.json; re-run score")
+    runs = scored_runs(runs, s, scores)
     meta, width, baseline = rect.meta, float(rect.meta["eval_width"]), settings.baseline
     scaling = s.scaling(width)
     errors = {k: runs.errors(k).ravel() for k in runs.estimate}

@@ -33,7 +33,7 @@ class ScoreSettings:
     bootstrap_seed: int
 
     @classmethod
-    def from_dict(cls, score: Mapping) -> "ScoreSettings":
+    def from_dict(cls, score: Mapping) -> ScoreSettings:
         """From the ``score`` mapping as ``conf/score.yaml`` nests it (``reference.name``, ``bootstrap.level``)."""
         ref, boot = score["reference"], score["bootstrap"]
         return cls(failure_px=float(score["failure_px"]), reference_width=score["reference_width"],
@@ -71,5 +71,5 @@ class ViewerSettings:
     seed: int
 
     @classmethod
-    def from_dict(cls, viewer: Mapping) -> "ViewerSettings":
+    def from_dict(cls, viewer: Mapping) -> ViewerSettings:
         return cls(largest=int(viewer["largest"]), typical=int(viewer["typical"]), seed=int(viewer["seed"]))
