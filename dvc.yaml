@@ -277,9 +277,6 @@ stages:
         - stages/__init__.py
         - stages/cli.py
         - stages/report.py
-        - stages/report_failures.py
-        - stages/report_masks.py
-        - stages/summary.py
       params:
         - conf/score.yaml:
         - conf/report.yaml:
