@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 
 from omegaconf import DictConfig, OmegaConf
 
-from landmarks.artifacts import require
+from landmarks.artifacts import Layout, require
 from landmarks.artifacts.alignments import check_scores_provenance, load_alignments, load_runs
 from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_json_atomic, write_text_atomic
 from landmarks.artifacts.rectified import Rectified
@@ -27,7 +27,7 @@ from landmarks.evaluate.settings import ScoreSettings, ViewerSettings
 from stages.cli import all_combinations, git_revision, layout_of, params_hash, scored_combinations, stage_main
 
 
-def report_settings(cfg: DictConfig, layout) -> ReportSettings:
+def report_settings(cfg: DictConfig, layout: Layout) -> ReportSettings:
     names = layout.names
     simulated = cfg.dataset.loader._target_.endswith("synthetic_dataset")  # navigate runs after this report
     return ReportSettings(

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -31,6 +32,9 @@ from landmarks.evaluate.tables import (
     verdict_markdown,
 )
 from landmarks.evaluate.viewer_sections import FAILURES, DetectionsOf, failure_sections
+
+if TYPE_CHECKING:
+    from landmarks.artifacts.rectified import Rectified
 
 
 @dataclass(frozen=True)
@@ -58,7 +62,7 @@ class ReportInputs:
     the viewer seed's alignment frames, its detections, the mask methods' artifacts, and the figures folder's name
     (``pipeline.layout.figures``)."""
 
-    rect: object
+    rect: Rectified
     score_dicts: Mapping[str, Mapping]
     frames: Mapping[str, pd.DataFrame]
     detections_of: DetectionsOf
@@ -107,7 +111,7 @@ def _dataset_line(meta: Mapping, width: float) -> str:
             f"{meta['n_eval_pairs']} evaluation pairs in {meta['n_folds']} fold(s), evaluated at {int(width)} px wide")
 
 
-def _condition_sections(rect, runs: Runs, reps: list[str], baseline: str, s: ScoreSettings, width: float,
+def _condition_sections(rect: Rectified, runs: Runs, reps: list[str], baseline: str, s: ScoreSettings, width: float,
                         figures_dir: str, figures: dict) -> list[str]:
     """The "By condition" section (pairs labelled by rectify: "<map>-<query>" conditions): errors and failure
     rates per condition of the representatives and the baseline, a CDF grid per condition, and the error against

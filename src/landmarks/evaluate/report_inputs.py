@@ -9,6 +9,7 @@ from pathlib import Path
 
 from landmarks.artifacts import Layout
 from landmarks.artifacts.detections import load_detections
+from landmarks.artifacts.rectified import Rectified
 from landmarks.evaluate.mask_sections import MethodArtifacts
 from landmarks.evaluate.viewer_sections import DetectionsOf
 
@@ -41,7 +42,7 @@ def read_method_artifacts(layout: Layout, methods: list[str]) -> list[MethodArti
     return out
 
 
-def detections_reader(layout: Layout, rect) -> DetectionsOf:
+def detections_reader(layout: Layout, rect: Rectified) -> DetectionsOf:
     """``method -> its detections`` for ``layout``'s seed (None for the baseline's method and for a method not
     inferred), each read once."""
 

@@ -8,6 +8,7 @@ embedded in report.html like every figure.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -16,13 +17,16 @@ from landmarks.data.imageio import encode_png
 from landmarks.evaluate.settings import ViewerSettings
 from landmarks.evaluate.viewer import pair_caption, pair_panel, pick_pairs, stack_panels
 
+if TYPE_CHECKING:
+    from landmarks.artifacts.rectified import Rectified
+
 FAILURES = "failures"  # the viewer's folder inside the figures folder (rewritten whole by each report)
 
 # A method's detections (fold -> image id -> (Detections, seconds)), or None for a method without any.
 DetectionsOf = Callable[[str], Mapping | None]
 
 
-def _panels(frame: pd.DataFrame, rows, rect, detections, images: dict) -> list[np.ndarray]:
+def _panels(frame: pd.DataFrame, rows, rect: Rectified, detections, images: dict) -> list[np.ndarray]:
     panels = []
     for i in rows:
         r = frame.iloc[int(i)]
@@ -42,8 +46,9 @@ def _panels(frame: pd.DataFrame, rows, rect, detections, images: dict) -> list[n
     return panels
 
 
-def failure_sections(rect, frames: Mapping[str, pd.DataFrame], combinations: list[str], viewer: ViewerSettings,
-                     detections_of: DetectionsOf, figures_dir: str, figures: dict) -> list[str]:
+def failure_sections(rect: Rectified, frames: Mapping[str, pd.DataFrame], combinations: list[str],
+                     viewer: ViewerSettings, detections_of: DetectionsOf, figures_dir: str,
+                     figures: dict) -> list[str]:
     """Markdown lines of the viewer for ``combinations`` (alignment ``frames`` of one seed, the ``rect`` reader's
     images and ground truth); adds its PNGs to ``figures`` (key: path under the dataset folder, inside
     ``<figures_dir>/failures/``)."""
