@@ -1,13 +1,35 @@
-# The pipeline. Values come from conf/ (Hydra): each stage lists the config files it reads as `params`, so a change
-# to one file re-runs exactly the stages that read it. The sweep (datasets, methods, aligners) and the results
-# layout come from conf/pipeline.yaml, the same file the stages read: no path or value is written twice.
-vars:
-  - conf/pipeline.yaml
-  - conf/config.yaml:weights_file
+# The pipeline. Values come from conf/ (Hydra), once. DVC sees them through params.yaml: the composition of
+# conf/study.yaml (conf/config.yaml plus every dataset, mask method and aligner under its own key), written by
+# DVC itself on `dvc exp run` (hydra section of .dvc/config) and by `python -m stages.params` after an edit to conf/.
+# DVC loads params.yaml as this file's variables (`${pipeline.*}`: the sweep and the results layout) and each stage
+# lists the params.yaml keys it reads, so a changed value re-runs exactly the stages that read it, and `dvc params
+# diff` / `dvc exp show` compare the whole sweep. The stages themselves compose conf/ at run time; check_params
+# (upstream of every stage through params.yaml) stops `dvc repro` with one line when params.yaml is not conf/'s
+# composition, so an edit to conf/ never runs under a stale params.yaml.
+# Experiments change conf/, the one source: `dvc exp run -S 'conf/aligner/sift.yaml:impl.window_px=8'` edits that
+# file in the experiment's workspace, then DVC composes params.yaml from it.
 
 stages:
+  # params.yaml is conf/'s composition: this stage only checks it (persist: DVC must not delete it before the run).
+  check_params:
+    cmd: python -m stages.params --check
+    deps:
+      - src/landmarks/__init__.py
+      - src/landmarks/artifacts
+      - src/landmarks/data
+      - stages/__init__.py
+      - stages/cli.py
+      - stages/params.py
+      # what params.yaml is composed from
+      - conf
+      - .dvc/config
+    outs:
+      - params.yaml:
+          cache: false
+          persist: true
+
   rectify:
-    foreach: ${datasets}
+    foreach: ${pipeline.datasets}
     do:
       cmd: python -m stages.rectify dataset=${item}
       deps:
@@ -18,24 +40,22 @@ stages:
         - stages/cli.py
         - stages/rectify.py
       params:
-        - conf/dataset/${item}.yaml:
-            - name
-            - loader
-            - split
-            - conditions
-            - calibration
-        - conf/rectify.yaml:
-        - conf/config.yaml:
-            - n_jobs
+        - datasets.${item}.name
+        - datasets.${item}.loader
+        - datasets.${item}.split
+        - datasets.${item}.conditions
+        - datasets.${item}.calibration
+        - rectify
+        - n_jobs
       outs:
-        - ${results}/${item}/${layout.rectified}
+        - ${pipeline.results}/${item}/${pipeline.layout.rectified}
 
   align_baseline:
-    foreach: ${datasets}
+    foreach: ${pipeline.datasets}
     do:
-      cmd: python -m stages.align dataset=${item} +method=${baseline.method} +aligner=${baseline.aligner}
+      cmd: python -m stages.align dataset=${item} +method=${pipeline.baseline.method} +aligner=${pipeline.baseline.aligner}
       deps:
-        - ${results}/${item}/${layout.rectified}
+        - ${pipeline.results}/${item}/${pipeline.layout.rectified}
         - src/landmarks/__init__.py
         - src/landmarks/align
         - src/landmarks/artifacts
@@ -46,11 +66,11 @@ stages:
         - stages/align.py
         - stages/cli.py
       params:
-        - conf/aligner/${baseline.aligner}.yaml:
-        - conf/rectify.yaml:
-            - reference_width
+        # an aligner's key holds everything it is built from (composed parts and interpolated values included)
+        - aligners.${pipeline.baseline.aligner}
+        - rectify.reference_width
       outs:
-        - ${results}/${item}/${layout.alignment}/${baseline.method}-${baseline.aligner}.csv
+        - ${pipeline.results}/${item}/${pipeline.layout.alignment}/${pipeline.baseline.method}-${pipeline.baseline.aligner}.csv
 
   fetch_weights:
     cmd: python -m stages.fetch_weights
@@ -63,18 +83,17 @@ stages:
       - stages/cli.py
       - stages/fetch_weights.py
     params:
-      - conf/config.yaml:
-          - weights_file
+      - weights_file
     outs:
       - ${weights_file}
 
   generate_masks:
     matrix:
-      dataset: ${datasets}
-      method: ${methods}
+      dataset: ${pipeline.datasets}
+      method: ${pipeline.methods}
     cmd: python -m stages.generate_masks dataset=${item.dataset} +method=${item.method}
     deps:
-      - ${results}/${item.dataset}/${layout.rectified}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
       - src/landmarks/__init__.py
       - src/landmarks/artifacts
       - src/landmarks/data
@@ -84,25 +103,23 @@ stages:
       - stages/cli.py
       - stages/generate_masks.py
     params:
-      - conf/method/${item.method}.yaml:
-      - conf/dataset/${item.dataset}.yaml:
-          - method_overrides
-          - max_train_images
-      - conf/config.yaml:
-          - seed
+      - methods.${item.method}
+      - datasets.${item.dataset}.method_overrides
+      - datasets.${item.dataset}.max_train_images
+      - seed
     outs:
-      - ${results}/${item.dataset}/${layout.masks}/${item.method}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.masks}/${item.method}
 
   # Training seeds (pipeline.yaml `seeds`) multiply train -> infer -> align; the masks and the world stay fixed.
   train:
     matrix:
-      dataset: ${datasets}
-      method: ${methods}
-      seed: ${seeds}
+      dataset: ${pipeline.datasets}
+      method: ${pipeline.methods}
+      seed: ${pipeline.seeds}
     cmd: python -m stages.train dataset=${item.dataset} +method=${item.method} seed=${item.seed}
     deps:
-      - ${results}/${item.dataset}/${layout.rectified}
-      - ${results}/${item.dataset}/${layout.masks}/${item.method}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.masks}/${item.method}
       - ${weights_file}
       - src/landmarks/__init__.py
       - src/landmarks/artifacts
@@ -113,26 +130,23 @@ stages:
       - stages/cli.py
       - stages/train.py
     params:
-      - conf/train.yaml:
-      - conf/model/mobilenet.yaml:
-      - conf/model/resnet50.yaml:
-      - conf/config.yaml:
-          - defaults
+      - train
+      - model   # the composed choice (conf/config.yaml's defaults) with its values
     outs:
-      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.models}/${item.method}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.models}/${item.method}
     plots:
-      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.training}/${item.method}:
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.training}/${item.method}:
           cache: false
           x: step
 
   # Mask quality (synthetic: precision/recall against the world's labels) and validation mAP, one metrics file.
   collect_metrics:
-    foreach: ${datasets}
+    foreach: ${pipeline.datasets}
     do:
       cmd: python -m stages.collect_metrics dataset=${item}
       deps:
-        - ${results}/${item}/${layout.masks}
-        - ${results}/${item}/${layout.seeds}
+        - ${pipeline.results}/${item}/${pipeline.layout.masks}
+        - ${pipeline.results}/${item}/${pipeline.layout.seeds}
         - src/landmarks/__init__.py
         - src/landmarks/artifacts
         - src/landmarks/data
@@ -140,18 +154,18 @@ stages:
         - stages/cli.py
         - stages/collect_metrics.py
       metrics:
-        - ${results}/${item}/${layout.method_metrics}:
+        - ${pipeline.results}/${item}/${pipeline.layout.method_metrics}:
             cache: false
 
   infer:
     matrix:
-      dataset: ${datasets}
-      method: ${methods}
-      seed: ${seeds}
+      dataset: ${pipeline.datasets}
+      method: ${pipeline.methods}
+      seed: ${pipeline.seeds}
     cmd: python -m stages.infer dataset=${item.dataset} +method=${item.method} seed=${item.seed}
     deps:
-      - ${results}/${item.dataset}/${layout.rectified}
-      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.models}/${item.method}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.models}/${item.method}
       - src/landmarks/__init__.py
       - src/landmarks/artifacts
       - src/landmarks/data
@@ -163,24 +177,24 @@ stages:
       - stages/infer.py
       - stages/train.py
     params:
-      - conf/infer.yaml:
-      - conf/model/mobilenet.yaml:
-      - conf/model/resnet50.yaml:
-      - conf/config.yaml:
-          - defaults
+      - infer
+      - model
     outs:
-      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.detections}/${item.method}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.detections}/${item.method}
 
+  # The study's aligners and the extra ones (pipeline.yaml lists them apart) are two stages only because a matrix
+  # cannot join two lists; each tracks its own aligner's key, which holds every part it composes (fused: its coarse
+  # aligner and the SIFT refinement; sift_masked: the baseline's SIFT settings).
   align:
     matrix:
-      dataset: ${datasets}
-      method: ${methods}
-      aligner: ${aligners}
-      seed: ${seeds}
+      dataset: ${pipeline.datasets}
+      method: ${pipeline.methods}
+      aligner: ${pipeline.aligners}
+      seed: ${pipeline.seeds}
     cmd: python -m stages.align dataset=${item.dataset} +method=${item.method} +aligner=${item.aligner} seed=${item.seed}
     deps:
-      - ${results}/${item.dataset}/${layout.rectified}
-      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.detections}/${item.method}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.detections}/${item.method}
       - src/landmarks/__init__.py
       - src/landmarks/align
       - src/landmarks/artifacts
@@ -191,25 +205,21 @@ stages:
       - stages/align.py
       - stages/cli.py
     params:
-      - conf/aligner/${item.aligner}.yaml:
-      # sift_masked inherits the baseline's SIFT settings (conf/aligner/sift_masked.yaml); DVC cannot make a
-      # dependency conditional on the matrix item, so every align stage tracks them.
-      - conf/aligner/${baseline.aligner}.yaml:
-      - conf/rectify.yaml:
-          - reference_width
+      - aligners.${item.aligner}
+      - rectify.reference_width
     outs:
-      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.alignment}/${item.method}-${item.aligner}.csv
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.alignment}/${item.method}-${item.aligner}.csv
 
   align_extra:
     matrix:
-      dataset: ${datasets}
-      method: ${methods}
-      aligner: ${extra_aligners}
-      seed: ${seeds}
+      dataset: ${pipeline.datasets}
+      method: ${pipeline.methods}
+      aligner: ${pipeline.extra_aligners}
+      seed: ${pipeline.seeds}
     cmd: python -m stages.align dataset=${item.dataset} +method=${item.method} +aligner=${item.aligner} seed=${item.seed}
     deps:
-      - ${results}/${item.dataset}/${layout.rectified}
-      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.detections}/${item.method}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.detections}/${item.method}
       - src/landmarks/__init__.py
       - src/landmarks/align
       - src/landmarks/artifacts
@@ -219,23 +229,20 @@ stages:
       - stages/__init__.py
       - stages/align.py
       - stages/cli.py
-      # fused composes other aligners' files (its coarse aligner, the SIFT baseline): track them all.
-      - conf/aligner
     params:
-      - conf/aligner/${item.aligner}.yaml:
-      - conf/rectify.yaml:
-          - reference_width
+      - aligners.${item.aligner}
+      - rectify.reference_width
     outs:
-      - ${results}/${item.dataset}/${layout.seeds}/${item.seed}/${layout.alignment}/${item.method}-${item.aligner}.csv
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.alignment}/${item.method}-${item.aligner}.csv
 
   score:
-    foreach: ${datasets}
+    foreach: ${pipeline.datasets}
     do:
       cmd: python -m stages.score dataset=${item}
       deps:
-        - ${results}/${item}/${layout.rectified}
-        - ${results}/${item}/${layout.alignment}
-        - ${results}/${item}/${layout.seeds}
+        - ${pipeline.results}/${item}/${pipeline.layout.rectified}
+        - ${pipeline.results}/${item}/${pipeline.layout.alignment}
+        - ${pipeline.results}/${item}/${pipeline.layout.seeds}
         - src/landmarks/__init__.py
         - src/landmarks/artifacts
         - src/landmarks/data
@@ -244,14 +251,13 @@ stages:
         - stages/cli.py
         - stages/score.py
       params:
-        - conf/score.yaml:
-        - conf/pipeline.yaml:
-            - seeds
+        - score
+        - pipeline.seeds
       metrics:
-        - ${results}/${item}/${layout.scores}:
+        - ${pipeline.results}/${item}/${pipeline.layout.scores}:
             cache: false
       plots:
-        - ${results}/${item}/cdf.csv:
+        - ${pipeline.results}/${item}/${pipeline.layout.cdf}:
             cache: false
             template: cdf_by_combination
             x: error_px
@@ -259,15 +265,15 @@ stages:
             title: Error CDF per combination
 
   report:
-    foreach: ${datasets}
+    foreach: ${pipeline.datasets}
     do:
       cmd: python -m stages.report dataset=${item}
       deps:
-        - ${results}/${item}/${layout.scores}
-        - ${results}/${item}/${layout.alignment}
-        - ${results}/${item}/${layout.masks}
-        - ${results}/${item}/${layout.seeds}
-        - ${results}/${item}/${layout.rectified}
+        - ${pipeline.results}/${item}/${pipeline.layout.scores}
+        - ${pipeline.results}/${item}/${pipeline.layout.alignment}
+        - ${pipeline.results}/${item}/${pipeline.layout.masks}
+        - ${pipeline.results}/${item}/${pipeline.layout.seeds}
+        - ${pipeline.results}/${item}/${pipeline.layout.rectified}
         - src/landmarks/__init__.py
         - src/landmarks/artifacts
         - src/landmarks/data
@@ -281,15 +287,36 @@ stages:
         - stages/report_masks.py
         - stages/summary.py
       params:
-        - conf/score.yaml:
-        - conf/report.yaml:
-        - conf/pipeline.yaml:
-            - seeds
+        - score
+        - report
+        - pipeline.seeds
       outs:
-        - ${results}/${item}/${layout.report}
-        - ${results}/${item}/report.html
-        - ${results}/${item}/stats.json
-        - ${results}/${item}/${layout.figures}
+        - ${pipeline.results}/${item}/${pipeline.layout.report}
+        - ${pipeline.results}/${item}/${pipeline.layout.report_html}
+        - ${pipeline.results}/${item}/${pipeline.layout.stats}
+        - ${pipeline.results}/${item}/${pipeline.layout.figures}
+
+  # Across datasets: one table from every dataset's scores. DVC cannot make a dependency list from a list variable
+  # (`deps: ${list}` and `- ${list}` both fail to parse in DVC 3.67, and a foreach makes one stage per item), so
+  # the score files are written out here for pipeline.yaml's datasets; tests/test_config.py checks that they are
+  # exactly pipeline.datasets' scores: add a line here when you add a dataset there.
+  summary:
+    cmd: python -m stages.summary
+    deps:
+      - ${pipeline.results}/synthetic/${pipeline.layout.scores}
+      - src/landmarks/__init__.py
+      - src/landmarks/artifacts
+      - src/landmarks/data
+      - src/landmarks/evaluate
+      - stages/__init__.py
+      - stages/cli.py
+      - stages/summary.py
+    params:
+      - score.reference_width
+      - score.failure_px
+    outs:
+      - ${pipeline.results}/${pipeline.layout.summary}:
+          cache: false
 
   # Teach and repeat in simulation: only the synthetic dataset has a world to drive in. The combinations come from
   # the report's stats.json and scores.json (representatives, best-fused), so the report cannot depend on this
@@ -297,9 +324,9 @@ stages:
   navigate:
     cmd: python -m stages.navigate dataset=synthetic
     deps:
-      - ${results}/synthetic/${layout.seeds}
-      - ${results}/synthetic/stats.json
-      - ${results}/synthetic/${layout.scores}
+      - ${pipeline.results}/synthetic/${pipeline.layout.seeds}
+      - ${pipeline.results}/synthetic/${pipeline.layout.stats}
+      - ${pipeline.results}/synthetic/${pipeline.layout.scores}
       - src/landmarks/__init__.py
       - src/landmarks/align
       - src/landmarks/artifacts
@@ -314,19 +341,15 @@ stages:
       - stages/infer.py
       - stages/navigate.py
       - stages/train.py
-      # the representatives' aligners are known only at run time (and fused composes others): track them all
-      - conf/aligner
     params:
-      - conf/navigate.yaml:
-      - conf/aligner/${baseline.aligner}.yaml:
-      - conf/dataset/synthetic.yaml:
-          - loader
-      - conf/infer.yaml:
-      - conf/model/mobilenet.yaml:
-      - conf/rectify.yaml:
-          - pyramid_levels
-          - reference_width
-      - conf/config.yaml:
-          - seed
+      - navigate
+      # the representatives' aligners are known only at run time: every aligner
+      - aligners
+      - datasets.synthetic.loader
+      - infer
+      - model
+      - rectify.pyramid_levels
+      - rectify.reference_width
+      - seed
     outs:
-      - ${results}/synthetic/navigation
+      - ${pipeline.results}/synthetic/${pipeline.layout.navigation}

@@ -73,6 +73,12 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
 
     @functools.wraps(fn)
     def entry() -> None:
+        if os.environ.get("DVC_STAGE"):
+            # DVC runs this stage on params.yaml's record of conf/: stop if conf/ has moved on since.
+            problem = params_staleness()
+            if problem:
+                print(f"error: {problem}", file=sys.stderr)
+                sys.exit(2)
         sys.argv[1:] = _normalise_selection_overrides(sys.argv[1:])
         _hydra_entry()
 
@@ -207,3 +213,55 @@ def git_revision() -> str:
         return rev + ("+uncommitted" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+# params.yaml: DVC's view of conf/ (dvc.yaml's variables and every stage's `params`), the composition of the config
+# that .dvc/config's hydra section names, written by DVC on `dvc exp run` and by `python -m stages.params`. The
+# stages read conf/ themselves, so the two must agree whenever DVC runs a stage: an edit to conf/ that params.yaml
+# has not followed would re-run the wrong stages and record the wrong values.
+
+PARAMS_FILE = PROJECT_ROOT / "params.yaml"
+REFRESH_COMMAND = "python -m stages.params"
+
+
+def composed_params() -> str:
+    """params.yaml's text as DVC writes it: DVC's own compose_and_dump of .dvc/config's hydra composition, without
+    overrides (a stage's command-line overrides are the run's, not conf/'s)."""
+    import tempfile
+
+    from configobj import ConfigObj
+    from dvc.utils.hydra import compose_and_dump
+
+    hydra_cfg = ConfigObj(str(PROJECT_ROOT / ".dvc" / "config")).get("hydra", {})
+    config_dir = str(PROJECT_ROOT / hydra_cfg.get("config_dir", "conf"))
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "params.yaml"
+        compose_and_dump(out, config_dir, None, hydra_cfg.get("config_name", "config"), str(PROJECT_ROOT), [])
+        return out.read_text(encoding="utf-8")
+
+
+def params_staleness() -> str | None:
+    """One line saying how params.yaml differs from conf/'s composition (the first differing key), or None."""
+    import yaml
+
+    if not PARAMS_FILE.is_file():
+        return f"params.yaml is missing: run `{REFRESH_COMMAND}` to compose it from conf/, and re-run"
+    composed, written = composed_params(), PARAMS_FILE.read_text(encoding="utf-8")
+    if composed == written:
+        return None
+    key = _first_difference(yaml.safe_load(composed), yaml.safe_load(written)) or "(formatting)"
+    return (f"params.yaml is stale at {key} (conf/ changed, or params.yaml was edited): run `{REFRESH_COMMAND}` "
+            f"to compose it from conf/, and re-run; an experiment changes conf/ "
+            f"(`dvc exp run -S 'conf/<file>.yaml:<key>=<value>'`), not params.yaml")
+
+
+def _first_difference(a, b, prefix: str = "") -> str | None:
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in list(a) + [k for k in b if k not in a]:
+            if k not in a or k not in b:
+                return f"{prefix}{k}"
+            found = _first_difference(a[k], b[k], f"{prefix}{k}.")
+            if found:
+                return found
+        return None
+    return None if a == b else prefix.rstrip(".") or "(top level)"

@@ -1,0 +1,486 @@
+pipeline:
+  results: results
+  datasets:
+  - synthetic
+  methods:
+  - autodidact32
+  - autodidact64
+  - optflow
+  - temporal
+  aligners:
+  - template
+  - conv
+  - conv_colour
+  - sift_masked
+  - position
+  - mean_colour
+  - colour_hist
+  extra_aligners:
+  - fused
+  baseline:
+    method: none
+    aligner: sift
+  seeds:
+  - 0
+  layout:
+    seeds: seeds
+    training: training
+    rectified: rectified
+    masks: masks
+    models: models
+    detections: detections
+    alignment: alignment
+    figures: figures
+    scores: scores.json
+    cdf: cdf.csv
+    stats: stats.json
+    report: report.md
+    report_html: report.html
+    navigation: navigation
+    summary: summary.md
+    method_metrics: method_metrics.json
+    metrics: metrics.json
+    fold: fold{index}
+rectify:
+  width: 640
+  height: null
+  pyramid_levels: 1
+  reference_width: 320
+model:
+  name: mobilenet
+  builder:
+    _target_: landmarks.detect.model.build_model
+    backbone: mobilenet_v2_fpn
+    num_classes: 2
+    min_size: 160
+    max_size: 320
+  weights: weights/mobilenet_v2-b0353104.pth
+train:
+  epochs: 4
+  batch_size: 2
+  lr: 0.005
+  warmup_iters: 50
+  val_fraction: 0.1
+  skip_empty: false
+  device: auto
+  threads: 2
+  precision: auto
+  channels_last: true
+infer:
+  min_score: 0.5
+  max_area_fraction: 0.3333333333
+  mask_threshold: 0.5
+  threads: 2
+  precision: auto
+score:
+  failure_px: 70.0
+  reference_width: 320
+  cdf_max_px: 150.0
+  cdf_step_px: 1.0
+  tie_tolerance: 0.0
+  alpha: 0.05
+  reference:
+    name: none-constant
+    shift_px: 0.0
+  permutations: 1999
+  bootstrap:
+    resamples: 2000
+    level: 0.95
+    seed: 0
+report:
+  viewer:
+    largest: 4
+    typical: 4
+    seed: 0
+navigate:
+  teach_time: '2022-04-30T10:00:00Z'
+  speed_mps: 1.0
+  map_spacing_m: 1.0
+  path:
+    start_m: 0.0
+    length_m: null
+  conditions:
+  - name: afternoon
+    time: '2022-04-30T14:00:00Z'
+    laps: 3
+  - name: night
+    time: '2022-04-30T22:00:00Z'
+    laps: 1
+  repeat:
+    dt_s: 0.05
+    camera_hz: 0.5
+    gain: 0.5
+    latency_s: fixed
+    along_search: 0
+    along_gain: 0.5
+    abort_m: 3.0
+  latencies:
+    sift: 0.08
+    landmark: 0.16
+  odometry:
+    gyro_bias_rad_s: 0.005
+    slip_std: 0.05
+    slip_tau_s: 2.0
+    slip_bias_v: 0.0
+    lateral_offset_m: 0.5
+    heading_offset_deg: 5.0
+  corridor_m: 1.0
+  perfect_depth_m: 13.0
+  render: pyramid
+  fold: 0
+  combinations:
+  - perfect
+  - none
+  - none-sift
+  - representatives
+  - best-fused
+seed: 0
+n_jobs: 2
+weights_file: weights/mobilenet_v2-b0353104.pth
+datasets:
+  synthetic:
+    name: synthetic
+    loader:
+      _target_: landmarks.data.synthetic.synthetic_dataset
+      name: synthetic
+      seed: 0
+      n_places: 60
+      n_traversals: 27
+      start_time: 1651291200.0
+      interval_s: 7200.0
+      width: 640
+      height: 320
+      hfov_deg: 70.0
+      heading_std_deg: 5.0
+      lateral_std_m: 0.25
+      along_std_m: 0.15
+      closed: true
+      map_traversal: 0
+    split:
+      _target_: landmarks.data.split.TemporalCut
+      n_eval_traversals: 8
+    conditions: null
+    calibration: null
+    max_train_images: 160
+    method_overrides: {}
+  planetarium:
+    name: planetarium
+    loader:
+      _target_: landmarks.data.loaders.load_visits_table
+      root: ../shared/data/planetarium
+      name: planetarium
+      image_pattern: images/{visit:02d}{place:02d}.png
+      shifts_file: ground_truth/angles.txt
+      start_time: 1252368000.0
+      interval_s: 2592000.0
+    split:
+      _target_: landmarks.data.split.PlaceFolds
+      n_folds: 2
+    conditions:
+      _target_: landmarks.data.conditions.SeasonConditions
+    calibration: null
+    max_train_images: null
+    method_overrides:
+      temporal:
+        reference: null
+        longest_period: 31104000
+        shortest_period: 5184000
+        period_min: 5184000
+        period_max: 15552000
+  stromovka:
+    name: stromovka
+    loader:
+      _target_: landmarks.data.loaders.load_seasons
+      root: ../shared/data/stromovka
+      name: stromovka
+      season_glob: season_*
+      displacements_file: displacements.txt
+      reference_season: 0
+      start_time: 1404172800.0
+      interval_s: 15724800.0
+    split:
+      _target_: landmarks.data.split.PlaceFolds
+      n_folds: 2
+    conditions:
+      _target_: landmarks.data.conditions.SeasonConditions
+    calibration: null
+    max_train_images: 60
+    method_overrides:
+      temporal:
+        reference: null
+        min_visibility: 0.5
+        longest_period: 31449600
+        shortest_period: 15724800
+        period_min: 0
+        period_max: 1000000000000.0
+methods:
+  autodidact32:
+    name: autodidact32
+    label: A32
+    impl:
+      _target_: landmarks.masks.autodidact.AutodidactMasks
+      colours: 32
+      partners: 2
+      pairing: nearest
+      keep_top: 0.5
+      clip_percent: 1.0
+      blur_sigma: 1.0
+      min_threshold: 50
+      max_threshold: 250
+      threshold_step: 10
+      min_repeatability: 2
+      min_dist_between_blobs: 3
+      min_inertia_ratio: 0.05
+      blob_color: 255
+      radius: 6.4
+      min_area: 1500
+      max_area_fraction: null
+      grabcut_iterations: 3
+      grabcut_band: 10
+      dedup_iou: 0.8
+      seed: 0
+  autodidact64:
+    name: autodidact64
+    label: A64
+    impl:
+      _target_: landmarks.masks.autodidact.AutodidactMasks
+      colours: 64
+      partners: 2
+      pairing: nearest
+      keep_top: 0.5
+      clip_percent: 1.0
+      blur_sigma: 1.0
+      min_threshold: 50
+      max_threshold: 250
+      threshold_step: 10
+      min_repeatability: 2
+      min_dist_between_blobs: 3
+      min_inertia_ratio: 0.05
+      blob_color: 255
+      radius: 6.4
+      min_area: 1500
+      max_area_fraction: null
+      grabcut_iterations: 3
+      grabcut_band: 10
+      dedup_iou: 0.8
+      seed: 0
+  none:
+    name: none
+    label: none
+    impl: null
+  optflow:
+    name: optflow
+    label: OF
+    impl:
+      _target_: landmarks.masks.optflow.OptFlowMasks
+      pyr_scale: 0.5
+      levels: 6
+      winsize: 20
+      iterations: 5
+      poly_n: 7
+      poly_sigma: 1.7
+      quant_levels: 10
+      direction_range: full
+      keep_top: 0.5
+      radius: 0
+      min_area: 1500
+      max_area_fraction: null
+      grabcut_iterations: 3
+      grabcut_band: 10
+      seed: 0
+  temporal:
+    name: temporal
+    label: TM
+    impl:
+      _target_: landmarks.masks.temporal.TemporalMasks
+      detector: sift
+      n_features: 1500
+      ratio: 0.8
+      max_dy: 10
+      reference: 4
+      min_visibility: 0.1
+      longest_period: 86400
+      shortest_period: 3600
+      order: 2
+      period_min: 12600
+      period_max: 86400
+      square: 40
+      keep_top: 1.0
+      radius: 6
+      min_area: 1500
+      max_area_fraction: null
+      grabcut_iterations: 3
+      grabcut_band: 10
+      seed: 0
+aligners:
+  colour_hist:
+    name: colour_hist
+    label: CH
+    impl:
+      _target_: landmarks.align.colour_hist.ColourHistAligner
+      bins: 50
+      distance: l2
+      matcher: mutual
+      ratio: 0.8
+      max_dy_px: 30.0
+      reference_width: 320
+  conv:
+    name: conv
+    label: S
+    impl:
+      _target_: landmarks.align.conv.ConvAligner
+      max_shift_px: 160.0
+      reference_width: 320
+  conv_colour:
+    name: conv_colour
+    label: SC
+    impl:
+      _target_: landmarks.align.conv_colour.ConvColourAligner
+      max_shift_px: 160.0
+      min_overlap: 0.25
+      reference_width: 320
+  fused:
+    coarse:
+      name: template
+      label: T
+      impl:
+        _target_: landmarks.align.template.TemplateAligner
+        vertical_slack_px: 30.0
+        max_shift_px: 160.0
+        min_area_px: 20.0
+        reference_width: 320
+    fine:
+      name: sift
+      label: SIFT
+      impl:
+        _target_: landmarks.align.sift.SiftAligner
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+        keypoints_per_kpx: 0.0
+        contrast_threshold: 0.0
+        edge_threshold: 10.0
+        sigma: 1.6
+        n_octave_layers: 5
+        upsample: 1.0
+        clahe_clip: 0.0
+        root_sift: true
+    name: fused
+    label: FU
+    impl:
+      _target_: landmarks.align.fused.FusedAligner
+      coarse:
+        _target_: landmarks.align.template.TemplateAligner
+        vertical_slack_px: 30.0
+        max_shift_px: 160.0
+        min_area_px: 20.0
+        reference_width: 320
+      fine:
+        _target_: landmarks.align.sift.SiftAligner
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+        keypoints_per_kpx: 0.0
+        contrast_threshold: 0.0
+        edge_threshold: 10.0
+        sigma: 1.6
+        n_octave_layers: 5
+        upsample: 1.0
+        clahe_clip: 0.0
+        root_sift: true
+      window_px: 20.0
+      min_votes: 3
+      reference_width: 320
+  mean_colour:
+    name: mean_colour
+    label: C
+    impl:
+      _target_: landmarks.align.mean_colour.MeanColourAligner
+      matcher: mutual
+      ratio: 0.8
+      max_dy_px: 30.0
+      reference_width: 320
+  position:
+    name: position
+    label: P
+    impl:
+      _target_: landmarks.align.position.PositionAligner
+      max_dy_px: 30.0
+      reference_width: 320
+  sift:
+    name: sift
+    label: SIFT
+    impl:
+      _target_: landmarks.align.sift.SiftAligner
+      matcher: mutual
+      ratio: 0.8
+      max_dy_px: 30.0
+      vertical: guided
+      bin_px: 1.0
+      window_px: 12.0
+      min_votes: 1
+      reference_width: 320
+      keypoints_per_kpx: 0.0
+      contrast_threshold: 0.0
+      edge_threshold: 10.0
+      sigma: 1.6
+      n_octave_layers: 5
+      upsample: 1.0
+      clahe_clip: 0.0
+      root_sift: true
+  sift_masked:
+    name: sift_masked
+    label: F
+    impl:
+      _target_: landmarks.align.sift_masked.SiftMaskedAligner
+      matcher: mutual
+      ratio: 0.8
+      max_dy_px: 30.0
+      vertical: guided
+      bin_px: 1.0
+      window_px: 12.0
+      min_votes: 1
+      reference_width: 320
+      keypoints_per_kpx: 0.0
+      contrast_threshold: 0.0
+      edge_threshold: 10.0
+      sigma: 1.6
+      n_octave_layers: 5
+      upsample: 1.0
+      clahe_clip: 0.0
+      root_sift: true
+  sift_study:
+    name: sift_study
+    label: SIFT-study
+    impl:
+      _target_: landmarks.align.sift.SiftAligner
+      matcher: ratio
+      ratio: 0.8
+      max_dy_px: 30.0
+      vertical: filter
+      bin_px: 1.0
+      window_px: 5.0
+      min_votes: 1
+      reference_width: 320
+      contrast_threshold: 0.0
+      n_octave_layers: 3
+      root_sift: false
+  template:
+    name: template
+    label: T
+    impl:
+      _target_: landmarks.align.template.TemplateAligner
+      vertical_slack_px: 30.0
+      max_shift_px: 160.0
+      min_area_px: 20.0
+      reference_width: 320
