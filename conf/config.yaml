@@ -1,6 +1,6 @@
 # The composed configuration of every stage (`python -m stages.<name> [overrides]`).
-# Parameter values live once, in the group files below; dvc.yaml tracks those files as params (per file and key),
-# and reads the sweep and the results layout from pipeline.yaml, so there is nothing to keep in sync by hand.
+# Parameter values live once, in the group files below. DVC reads them through params.yaml, their composition with
+# every dataset, method and aligner (conf/study.yaml; `python -m stages.params` after an edit here).
 # Choose a mask method and an aligner with `+method=...` / `+aligner=...` (they are not in the defaults list:
 # a stage run without them covers every method/aligner of pipeline.yaml).
 defaults:

@@ -1,5 +1,5 @@
 # @package pipeline
-# The sweep and the results layout: read by dvc.yaml (`vars:`) and by every stage (cfg.pipeline).
+# The sweep and the results layout: read by every stage (cfg.pipeline) and, through params.yaml, by dvc.yaml.
 results: results
 datasets: [synthetic]
 # The study's 4 mask methods x 7 aligners, plus the SIFT baseline: the 29 combinations.
@@ -11,7 +11,8 @@ baseline:
   method: none
   aligner: sift
 # Training seeds: each one multiplies train -> infer -> align (the masks and the world stay fixed); score and report
-# aggregate over them (mean +- sd over seeds, representatives on the seed-averaged errors). The three-seed study:
+# aggregate over them (mean +- sd over seeds, representatives on the seed-averaged errors). The three-seed study
+# (DVC edits this file in the experiment's workspace, then composes params.yaml from conf/):
 #   dvc exp run -S 'conf/pipeline.yaml:seeds=[0,1,2]'
 seeds: [0]
 layout:

@@ -55,14 +55,20 @@ def test_pipeline_lists_only_existing_components(hydra_ctx):
         assert d in GROUPS["dataset"]
 
 
-def test_dvc_outputs_are_the_layouts_paths(hydra_ctx):
+@pytest.fixture(scope="module")
+def dvc_index():
+    """dvc.yaml's stages as DVC reads them (variables from params.yaml resolved)."""
     from dvc.repo import Repo
 
+    with Repo(str(PROJECT_ROOT)) as repo:
+        yield repo.index
+
+
+def test_dvc_outputs_are_the_layouts_paths(hydra_ctx, dvc_index):
     cfg = compose(config_name="config")
     outs = {}
-    with Repo(str(PROJECT_ROOT)) as repo:
-        for stage in repo.index.stages:
-            outs[stage.addressing] = {str(Path(o.fs_path).relative_to(PROJECT_ROOT)) for o in stage.outs}
+    for stage in dvc_index.stages:
+        outs[stage.addressing] = {str(Path(o.fs_path).relative_to(PROJECT_ROOT)) for o in stage.outs}
     for dataset in cfg.pipeline.datasets:
         layout = layout_of(cfg, dataset)
         rel = lambda p: str(p.relative_to(PROJECT_ROOT))  # noqa: E731
@@ -72,7 +78,32 @@ def test_dvc_outputs_are_the_layouts_paths(hydra_ctx):
         for combo in all_combinations(cfg):
             assert rel(layout.alignment_csv(combo.method, combo.aligner)) in produced or combo.method != baseline.method
         assert rel(layout.alignment_csv(baseline.method, baseline.aligner)) in produced
-        assert rel(layout.scores) in produced and rel(layout.report) in produced
+        for path in (layout.scores, layout.cdf, layout.stats, layout.report, layout.report_html, layout.figures,
+                     layout.method_metrics):
+            assert rel(path) in produced, f"no dvc.yaml stage outputs {rel(path)}"
+    synthetic = layout_of(cfg, "synthetic")
+    assert rel(synthetic.navigation) in outs["navigate"]
+    assert rel(synthetic.results_root / cfg.pipeline.layout.summary) in outs["summary"]
+
+
+def test_summary_depends_on_every_datasets_scores(hydra_ctx, dvc_index):
+    """DVC cannot make a dependency list from pipeline.datasets, so dvc.yaml writes the summary's score files out."""
+    cfg = compose(config_name="config")
+    (summary,) = [s for s in dvc_index.stages if s.addressing == "summary"]
+    deps = {Path(d.fs_path) for d in summary.deps}
+    scores = {d for d in deps if d.name == cfg.pipeline.layout.scores}
+    assert scores == {layout_of(cfg, d).scores for d in cfg.pipeline.datasets}, \
+        "dvc.yaml's summary stage must depend on the scores of exactly pipeline.yaml's datasets"
+
+
+def test_check_params_is_upstream_of_every_stage(dvc_index):
+    """Every stage tracks params.yaml keys (or an output of one that does), so `dvc repro` of any target first runs
+    check_params when conf/ or params.yaml changed, and stops there if they disagree."""
+    import networkx as nx
+
+    graph = dvc_index.graph  # edges point from a stage to the stages it depends on
+    (check,) = [s for s in graph.nodes if s.addressing == "check_params"]
+    assert {s for s in graph.nodes if s is not check} == nx.ancestors(graph, check)
 
 
 def _imported_files(module: str) -> set[Path]:
@@ -137,3 +168,115 @@ def test_command_line_normalisation():
     assert _normalise_selection_overrides(argv) == [
         "-m", "dataset=stromovka", "+method=optflow,temporal", "+aligner=conv", "rectify.width=320"]
     assert _normalise_selection_overrides(["+aligner=template", "-m"]) == ["-m", "+aligner=template"]
+
+
+# params.yaml: conf/study.yaml composed (DVC's Hydra composition), what dvc.yaml reads and tracks.
+
+PROJECT_FILES = ("stages", "conf", "dvc.yaml", "params.yaml", ".dvc/config")
+
+
+def _python(cwd: Path, *args: str, **env: str):
+    """``python *args`` in ``cwd`` with ``cwd``'s stages first on the path (the library from this checkout)."""
+    import os
+    import subprocess
+    import sys
+
+    path = os.pathsep.join([str(cwd), str(PROJECT_ROOT / "src"), os.environ.get("PYTHONPATH", "")])
+    env = {**{k: v for k, v in os.environ.items() if k != "DVC_STAGE"}, "PYTHONPATH": path, **env}
+    return subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True, env=env)
+
+
+def test_params_yaml_is_the_composition_of_conf():
+    """The committed params.yaml is what DVC's compose_and_dump writes from conf/ (`python -m stages.params`)."""
+    proc = _python(PROJECT_ROOT, "-m", "stages.params", "--check")
+    assert proc.returncode == 0, f"{proc.stderr.strip()}\n(after an edit to conf/: `python -m stages.params`)"
+
+
+def test_params_yaml_holds_every_option():
+    """Every mask method and aligner of conf/, and every dataset that composes without a command line (folders
+    and rosbag need their root), has its own key: conf/study.yaml must list each new conf file."""
+    import yaml
+
+    params = yaml.safe_load((PROJECT_ROOT / "params.yaml").read_text())
+    assert sorted(params["methods"]) == GROUPS["method"]
+    assert sorted(params["aligners"]) == GROUPS["aligner"]
+    needs_root = {"folders", "rosbag"}
+    assert sorted(params["datasets"]) == [d for d in GROUPS["dataset"] if d not in needs_root]
+    assert set(params["pipeline"]["datasets"]) <= set(params["datasets"])
+    for name, node in [*params["methods"].items(), *params["aligners"].items(), *params["datasets"].items()]:
+        assert node["name"] == name
+
+
+@pytest.fixture(scope="module")
+def project_copy(tmp_path_factory):
+    """The stages, conf/ and the DVC files in a scratch folder, with one aligner value changed in conf/."""
+    import shutil
+
+    root = tmp_path_factory.mktemp("project")
+    for name in PROJECT_FILES:
+        src, dst = PROJECT_ROOT / name, root / name
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        if src.is_dir():
+            shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            shutil.copy2(src, dst)
+    aligner = root / "conf" / "aligner" / "template.yaml"
+    aligner.write_text(aligner.read_text().replace("vertical_slack_px: 30.0", "vertical_slack_px: 20.0"))
+    return root
+
+
+def _refresh(project: Path) -> None:
+    proc = _python(project, "-m", "stages.params")
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_stale_params_stop_dvc_runs_with_one_line(project_copy):
+    """An edit to conf/ that params.yaml has not followed stops check_params and every stage that DVC runs (one
+    line naming the refresh command); a stage run by hand reads conf/ and is not stopped."""
+    (project_copy / "params.yaml").write_text((PROJECT_ROOT / "params.yaml").read_text())  # as committed
+    check = _python(project_copy, "-m", "stages.params", "--check")
+    stage = _python(project_copy, "-m", "stages.rectify", "--cfg", "job", DVC_STAGE="rectify@synthetic")
+    for proc in (check, stage):
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("error: params.yaml is stale at aligners.")
+        assert "run `python -m stages.params`" in proc.stderr
+    assert _python(project_copy, "-m", "stages.rectify", "--cfg", "job").returncode == 0
+    _refresh(project_copy)
+    assert _python(project_copy, "-m", "stages.params", "--check").returncode == 0
+    fresh = _python(project_copy, "-m", "stages.rectify", "--cfg", "job", DVC_STAGE="rectify@synthetic")
+    assert fresh.returncode == 0 and "vertical_slack_px" not in fresh.stdout, fresh.stderr
+
+
+def test_changing_one_aligner_reruns_only_its_stages(project_copy):
+    """DVC's own params check per stage, on the lock it would record for the committed params.yaml: after an edit
+    to conf/aligner/template.yaml, only that aligner's align stages change, those of the aligners composing it
+    (fused: its coarse aligner) and navigate (which may run any aligner)."""
+    import yaml
+    from dvc.repo import Repo
+
+    before = yaml.safe_load((PROJECT_ROOT / "params.yaml").read_text())
+    _refresh(project_copy)
+    after = yaml.safe_load((project_copy / "params.yaml").read_text())
+    changed_aligners = {a for a in after["aligners"] if after["aligners"][a] != before["aligners"][a]}
+    assert "template" in changed_aligners and after["aligners"]["template"]["impl"]["vertical_slack_px"] == 20.0
+    assert {k for k in after if after[k] != before[k]} == {"aligners"}
+
+    scratch = project_copy / "dvc_project"
+    (scratch / ".dvc").mkdir(parents=True)
+    for name in ("dvc.yaml", ".dvc/config"):
+        (scratch / name).write_text((project_copy / name).read_text())
+    (scratch / "params.yaml").write_text((PROJECT_ROOT / "params.yaml").read_text())
+    with Repo(str(scratch), uninitialized=True) as repo:
+        stages = list(repo.index.stages)
+        for stage in stages:
+            for dep in stage.params:
+                dep.save()  # the values dvc.lock records for the committed params.yaml
+        (scratch / "params.yaml").write_text((project_copy / "params.yaml").read_text())
+        rerun = {s.name for s in stages if any(dep.workspace_status() for dep in s.params)}
+    cfg = yaml.safe_load((PROJECT_ROOT / "params.yaml").read_text())["pipeline"]
+    expected = {"navigate"} | {
+        f"{stage}@{d}-{m}-{a}-{seed}"
+        for stage, aligners in (("align", cfg["aligners"]), ("align_extra", cfg["extra_aligners"]))
+        for a in aligners if a in changed_aligners
+        for d in cfg["datasets"] for m in cfg["methods"] for seed in cfg["seeds"]}
+    assert rerun == expected
