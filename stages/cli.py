@@ -73,7 +73,7 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
 
     @functools.wraps(fn)
     def entry() -> None:
-        if os.environ.get("DVC_STAGE"):
+        if _run_by_this_projects_dvc():
             # DVC runs this stage on params.yaml's record of conf/: stop if conf/ has moved on since.
             problem = params_staleness()
             if problem:
@@ -222,6 +222,13 @@ def git_revision() -> str:
 
 PARAMS_FILE = PROJECT_ROOT / "params.yaml"
 REFRESH_COMMAND = "python -m stages.params"
+
+
+def _run_by_this_projects_dvc() -> bool:
+    """DVC sets DVC_ROOT for a stage's command: the check concerns this project's pipeline only (not a stage run by
+    hand, which reads conf/ alone, nor another DVC project that calls the stages, e.g. the tests' scratch ones)."""
+    root = os.environ.get("DVC_ROOT")
+    return bool(root) and Path(root).resolve() == PROJECT_ROOT
 
 
 def composed_params() -> str:

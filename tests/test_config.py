@@ -182,7 +182,7 @@ def _python(cwd: Path, *args: str, **env: str):
     import sys
 
     path = os.pathsep.join([str(cwd), str(PROJECT_ROOT / "src"), os.environ.get("PYTHONPATH", "")])
-    env = {**{k: v for k, v in os.environ.items() if k != "DVC_STAGE"}, "PYTHONPATH": path, **env}
+    env = {**{k: v for k, v in os.environ.items() if k != "DVC_ROOT"}, "PYTHONPATH": path, **env}
     return subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True, env=env)
 
 
@@ -231,11 +231,11 @@ def _refresh(project: Path) -> None:
 
 
 def test_stale_params_stop_dvc_runs_with_one_line(project_copy):
-    """An edit to conf/ that params.yaml has not followed stops check_params and every stage that DVC runs (one
-    line naming the refresh command); a stage run by hand reads conf/ and is not stopped."""
+    """An edit to conf/ that params.yaml has not followed stops check_params and every stage that this project's DVC
+    runs (DVC_ROOT: one line naming the refresh command); a stage run by hand reads conf/ and is not stopped."""
     (project_copy / "params.yaml").write_text((PROJECT_ROOT / "params.yaml").read_text())  # as committed
     check = _python(project_copy, "-m", "stages.params", "--check")
-    stage = _python(project_copy, "-m", "stages.rectify", "--cfg", "job", DVC_STAGE="rectify@synthetic")
+    stage = _python(project_copy, "-m", "stages.rectify", "--cfg", "job", DVC_ROOT=str(project_copy))
     for proc in (check, stage):
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("error: params.yaml is stale at aligners.")
@@ -243,7 +243,7 @@ def test_stale_params_stop_dvc_runs_with_one_line(project_copy):
     assert _python(project_copy, "-m", "stages.rectify", "--cfg", "job").returncode == 0
     _refresh(project_copy)
     assert _python(project_copy, "-m", "stages.params", "--check").returncode == 0
-    fresh = _python(project_copy, "-m", "stages.rectify", "--cfg", "job", DVC_STAGE="rectify@synthetic")
+    fresh = _python(project_copy, "-m", "stages.rectify", "--cfg", "job", DVC_ROOT=str(project_copy))
     assert fresh.returncode == 0 and "vertical_slack_px" not in fresh.stdout, fresh.stderr
 
 
