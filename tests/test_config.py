@@ -233,6 +233,9 @@ def _refresh(project: Path) -> None:
 def test_stale_params_stop_dvc_runs_with_one_line(project_copy):
     """An edit to conf/ that params.yaml has not followed stops check_params and every stage that this project's DVC
     runs (DVC_ROOT: one line naming the refresh command); a stage run by hand reads conf/ and is not stopped."""
+    (project_copy / "params.yaml").unlink(missing_ok=True)
+    missing = _python(project_copy, "-m", "stages.params", "--check")
+    assert missing.returncode == 2 and missing.stderr.startswith("error: params.yaml is missing: run `python -m")
     (project_copy / "params.yaml").write_text((PROJECT_ROOT / "params.yaml").read_text())  # as committed
     check = _python(project_copy, "-m", "stages.params", "--check")
     stage = _python(project_copy, "-m", "stages.rectify", "--cfg", "job", DVC_ROOT=str(project_copy))
