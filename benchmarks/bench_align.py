@@ -15,6 +15,11 @@ import time
 import cv2
 import numpy as np
 
+from pathlib import Path
+
+from hydra.utils import instantiate
+from omegaconf import OmegaConf
+
 from landmarks.align.colour_hist import ColourHistAligner
 from landmarks.align.conv import ConvAligner
 from landmarks.align.conv_colour import ConvColourAligner
@@ -30,6 +35,18 @@ from landmarks.detect.detections import Detections
 def smooth_noise(rng: np.random.Generator, shape: tuple[int, ...], sigma: float) -> np.ndarray:
     n = cv2.GaussianBlur(rng.random(shape).astype(np.float32), (0, 0), sigma)
     return (n - n.min()) / (n.max() - n.min() + 1e-9)
+
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+#: Pixel parameters at the project's reference width (conf/rectify.yaml, the one value).
+REF = dict(reference_width=OmegaConf.load(CONF / "rectify.yaml").reference_width)
+
+
+def study_sift() -> SiftAligner:
+    """The study's SIFT setting, from conf/aligner/sift_study.yaml (its one home)."""
+    cfg = OmegaConf.merge({"rectify": OmegaConf.load(CONF / "rectify.yaml")},
+                          {"aligner": OmegaConf.load(CONF / "aligner" / "sift_study.yaml")})
+    return instantiate(cfg.aligner.impl)
 
 
 def make_pair(rng: np.random.Generator, width: int, height: int, n_det: int, shift: int):
@@ -63,16 +80,16 @@ def make_pair(rng: np.random.Generator, width: int, height: int, n_det: int, shi
 
 def aligners() -> dict:
     return {
-        "sift (default)": SiftAligner(),
-        "sift (study: ratio)": SiftAligner.study(),
-        "template (T)": TemplateAligner(),
-        "conv (S)": ConvAligner(),
-        "conv_colour (SC)": ConvColourAligner(),
-        "sift_masked (F)": SiftMaskedAligner(),
-        "position (P)": PositionAligner(),
-        "mean_colour (C)": MeanColourAligner(),
-        "colour_hist (CH)": ColourHistAligner(),
-        "fused (P + SIFT)": FusedAligner(PositionAligner()),
+        "sift (default)": SiftAligner(**REF),
+        "sift (study: ratio)": study_sift(),
+        "template (T)": TemplateAligner(**REF),
+        "conv (S)": ConvAligner(**REF),
+        "conv_colour (SC)": ConvColourAligner(**REF),
+        "sift_masked (F)": SiftMaskedAligner(**REF),
+        "position (P)": PositionAligner(**REF),
+        "mean_colour (C)": MeanColourAligner(**REF),
+        "colour_hist (CH)": ColourHistAligner(**REF),
+        "fused (P + SIFT)": FusedAligner(PositionAligner(**REF), fine=SiftAligner(**REF), **REF),
     }
 
 

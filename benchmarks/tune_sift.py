@@ -25,7 +25,20 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from omegaconf import OmegaConf
+
 from landmarks.align.sift import SiftAligner
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+#: The width the pixel parameters are stated at (conf/rectify.yaml, the one value).
+REFERENCE_WIDTH = int(OmegaConf.load(CONF / "rectify.yaml").reference_width)
+
+
+def conf_settings(aligner: str) -> dict:
+    """``SiftAligner`` keyword arguments of conf/aligner/<aligner>.yaml (a file without a defaults list)."""
+    impl = OmegaConf.to_container(OmegaConf.load(CONF / "aligner" / f"{aligner}.yaml").impl, resolve=False)
+    impl.pop("_target_")
+    return {**impl, "reference_width": REFERENCE_WIDTH}
 
 WIDTH = 320
 SOURCE_WIDTH = 1024
@@ -155,7 +168,7 @@ def main() -> None:
     print(f"\n{'variant':26s} {'dataset':12s} {'mean':>7s} {'median':>7s} {'fail%':>6s} {'undec':>5s} {'s/pair':>7s}")
     results = {}
     for variant in args.variants.split(","):
-        aligner = SiftAligner(**VARIANTS[variant])
+        aligner = SiftAligner(**VARIANTS[variant], reference_width=REFERENCE_WIDTH)
         for name, (images, pairs) in data.items():
             r = evaluate(aligner, images, pairs)
             results[variant, name] = r

@@ -5,9 +5,12 @@ crop starting at column MARGIN, the query the crop starting at MARGIN - k: a sce
 lies at query column u + k, so the true shift x(query) - x(map) is +k.
 """
 
+from functools import partial
+
 import cv2
 import numpy as np
 import pytest
+from confs import component
 
 from landmarks.align.base import Alignment
 from landmarks.align.colour_hist import ColourHistAligner
@@ -72,19 +75,23 @@ def make_pair(k=K, scale=1, keep_map=None, keep_query=None, seed=0):
     return map_img, query_img, map_det, query_det
 
 
+# Pixel parameters are stated at the scene's own width.
+REF = dict(reference_width=W)
 LANDMARK_ALIGNERS = {
-    "template": TemplateAligner,
-    "conv": ConvAligner,
-    "conv_colour": ConvColourAligner,
-    "sift_masked": SiftMaskedAligner,
-    "position": PositionAligner,
-    "mean_colour": MeanColourAligner,
-    "mean_colour_ratio": lambda: MeanColourAligner(matcher="ratio"),
-    "colour_hist": ColourHistAligner,
-    "colour_hist_chi2": lambda: ColourHistAligner(distance="chi2"),
-    "fused_position": lambda: FusedAligner(PositionAligner()),
+    "template": partial(TemplateAligner, **REF),
+    "conv": partial(ConvAligner, **REF),
+    "conv_colour": partial(ConvColourAligner, **REF),
+    "sift_masked": partial(SiftMaskedAligner, **REF),
+    "position": partial(PositionAligner, **REF),
+    "mean_colour": partial(MeanColourAligner, **REF),
+    "mean_colour_ratio": partial(MeanColourAligner, matcher="ratio", **REF),
+    "colour_hist": partial(ColourHistAligner, **REF),
+    "colour_hist_chi2": partial(ColourHistAligner, distance="chi2", **REF),
+    "fused_position": lambda: FusedAligner(PositionAligner(**REF), fine=SiftAligner(**REF), **REF),
 }
-ALL_ALIGNERS = {"sift": SiftAligner, "sift_study": SiftAligner.study, **LANDMARK_ALIGNERS}
+# The study's SIFT setting lives only in conf/aligner/sift_study.yaml (its reference width is rectify's, 320 = W).
+ALL_ALIGNERS = {"sift": partial(SiftAligner, **REF), "sift_study": partial(component, "aligner", "sift_study"),
+                **LANDMARK_ALIGNERS}
 
 
 @pytest.mark.parametrize("k", [K, -K])
@@ -150,16 +157,16 @@ def test_position_vertical_limit_changes_the_assignment():
     # and one at (160, 22), 60 px away but at the same height. The limit forbids the first pairing.
     map_det = box_detections([(95, 15, 105, 25)])
     query_det = box_detections([(95, 65, 105, 75), (155, 17, 165, 27)])
-    assert PositionAligner()(blank, blank, map_det, query_det).shift_px == pytest.approx(60.0)
-    assert PositionAligner(max_dy_px=1000)(blank, blank, map_det, query_det).shift_px == pytest.approx(0.0)
+    assert PositionAligner(**REF)(blank, blank, map_det, query_det).shift_px == pytest.approx(60.0)
+    assert PositionAligner(max_dy_px=1000, **REF)(blank, blank, map_det, query_det).shift_px == pytest.approx(0.0)
     # Only the too-low candidate: nothing may be paired.
     only_low = box_detections([(95, 65, 105, 75)])
-    assert PositionAligner()(blank, blank, map_det, only_low) == Alignment.undecided()
+    assert PositionAligner(**REF)(blank, blank, map_det, only_low) == Alignment.undecided()
     # At 640 px wide the limit is 60 px: a 50 px (at 640) vertical difference is then allowed.
     big = np.zeros((2 * H, 2 * W, 3), np.uint8)
     map_big = box_detections([(190, 30, 210, 50)], 2 * H, 2 * W)
     low_big = box_detections([(190, 80, 210, 100)], 2 * H, 2 * W)
-    assert PositionAligner()(big, big, map_big, low_big).ok
+    assert PositionAligner(**REF)(big, big, map_big, low_big).ok
 
 
 def test_position_prefers_more_pairs_over_forbidden_ones():
@@ -167,22 +174,22 @@ def test_position_prefers_more_pairs_over_forbidden_ones():
     # Two map and two query landmarks; the only assignment without a forbidden pair is the crossed one.
     map_det = box_detections([(10, 10, 20, 20), (10, 100, 20, 110)])
     query_det = box_detections([(40, 100, 50, 110), (40, 10, 50, 20)])
-    result = PositionAligner()(blank, blank, map_det, query_det)
+    result = PositionAligner(**REF)(blank, blank, map_det, query_det)
     assert result == Alignment(30.0, 2, True)
 
 
 def test_sift_undecided_without_texture():
     flat = np.full((H, W, 3), 128, np.uint8)
-    assert SiftAligner()(flat, flat, None, None) == Alignment.undecided()
+    assert SiftAligner(**REF)(flat, flat, None, None) == Alignment.undecided()
     map_img, _, map_det, _ = make_pair()
-    assert SiftAligner()(map_img, flat, None, None) == Alignment.undecided()
+    assert SiftAligner(**REF)(map_img, flat, None, None) == Alignment.undecided()
 
 
 def test_sift_rejects_unknown_options():
     with pytest.raises(ValueError):
-        SiftAligner(matcher="best")
+        SiftAligner(matcher="best", **REF)
     with pytest.raises(ValueError):
-        SiftAligner(vertical="ignore")
+        SiftAligner(vertical="ignore", **REF)
 
 
 class FixedAligner:
@@ -199,7 +206,8 @@ class FixedAligner:
 
 def test_fused_refines_a_coarse_shift():
     map_img, query_img, map_det, query_det = make_pair(K)
-    result = FusedAligner(FixedAligner(Alignment(K + 8.0, 2, True)))(map_img, query_img, map_det, query_det)
+    fused = FusedAligner(FixedAligner(Alignment(K + 8.0, 2, True)), fine=SiftAligner(**REF), **REF)
+    result = fused(map_img, query_img, map_det, query_det)
     assert result.ok and result.votes >= 3 and result.shift_px == pytest.approx(K, abs=1.0)
 
 
@@ -207,11 +215,11 @@ def test_fused_window_excludes_the_true_shift_keeps_coarse():
     # Coarse shift 60 px off with a 10 px window: SIFT finds (almost) nothing there, so the coarse shift stays.
     map_img, query_img, map_det, query_det = make_pair(K)
     coarse = Alignment(K + 60.0, 2, True)
-    fused = FusedAligner(FixedAligner(coarse), window_px=10, min_votes=10)
+    fused = FusedAligner(FixedAligner(coarse), fine=SiftAligner(**REF), window_px=10, min_votes=10, **REF)
     assert fused(map_img, query_img, map_det, query_det) == coarse
 
 
 def test_fused_falls_back_to_sift_when_coarse_is_undecided():
     map_img, query_img, map_det, query_det = make_pair(-K)
-    fused = FusedAligner(FixedAligner(Alignment.undecided()))
-    assert fused(map_img, query_img, map_det, query_det) == SiftAligner()(map_img, query_img, None, None)
+    fused = FusedAligner(FixedAligner(Alignment.undecided()), fine=SiftAligner(**REF), **REF)
+    assert fused(map_img, query_img, map_det, query_det) == SiftAligner(**REF)(map_img, query_img, None, None)

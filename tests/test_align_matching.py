@@ -7,12 +7,9 @@ import numpy as np
 import pytest
 
 from landmarks.align.base import repeat, teach
-from landmarks.align.fused import FusedAligner
 from landmarks.align.matching import MATCHERS, euclidean_distances, match_in_band, match_positions, select_matches
-from landmarks.align.position import PositionAligner
-from landmarks.align.sift import SiftAligner, match_features, sift_features, SiftParams
-from landmarks.align.sift_masked import SiftMaskedAligner
-from tests.test_align_aligners import make_pair
+from landmarks.align.sift import SiftParams, match_features, sift_features
+from tests.test_align_aligners import ALL_ALIGNERS, make_pair
 
 
 def random_items(rng, n, height=120.0, width=320.0, dim=16):
@@ -80,8 +77,9 @@ def test_match_features_equals_the_dense_rule_on_real_keypoints():
 
 def test_keypoint_budget_keeps_the_strongest_per_area():
     map_img, _, _, _ = make_pair()
-    all_f = sift_features(map_img, params=SiftParams())
-    budget = SiftParams(keypoints_per_kpx=2.0)  # 2 per 1000 px of 320 x 160: at most 103
+    plain = dict(n_octave_layers=3, root_sift=False)  # OpenCV's SIFT (the budget counts its keypoints)
+    all_f = sift_features(map_img, params=SiftParams(**plain))
+    budget = SiftParams(keypoints_per_kpx=2.0, **plain)  # 2 per 1000 px of 320 x 160: at most 103
     few = sift_features(map_img, params=budget)
     assert len(all_f) > 103 >= len(few) > 90
     # A twice-as-large image gets four times the budget.
@@ -91,10 +89,9 @@ def test_keypoint_budget_keeps_the_strongest_per_area():
         sift_features(map_img, params=SiftParams(keypoints_per_kpx=-1))
 
 
-@pytest.mark.parametrize("make", [SiftAligner, SiftAligner.study, SiftMaskedAligner,
-                                  lambda: FusedAligner(PositionAligner()), PositionAligner])
+@pytest.mark.parametrize("make", ["sift", "sift_study", "sift_masked", "fused_position", "position"])
 def test_teach_then_repeat_equals_a_whole_call(make):
-    aligner = make()
+    aligner = ALL_ALIGNERS[make]()
     for k in (12, -20):
         map_img, query_img, map_det, query_det = make_pair(k)
         whole = aligner(map_img, query_img, map_det, query_det)

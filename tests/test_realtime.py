@@ -14,6 +14,9 @@ from landmarks.detect.infer import detect
 from landmarks.detect.model import build_model
 from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, align_in_flight, apply_profile
 
+# Pixel parameters at 320 wide (conf/rectify.yaml's reference width) for these 160 px images.
+POSITION, SIFT = PositionAligner(reference_width=320), SiftAligner(reference_width=320)
+
 
 def small_model():
     torch.manual_seed(0)
@@ -95,10 +98,10 @@ def test_teach_map_aligns_with_map_detections_from_teach_time():
     query_det = Detections(np.ones(2), np.zeros((2, 4)), np.roll(masks, 6, axis=2))
     calls = []
     teach = TeachMap.record({"m": map_img}, lambda imgs: calls.append(len(imgs)) or [map_det] * len(imgs))
-    result, timing = teach.align("m", query, lambda imgs: [query_det] * len(imgs), PositionAligner())
+    result, timing = teach.align("m", query, lambda imgs: [query_det] * len(imgs), POSITION)
     assert calls == [1] and result.ok and result.shift_px == 6
     assert timing.detect_s >= 0 and timing.match_s >= 0 and timing.total_s == timing.detect_s + timing.match_s
-    sift_result, sift_timing = teach.align("m", query, None, SiftAligner())  # no detections needed
+    sift_result, sift_timing = teach.align("m", query, None, SIFT)  # no detections needed
     assert abs(sift_result.shift_px - 6) < 1 and sift_timing.detect_s < 1e-3
 
 
@@ -127,9 +130,9 @@ def test_frames_in_flight_give_the_serial_results_in_order():
         return detect_frames
 
     teach = TeachMap({"m": scene[:, 50:210]}, {"m": Detections(np.ones(1), np.zeros((1, 4)), masks)})
-    serial = [teach.align(key, img, make_detector("s"), PositionAligner())[0].shift_px for key, img in frames]
-    run = align_in_flight(teach, frames, [make_detector("a"), make_detector("b")], PositionAligner())
+    serial = [teach.align(key, img, make_detector("s"), POSITION)[0].shift_px for key, img in frames]
+    run = align_in_flight(teach, frames, [make_detector("a"), make_detector("b")], POSITION)
     assert [r.shift_px for r, _ in run.results] == serial == shifts
     assert run.wall_s > 0 and run.frames_per_s > 0 and run.latency_s >= 0
     with pytest.raises(ValueError, match="at least one detector"):
-        align_in_flight(teach, frames, [], PositionAligner())
+        align_in_flight(teach, frames, [], POSITION)

@@ -3,7 +3,7 @@
 One module per aligner, each a class configured by keyword arguments and called as
 ``aligner(map_img, query_img, map_det, query_det) -> Alignment`` (``base``):
 
-    sift.SiftAligner                 SIFT baseline (whole image; also the study's setting via ``SiftAligner.study``)
+    sift.SiftAligner                 SIFT baseline (whole image; the study's setting: conf/aligner/sift_study.yaml)
     sift_masked.SiftMaskedAligner    F   SIFT with keypoints only inside the detections
     template.TemplateAligner         T   query detections as masked templates searched in the map image
     conv.ConvAligner                 S   union masks cross-correlated horizontally
@@ -14,7 +14,7 @@ One module per aligner, each a class configured by keyword arguments and called 
     fused.FusedAligner                   a landmark aligner's coarse shift refined by SIFT votes in a window
 
 Shared pieces: ``voting`` (histogram voting), ``matching`` (nearest neighbour / cross-check / ratio rules),
-``regions`` (union masks, centroids, pixel scaling).
+``regions`` (union masks, centroids, pixel scaling, ``DetectionAligner``: the base of the detection aligners).
 """
 
 from landmarks.align.base import Aligner, Alignment

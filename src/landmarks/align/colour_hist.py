@@ -6,12 +6,13 @@ to sum 1 (so regions of different size compare), and a configurable histogram di
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from landmarks.align.base import Alignment
 from landmarks.align.matching import check_matcher, euclidean_distances
-from landmarks.align.regions import align_by_descriptors, gray, has_detections, scale, usable_regions
-from landmarks.detect.detections import Detections
+from landmarks.align.regions import DetectionAligner, Regions, align_by_descriptors, gray
 
 DISTANCES = ("l2", "l1", "chi2", "hellinger", "intersection")
 
@@ -45,53 +46,29 @@ def histogram_distances(query_h: np.ndarray, map_h: np.ndarray, distance: str = 
     raise ValueError(f"distance must be one of {DISTANCES}, got {distance!r}")
 
 
-class ColourHistAligner:
+@dataclass(frozen=True, kw_only=True)
+class ColourHistAligner(DetectionAligner):
     """CH aligner. bins: histogram bins over [0, 256); distance: one of ``DISTANCES`` (``l2``, what a plain
     descriptor matcher computes, by default); matcher/ratio/max_dy_px/reference_width: as ``MeanColourAligner``.
     ``votes`` of the result: the number of matches."""
 
-    uses_detections = True
+    bins: int = 50
+    distance: str = "l2"
+    matcher: str = "mutual"
+    ratio: float = 0.8
+    max_dy_px: float = 30.0
 
-    def __init__(
-        self,
-        bins: int = 50,
-        distance: str = "l2",
-        matcher: str = "mutual",
-        ratio: float = 0.8,
-        max_dy_px: float = 30.0,
-        reference_width: int = 320,
-    ) -> None:
-        check_matcher(matcher)
-        if distance not in DISTANCES:
-            raise ValueError(f"distance must be one of {DISTANCES}, got {distance!r}")
-        self.bins = bins
-        self.distance = distance
-        self.matcher = matcher
-        self.ratio = ratio
-        self.max_dy_px = max_dy_px
-        self.reference_width = reference_width
+    def __post_init__(self) -> None:
+        check_matcher(self.matcher)
+        if self.distance not in DISTANCES:
+            raise ValueError(f"distance must be one of {DISTANCES}, got {self.distance!r}")
 
-    def __call__(
-        self,
-        map_img: np.ndarray,
-        query_img: np.ndarray,
-        map_det: Detections | None,
-        query_det: Detections | None,
+    def align(
+        self, map_img: np.ndarray, query_img: np.ndarray, map_r: Regions, query_r: Regions, s: float
     ) -> Alignment:
-        if not (has_detections(map_det) and has_detections(query_det)):
-            return Alignment.undecided()
-        map_masks, map_xy = usable_regions(map_det)
-        query_masks, query_xy = usable_regions(query_det)
         dist = histogram_distances(
-            gray_histograms(query_img, query_masks, self.bins),
-            gray_histograms(map_img, map_masks, self.bins),
+            gray_histograms(query_img, query_r.masks, self.bins),
+            gray_histograms(map_img, map_r.masks, self.bins),
             self.distance,
         )
-        return align_by_descriptors(
-            map_xy,
-            query_xy,
-            dist,
-            self.matcher,
-            self.ratio,
-            self.max_dy_px * scale(map_img.shape[1], self.reference_width),
-        )
+        return align_by_descriptors(map_r.xy, query_r.xy, dist, self.matcher, self.ratio, self.max_dy_px * s)

@@ -8,12 +8,13 @@ absent from the masks.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.fft import irfft, next_fast_len, rfft
 
 from landmarks.align.base import Alignment
-from landmarks.align.regions import has_detections, scale, union_mask
-from landmarks.detect.detections import Detections
+from landmarks.align.regions import DetectionAligner, Regions
 
 
 def row_correlation(map_arr: np.ndarray, query_arr: np.ndarray, max_shift: int) -> tuple[np.ndarray, np.ndarray]:
@@ -40,32 +41,23 @@ def best_shift(shifts: np.ndarray, scores: np.ndarray) -> int:
     return int(order[np.argmax(scores[order])])
 
 
-class ConvAligner:
-    """S aligner. max_shift_px: largest |shift| searched, at ``reference_width`` (default: half the width).
+@dataclass(frozen=True, kw_only=True)
+class ConvAligner(DetectionAligner):
+    """S aligner. max_shift_px: largest |shift| searched, at ``reference_width`` (160: half the reference width).
     ``votes`` of the result: min(number of map detections, number of query detections)."""
 
-    uses_detections = True
+    max_shift_px: float = 160.0
 
-    def __init__(self, max_shift_px: float = 160.0, reference_width: int = 320) -> None:
-        self.max_shift_px = max_shift_px
-        self.reference_width = reference_width
-
-    def __call__(
-        self,
-        map_img: np.ndarray,
-        query_img: np.ndarray,
-        map_det: Detections | None,
-        query_det: Detections | None,
+    def align(
+        self, map_img: np.ndarray, query_img: np.ndarray, map_r: Regions, query_r: Regions, s: float
     ) -> Alignment:
-        if not (has_detections(map_det) and has_detections(query_det)):
-            return Alignment.undecided()
         shape = map_img.shape[:2]
-        max_shift = int(round(self.max_shift_px * scale(shape[1], self.reference_width)))
+        max_shift = int(round(self.max_shift_px * s))
         shifts, overlap = row_correlation(
-            union_mask(map_det, shape).astype(np.float64), union_mask(query_det, shape).astype(np.float64), max_shift
+            map_r.union(shape).astype(np.float64), query_r.union(shape).astype(np.float64), max_shift
         )
         overlap = np.rint(overlap)  # pixel counts; rounding removes FFT noise so that exact ties are ties
         i = best_shift(shifts, overlap)
         if overlap[i] <= 0:
             return Alignment.undecided()
-        return Alignment(float(shifts[i]), min(len(map_det), len(query_det)), True)
+        return Alignment(float(shifts[i]), min(len(map_r), len(query_r)), True)

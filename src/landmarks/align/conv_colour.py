@@ -9,12 +9,13 @@ smaller mask are not considered, since a correlation over a few pixels is meanin
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from landmarks.align.base import Alignment
 from landmarks.align.conv import best_shift, row_correlation
-from landmarks.align.regions import gray, has_detections, scale, union_mask
-from landmarks.detect.detections import Detections
+from landmarks.align.regions import DetectionAligner, Regions, gray
 
 
 def masked_zncc(
@@ -43,34 +44,25 @@ def masked_zncc(
     return shifts, zncc, n
 
 
-class ConvColourAligner:
-    """SC aligner. max_shift_px: largest |shift| searched at ``reference_width`` (default half the width);
+@dataclass(frozen=True, kw_only=True)
+class ConvColourAligner(DetectionAligner):
+    """SC aligner. max_shift_px: largest |shift| searched at ``reference_width`` (160: half the reference width);
     min_overlap: a shift counts only where the masks overlap in at least this fraction of the smaller union mask.
     ``votes`` of the result: min(number of map detections, number of query detections)."""
 
-    uses_detections = True
+    max_shift_px: float = 160.0
+    min_overlap: float = 0.25
 
-    def __init__(self, max_shift_px: float = 160.0, min_overlap: float = 0.25, reference_width: int = 320) -> None:
-        self.max_shift_px = max_shift_px
-        self.min_overlap = min_overlap
-        self.reference_width = reference_width
-
-    def __call__(
-        self,
-        map_img: np.ndarray,
-        query_img: np.ndarray,
-        map_det: Detections | None,
-        query_det: Detections | None,
+    def align(
+        self, map_img: np.ndarray, query_img: np.ndarray, map_r: Regions, query_r: Regions, s: float
     ) -> Alignment:
-        if not (has_detections(map_det) and has_detections(query_det)):
-            return Alignment.undecided()
         shape = map_img.shape[:2]
-        map_mask, query_mask = union_mask(map_det, shape), union_mask(query_det, shape)
-        max_shift = int(round(self.max_shift_px * scale(shape[1], self.reference_width)))
+        map_mask, query_mask = map_r.union(shape), query_r.union(shape)
+        max_shift = int(round(self.max_shift_px * s))
         shifts, zncc, overlap = masked_zncc(gray(map_img), map_mask, gray(query_img), query_mask, max_shift)
         enough = overlap >= max(1.0, self.min_overlap * min(map_mask.sum(), query_mask.sum()))
         score = np.where(enough & np.isfinite(zncc), zncc, -np.inf)
         i = best_shift(shifts, score)
         if not np.isfinite(score[i]):
             return Alignment.undecided()
-        return Alignment(float(shifts[i]), min(len(map_det), len(query_det)), True)
+        return Alignment(float(shifts[i]), min(len(map_r), len(query_r)), True)

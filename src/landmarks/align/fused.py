@@ -14,21 +14,24 @@ looking like strong support. Unrestricted matches leave only chance votes in a w
 
 from __future__ import annotations
 
+from dataclasses import KW_ONLY, dataclass
+
 import numpy as np
 
 from landmarks.align.base import Aligner, Alignment, TeachRepeat, repeat, teach
 from landmarks.align.regions import scale
-from landmarks.align.sift import SiftAligner
+from landmarks.align.sift import SiftAligner, SiftFeatures
 from landmarks.detect.detections import Detections
 
 
+@dataclass(frozen=True)
 class FusedAligner(TeachRepeat):
     """Fused aligner. Detections are passed through to ``coarse`` (hence ``uses_detections``, as a landmark
     aligner; SIFT itself ignores them).
 
     coarse: the landmark aligner giving the coarse shift (any aligner object).
-    fine: the SIFT aligner whose extraction, matching rule, vertical limit and voting refine it (default: the
-        baseline ``SiftAligner()``).
+    fine: the SIFT aligner whose extraction, matching rule, vertical limit and voting refine it (conf: the
+        baseline's, conf/aligner/sift.yaml).
     window_px: half-width w of the search window around the coarse shift, at ``reference_width``.
     min_votes: fewest votes in the window for the refinement to replace the coarse shift.
     ``votes`` of the result: the refinement's votes, or the coarse aligner's where it is kept.
@@ -36,19 +39,12 @@ class FusedAligner(TeachRepeat):
 
     uses_detections = True
 
-    def __init__(
-        self,
-        coarse: Aligner,
-        fine: SiftAligner | None = None,
-        window_px: float = 20.0,
-        min_votes: int = 3,
-        reference_width: int = 320,
-    ) -> None:
-        self.coarse = coarse
-        self.fine = SiftAligner() if fine is None else fine
-        self.window_px = window_px
-        self.min_votes = min_votes
-        self.reference_width = reference_width
+    coarse: Aligner
+    _: KW_ONLY
+    fine: SiftAligner
+    window_px: float = 20.0
+    min_votes: int = 3
+    reference_width: int
 
     def teach(self, map_img: np.ndarray, map_det: Detections | None) -> tuple[object, SiftFeatures]:
         """The coarse aligner's map side and the map image's SIFT features, computed once at teach time."""

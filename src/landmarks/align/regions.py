@@ -1,7 +1,12 @@
-"""What the landmark aligners read from detections (usable masks, their union, centroids), pixel scaling, and the
-matching tail shared by the region-descriptor aligners."""
+"""What the landmark aligners read from detections (usable masks, their union, centroids), pixel scaling, the
+base of the detection aligners (``DetectionAligner``: the guard and the regions, once), and the matching tail
+shared by the region-descriptor aligners."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import ClassVar
 
 import cv2
 import numpy as np
@@ -34,6 +39,70 @@ def usable_regions(det: Detections) -> tuple[np.ndarray, np.ndarray]:
         ys, xs = np.nonzero(m)
         xy[i] = xs.mean(), ys.mean()
     return masks, xy
+
+
+class Regions:
+    """One image's detections as the landmark aligners read them: the usable masks and their centroids
+    (``usable_regions``, computed on first use), their union, and the number of detections."""
+
+    def __init__(self, detections: Detections) -> None:
+        self.detections = detections
+
+    def __len__(self) -> int:
+        return len(self.detections)
+
+    @cached_property
+    def _usable(self) -> tuple[np.ndarray, np.ndarray]:
+        return usable_regions(self.detections)
+
+    @property
+    def masks(self) -> np.ndarray:
+        """(K, H, W) bool: the non-empty masks."""
+        return self._usable[0]
+
+    @property
+    def xy(self) -> np.ndarray:
+        """(K, 2) centroids (x, y) of ``masks``."""
+        return self._usable[1]
+
+    def union(self, shape: tuple[int, int]) -> np.ndarray:
+        """H x W bool union of the masks (``union_mask``: the masks must have the image's ``shape``)."""
+        return union_mask(self.detections, shape)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DetectionAligner:
+    """Base of the aligners that read detections (T, S, SC, P, C, CH).
+
+    ``__call__`` is undecided when the query image has no detections, or the map image has none and the aligner
+    ``needs_map_detections``; otherwise it calls ``align`` with each image's ``Regions`` (the map's None where it
+    has none) and ``s``, the factor from ``reference_width`` to the images' width. Subclasses are keyword-only
+    dataclasses whose fields are their parameters (pixel values at ``reference_width``).
+    """
+
+    reference_width: int
+
+    uses_detections: ClassVar[bool] = True
+    needs_map_detections: ClassVar[bool] = True
+
+    def __call__(
+        self,
+        map_img: np.ndarray,
+        query_img: np.ndarray,
+        map_det: Detections | None,
+        query_det: Detections | None,
+    ) -> Alignment:
+        map_has = has_detections(map_det)
+        if not has_detections(query_det) or (self.needs_map_detections and not map_has):
+            return Alignment.undecided()
+        s = scale(map_img.shape[1], self.reference_width)
+        return self.align(map_img, query_img, Regions(map_det) if map_has else None, Regions(query_det), s)
+
+    def align(
+        self, map_img: np.ndarray, query_img: np.ndarray, map_r: Regions | None, query_r: Regions, s: float
+    ) -> Alignment:
+        """The aligner's own work, once both images passed the guard."""
+        raise NotImplementedError
 
 
 def gray(img: np.ndarray) -> np.ndarray:

@@ -20,7 +20,7 @@ only compete among plausible candidates).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -36,7 +36,8 @@ VERTICAL_MODES = ("filter", "guided")
 
 @dataclass(frozen=True)
 class SiftParams:
-    """How keypoints are extracted. Defaults: the study's contrast threshold 0, OpenCV's other SIFT defaults.
+    """How keypoints are extracted. Defaults: the baseline's (conf/aligner/sift.yaml, tested so); the study's
+    setting is conf/aligner/sift_study.yaml.
 
     keypoints_per_kpx: keypoint budget per thousand pixels of the image (0: no budget): at most
         ``ceil(keypoints_per_kpx * H * W / 1000)`` keypoints, those of the strongest response kept (OpenCV's
@@ -54,10 +55,10 @@ class SiftParams:
     contrast_threshold: float = 0.0
     edge_threshold: float = 10.0
     sigma: float = 1.6
-    n_octave_layers: int = 3
+    n_octave_layers: int = 5
     upsample: float = 1.0
     clahe_clip: float = 0.0
-    root_sift: bool = False
+    root_sift: bool = True
 
 
 @dataclass(frozen=True)
@@ -140,68 +141,52 @@ def match_features(
     return query_f.xy[qi, 0].astype(np.float64) - map_f.xy[mi, 0]
 
 
+@dataclass(frozen=True, kw_only=True)
 class SiftAligner(TeachRepeat):
     """SIFT baseline: ``aligner(map_img, query_img, None, None) -> Alignment``; detections are ignored.
 
     Pixel parameters (``max_dy_px``, ``bin_px``, ``window_px``) are given at ``reference_width`` and scale with
     the images' width. ``min_votes``: fewer votes in the winning window than this -> undecided.
-    See ``SiftParams`` for the extraction parameters and the module docstring for ``matcher``/``vertical``.
-    The defaults are the tuned baseline (benchmarks/tune_sift.py); ``SiftAligner.study()`` is the study's
-    setting.
+    The extraction fields are ``SiftParams``'s (and default to its defaults); see the module docstring for
+    ``matcher``/``vertical``. The defaults are the tuned baseline of conf/aligner/sift.yaml (tested so); the
+    study's setting is conf/aligner/sift_study.yaml.
     """
 
     uses_detections = False
 
-    def __init__(
-        self,
-        matcher: str = "mutual",
-        ratio: float = 0.8,
-        max_dy_px: float | None = 30.0,
-        vertical: str = "guided",
-        bin_px: float = 1.0,
-        window_px: float = 12.0,
-        min_votes: int = 1,
-        reference_width: int = 320,
-        keypoints_per_kpx: float = 0.0,
-        contrast_threshold: float = 0.0,
-        edge_threshold: float = 10.0,
-        sigma: float = 1.6,
-        n_octave_layers: int = 5,
-        upsample: float = 1.0,
-        clahe_clip: float = 0.0,
-        root_sift: bool = True,
-    ) -> None:
-        check_matcher(matcher)
-        if vertical not in VERTICAL_MODES:
-            raise ValueError(f"vertical must be one of {VERTICAL_MODES}, got {vertical!r}")
-        self.matcher = matcher
-        self.ratio = ratio
-        self.max_dy_px = max_dy_px
-        self.vertical = vertical
-        self.bin_px = bin_px
-        self.window_px = window_px
-        self.min_votes = min_votes
-        self.reference_width = reference_width
-        self.params = SiftParams(
-            keypoints_per_kpx=keypoints_per_kpx,
-            contrast_threshold=contrast_threshold,
-            edge_threshold=edge_threshold,
-            sigma=sigma,
-            n_octave_layers=n_octave_layers,
-            upsample=upsample,
-            clahe_clip=clahe_clip,
-            root_sift=root_sift,
-        )
+    matcher: str = "mutual"
+    ratio: float = 0.8
+    max_dy_px: float | None = 30.0
+    vertical: str = "guided"
+    bin_px: float = 1.0
+    window_px: float = 12.0
+    min_votes: int = 1
+    reference_width: int
+    keypoints_per_kpx: float = SiftParams.keypoints_per_kpx
+    contrast_threshold: float = SiftParams.contrast_threshold
+    edge_threshold: float = SiftParams.edge_threshold
+    sigma: float = SiftParams.sigma
+    n_octave_layers: int = SiftParams.n_octave_layers
+    upsample: float = SiftParams.upsample
+    clahe_clip: float = SiftParams.clahe_clip
+    root_sift: bool = SiftParams.root_sift
+    params: SiftParams = field(init=False, repr=False, compare=False)
 
-    @classmethod
-    def study(cls, **overrides) -> "SiftAligner":
-        """The study's baseline: contrast threshold 0 and otherwise OpenCV's SIFT, Lowe's ratio test 0.8, the 30 px
-        vertical limit as a filter after matching, a 5 px voting window."""
-        kwargs = dict(
-            matcher="ratio", ratio=0.8, vertical="filter", window_px=5.0, n_octave_layers=3, root_sift=False
+    def __post_init__(self) -> None:
+        check_matcher(self.matcher)
+        if self.vertical not in VERTICAL_MODES:
+            raise ValueError(f"vertical must be one of {VERTICAL_MODES}, got {self.vertical!r}")
+        params = SiftParams(
+            keypoints_per_kpx=self.keypoints_per_kpx,
+            contrast_threshold=self.contrast_threshold,
+            edge_threshold=self.edge_threshold,
+            sigma=self.sigma,
+            n_octave_layers=self.n_octave_layers,
+            upsample=self.upsample,
+            clahe_clip=self.clahe_clip,
+            root_sift=self.root_sift,
         )
-        kwargs.update(overrides)
-        return cls(**kwargs)
+        object.__setattr__(self, "params", params)
 
     def features(self, img: np.ndarray, mask: np.ndarray | None = None) -> SiftFeatures:
         """This aligner's keypoints of ``img`` (only inside ``mask`` where given)."""

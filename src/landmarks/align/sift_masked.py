@@ -8,17 +8,20 @@ the masks.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from landmarks.align.base import Alignment
 from landmarks.align.regions import has_detections, union_mask
-from landmarks.align.sift import SiftAligner
+from landmarks.align.sift import SiftAligner, SiftFeatures
 from landmarks.detect.detections import Detections
 
 
+@dataclass(frozen=True, kw_only=True)
 class SiftMaskedAligner(SiftAligner):
-    """F aligner; constructor parameters and defaults as ``SiftAligner``. Undecided when either image has no
-    detections or no keypoints inside them."""
+    """F aligner; fields and defaults as ``SiftAligner``. Undecided when either image has no detections or no
+    keypoints inside them (the guard of ``regions.DetectionAligner``, here on the teach and the repeat side)."""
 
     uses_detections = True
 

@@ -11,12 +11,13 @@ Map detections are not used: the map image is searched whole.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 
 from landmarks.align.base import Alignment
-from landmarks.align.regions import gray, has_detections, scale, usable_regions
-from landmarks.detect.detections import Detections
+from landmarks.align.regions import DetectionAligner, Regions, gray
 
 
 def masked_zncc_map(band: np.ndarray, template: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -44,28 +45,21 @@ def masked_zncc_map(band: np.ndarray, template: np.ndarray, mask: np.ndarray) ->
     return np.where(ok, num / np.sqrt(np.where(ok, band_ss, 1.0) * template_ss), -np.inf)
 
 
-class TemplateAligner:
+@dataclass(frozen=True, kw_only=True)
+class TemplateAligner(DetectionAligner):
     """T aligner. Pixel parameters at ``reference_width``, scaled with the image width (areas with its square).
 
     vertical_slack_px: rows searched above and below the detection's box.
-    max_shift_px: largest |shift| searched (default half the width).
+    max_shift_px: largest |shift| searched (160: half the reference width).
     min_area_px: detections with fewer mask pixels are skipped (too little texture to match).
-    ``votes`` of the result: the number of detections that gave a shift.
+    ``votes`` of the result: the number of detections that gave a shift. Needs only the query's detections.
     """
 
-    uses_detections = True
+    needs_map_detections = False
 
-    def __init__(
-        self,
-        vertical_slack_px: float = 30.0,
-        max_shift_px: float = 160.0,
-        min_area_px: float = 20.0,
-        reference_width: int = 320,
-    ) -> None:
-        self.vertical_slack_px = vertical_slack_px
-        self.max_shift_px = max_shift_px
-        self.min_area_px = min_area_px
-        self.reference_width = reference_width
+    vertical_slack_px: float = 30.0
+    max_shift_px: float = 160.0
+    min_area_px: float = 20.0
 
     def detection_shift(
         self, map_gray: np.ndarray, query_gray: np.ndarray, mask: np.ndarray, slack: int, max_shift: int
@@ -84,24 +78,16 @@ class TemplateAligner:
         _, col = np.unravel_index(np.argmax(scores), scores.shape)
         return float(shifts[col])
 
-    def __call__(
-        self,
-        map_img: np.ndarray,
-        query_img: np.ndarray,
-        map_det: Detections | None,
-        query_det: Detections | None,
+    def align(
+        self, map_img: np.ndarray, query_img: np.ndarray, map_r: Regions | None, query_r: Regions, s: float
     ) -> Alignment:
-        if not has_detections(query_det):
-            return Alignment.undecided()
-        s = scale(map_img.shape[1], self.reference_width)
         slack = int(round(self.vertical_slack_px * s))
         max_shift = int(round(self.max_shift_px * s))
         map_gray = gray(map_img).astype(np.float32)
         query_gray = gray(query_img).astype(np.float32)
-        masks, _ = usable_regions(query_det)
         shifts = [
             self.detection_shift(map_gray, query_gray, m, slack, max_shift)
-            for m in masks
+            for m in query_r.masks
             if m.sum() >= self.min_area_px * s * s
         ]
         shifts = [v for v in shifts if v is not None]
