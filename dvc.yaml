@@ -80,6 +80,9 @@ stages:
       - stages/rectified.py
     params:
       - conf/method/${item.method}.yaml:
+      # Pulled in by the method files (the refinement of every method; autodidact64 inherits autodidact32).
+      - conf/method/refine/default.yaml:
+      - conf/method/autodidact32.yaml:
       - conf/dataset/${item.dataset}.yaml:
           - method_overrides
           - max_train_images

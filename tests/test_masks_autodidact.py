@@ -1,3 +1,5 @@
+from functools import partial
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,10 @@ from landmarks.masks.autodidact import (
     quantise,
 )
 from landmarks.masks.base import MaskJob, unplanned
+from landmarks.masks.refine import Refinement
+
+# The refinement of conf/method/refine/default.yaml (Refinement's defaults).
+Autodidact = partial(AutodidactMasks, refine=Refinement())
 
 H, W = 80, 160
 RECT = (slice(10, 40), slice(30, 90))
@@ -52,7 +58,7 @@ def test_blob_backprojects_to_its_pixels():
     region[5:15, 8:30] = True
     p[region], q[region] = 5, 20  # this region changed colour 5 -> 20
     acc_img = accumulator_image(accumulator(p, q, 32))
-    blobs = detect_blobs(acc_img, AutodidactMasks().blob_params())
+    blobs = detect_blobs(acc_img, Autodidact().blob_params())
     centres = {(round(x), round(y)) for x, y, _ in blobs}
     assert centres == {(20, 5), (25, 25)}  # x = Q's colour (column), y = P's colour (row)
     blob = next(b for b in blobs if round(b[0]) == 20)
@@ -68,7 +74,7 @@ def test_blob_pairs_disc():
 def test_changed_building_becomes_a_mask():
     a = scene((200, 200, 210), (150, 40, 40), 0)
     b = scene((140, 140, 150), (90, 20, 20), 1)
-    masks = AutodidactMasks().run(MaskJob(("a",), ("b",)), {"a": a, "b": b}, {}).masks["a"]
+    masks = Autodidact().run(MaskJob(("a",), ("b",)), {"a": a, "b": b}, {}).masks["a"]
     assert masks.dtype == bool and masks.shape[1:] == (H, W)
     assert not masks[:, H // 2 :].any()  # the ground is cut away
     truth = np.zeros((H, W), bool)
@@ -80,8 +86,8 @@ def test_changed_building_becomes_a_mask():
 def test_max_area_fraction_can_leave_no_masks():
     flat = np.full((H, W, 3), 128, np.uint8)
     job = MaskJob(("a",), ("b",))
-    assert AutodidactMasks().run(job, {"a": flat, "b": flat}, {}).masks["a"].shape == (1, H, W)
-    out = AutodidactMasks(max_area_fraction=0.5).run(job, {"a": flat, "b": flat}, {}).masks["a"]
+    assert Autodidact().run(job, {"a": flat, "b": flat}, {}).masks["a"].shape == (1, H, W)
+    out = Autodidact(refine=Refinement(max_area_fraction=0.5)).run(job, {"a": flat, "b": flat}, {}).masks["a"]
     assert out.shape == (0, H, W) and out.dtype == bool
 
 
@@ -92,18 +98,18 @@ def records():
 
 def test_plan_pairs_nearest_traversals_and_skips_single_visits():
     recs = records()
-    jobs = AutodidactMasks(partners=1).plan(recs)
+    jobs = Autodidact(partners=1).plan(recs)
     assert len(jobs) == 6 and unplanned(recs, jobs) == ["p2_t0"]
     by_target = {j.targets[0]: j.context for j in jobs}
     assert by_target["p0_t0"] == ("p0_t1",) and by_target["p0_t2"] == ("p0_t1",)
     assert by_target["p1_t1"] == ("p1_t0",)  # tie in time: lower traversal
-    assert all(len(j.context) == 2 for j in AutodidactMasks(partners=5).plan(recs))
+    assert all(len(j.context) == 2 for j in Autodidact(partners=5).plan(recs))
 
 
 def test_random_pairing_is_seeded():
     recs = records()
-    plan = AutodidactMasks(pairing="random", seed=3).plan(recs)
-    assert plan == AutodidactMasks(pairing="random", seed=3).plan(recs)
+    plan = Autodidact(pairing="random", seed=3).plan(recs)
+    assert plan == Autodidact(pairing="random", seed=3).plan(recs)
     for job in plan:
         assert job.context[0][:2] == job.targets[0][:2] and job.context != job.targets
 
@@ -111,7 +117,7 @@ def test_random_pairing_is_seeded():
 def test_different_sizes_raise_data_error():
     images = {"a": np.zeros((80, 160, 3), np.uint8), "b": np.zeros((60, 160, 3), np.uint8)}
     with pytest.raises(DataError, match="'a'.*'b'"):
-        AutodidactMasks().run(MaskJob(("a",), ("b",)), images, {})
+        Autodidact().run(MaskJob(("a",), ("b",)), images, {})
 
 
 def test_blob_grouping_distance():
@@ -123,20 +129,20 @@ def test_blob_grouping_distance():
     p[20:30, 5:30], q[20:30, 5:30] = 10, 20
     acc_img = accumulator_image(accumulator(p, q, 32))
     near = lambda blobs: sorted((round(x), round(y)) for x, y, _ in blobs if y < 20)
-    merged = detect_blobs(acc_img, AutodidactMasks().blob_params())
+    merged = detect_blobs(acc_img, Autodidact(min_dist_between_blobs=10).blob_params())
     assert near(merged) == [(20, 8)]
     assert backproject(blob_pairs(merged[merged[:, 1] < 20][0], 32), p, q).sum() == 0  # pairs nobody has
-    apart = detect_blobs(acc_img, AutodidactMasks(min_dist_between_blobs=2).blob_params())
+    apart = detect_blobs(acc_img, Autodidact(min_dist_between_blobs=2).blob_params())
     assert near(apart) == [(20, 5), (20, 10)]
 
 
 def test_no_blobs_gives_empty_masks():
     a, b = scene((200, 200, 210), (150, 40, 40), 0), scene((140, 140, 150), (90, 20, 20), 1)
-    method = AutodidactMasks(min_inertia_ratio=1.01)  # inertia ratios are <= 1: every blob is rejected
+    method = Autodidact(min_inertia_ratio=1.01)  # inertia ratios are <= 1: every blob is rejected
     out = method.run(MaskJob(("a",), ("b",)), {"a": a, "b": b}, {}).masks["a"]
     assert out.shape == (0, H, W) and out.dtype == bool
 
 
 def test_bad_blob_thresholds_fail_at_construction():
     with pytest.raises(ValueError, match="min_threshold"):
-        AutodidactMasks(min_threshold=251)
+        Autodidact(min_threshold=251)

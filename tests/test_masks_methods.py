@@ -5,12 +5,13 @@ import pickle
 import cv2
 import numpy as np
 import pytest
+from confs import component
 
 from landmarks.data.records import ImageRecord
 from landmarks.masks.autodidact import AutodidactMasks
 from landmarks.masks.base import unplanned
 from landmarks.masks.optflow import OptFlowMasks
-from landmarks.masks.refine import combine_results
+from landmarks.masks.refine import Refinement, combine_results
 from landmarks.masks.temporal import TemporalMasks
 
 EPOCH = 1.7e9
@@ -55,10 +56,11 @@ def run_all(method, records, images):
 
 
 METHODS = [
-    AutodidactMasks(colours=32, partners=2, min_dist_between_blobs=2),  # see test_blob_grouping_distance
-    AutodidactMasks(colours=64),
-    OptFlowMasks(),
-    TemporalMasks(period_min=0.0, period_max=1e9),  # 3 visits are too few for the study's period window
+    AutodidactMasks(Refinement(), colours=32, partners=2, min_dist_between_blobs=2),  # test_blob_grouping_distance
+    AutodidactMasks(Refinement(), colours=64, partners=1, min_dist_between_blobs=10),
+    OptFlowMasks(Refinement(radius=0)),
+    # 3 visits are too few for the study's period window
+    TemporalMasks(Refinement(radius=0), reference=None, period_min=0.0, period_max=1e9, n_features=500),
 ]
 
 
@@ -86,8 +88,8 @@ def test_methods_are_deterministic_and_picklable(method):
     assert all(np.array_equal(first[k], second[k]) for k in first)
 
 
-def test_study_defaults_run_on_the_route():
+def test_conf_settings_run_on_the_route():
     records, images = route()
-    for method in (AutodidactMasks(), OptFlowMasks(), TemporalMasks()):
+    for method in (component("method", name) for name in ("autodidact32", "autodidact64", "optflow", "temporal")):
         _, (masks, _) = run_all(method, records, images)
         assert set(masks) == set(images)

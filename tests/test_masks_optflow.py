@@ -1,3 +1,5 @@
+from functools import partial
+
 import cv2
 import numpy as np
 import pytest
@@ -5,6 +7,10 @@ import pytest
 from landmarks.data.records import DataError, ImageRecord
 from landmarks.masks.base import MaskJob, unplanned
 from landmarks.masks.optflow import OptFlowMasks, motion_image, motion_levels, quantise_levels, segment_by_colour
+from landmarks.masks.refine import Refinement
+
+# conf/method/optflow.yaml's refinement: the default one without morphology.
+OptFlow = partial(OptFlowMasks, refine=Refinement(radius=0))
 
 H, W = 80, 160
 
@@ -49,7 +55,7 @@ def test_motion_image_colours_are_distinct_per_level_pair():
 
 def test_two_planes_at_different_speeds_give_two_regions():
     i0, i1 = two_planes(0, 0), two_planes(2, 8)  # left plane moves 2 px, right 8 px
-    masks = OptFlowMasks().run(MaskJob(("a",), ("b",)), {"a": i0, "b": i1}, {}).masks["a"]
+    masks = OptFlow().run(MaskJob(("a",), ("b",)), {"a": i0, "b": i1}, {}).masks["a"]
     assert masks.shape == (2, H, W) and masks.dtype == bool
     assert not masks[:, H // 2 :].any()
     halves = np.zeros((2, H, W), bool)
@@ -64,7 +70,7 @@ def test_two_planes_at_different_speeds_give_two_regions():
 def test_plan_uses_next_place_and_previous_for_the_last():
     recs = [ImageRecord(f"t{t}_p{p}", p, t, 10.0 * p) for t in range(2) for p in (0, 1, 3)]
     recs.append(ImageRecord("t2_p0", 0, 2, 0.0))  # a traversal of a single image
-    jobs = OptFlowMasks().plan(recs)
+    jobs = OptFlow().plan(recs)
     pairs = {j.targets[0]: j.context[0] for j in jobs}
     assert pairs["t0_p0"] == "t0_p1" and pairs["t0_p1"] == "t0_p3" and pairs["t0_p3"] == "t0_p1"
     assert unplanned(recs, jobs) == ["t2_p0"]
@@ -72,7 +78,7 @@ def test_plan_uses_next_place_and_previous_for_the_last():
 
 def test_flat_images_give_no_masks_and_bad_sizes_raise():
     flat = np.full((H, W, 3), 100, np.uint8)
-    out = OptFlowMasks(max_area_fraction=0.5).run(MaskJob(("a",), ("b",)), {"a": flat, "b": flat}, {})
+    out = OptFlow(refine=Refinement(radius=0, max_area_fraction=0.5)).run(MaskJob(("a",), ("b",)), {"a": flat, "b": flat}, {})
     assert out.masks["a"].shape == (0, H, W)
     with pytest.raises(DataError, match="'a'.*'b'"):
-        OptFlowMasks().run(MaskJob(("a",), ("b",)), {"a": flat, "b": flat[:, :100]}, {})
+        OptFlow().run(MaskJob(("a",), ("b",)), {"a": flat, "b": flat[:, :100]}, {})

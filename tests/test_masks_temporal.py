@@ -1,10 +1,17 @@
+from functools import partial
+
 import cv2
 import numpy as np
 import pytest
 
 from landmarks.data.records import DataError, ImageRecord
 from landmarks.masks.base import MaskJob, unplanned
+from landmarks.masks.refine import Refinement
 from landmarks.masks.temporal import TemporalMasks, draw_squares
+
+# The study's period band and no morphology; each place's first traversal tracked; 500 features per image.
+Temporal = partial(TemporalMasks, refine=Refinement(radius=0), reference=None, period_min=12600.0, period_max=43200.0,
+                   n_features=500)
 
 H, W = 160, 320
 A = (slice(25, 55), slice(65, 95))  # a patch that comes and goes with a 12 h period
@@ -42,7 +49,7 @@ def test_draw_squares_clips_at_the_border():
 
 def test_periodic_patch_is_masked_and_the_constant_one_is_not():
     records, images, visible = place_series()
-    method = TemporalMasks()
+    method = Temporal()
     (job,) = method.plan(records)
     result = method.run(job, images, {r.image_id: r for r in records})
     a = np.zeros((H, W), bool)
@@ -69,7 +76,7 @@ def test_vertical_limit_rejects_shifted_matches():
     ref = images["p0_t0"]
     sideways = np.roll(ref, 12, axis=1)
     down = np.roll(ref, 12, axis=0)  # 12 px > max_dy (10 at 640 wide -> 5 px here)
-    seen, where = TemporalMasks().track([ref, sideways, down], 0)
+    seen, where = Temporal().track([ref, sideways, down], 0)
     assert seen[:, 1].mean() > 0.8 and not seen[:, 2].any()
     ok = seen[:, 1]
     assert np.allclose(where[ok, 1, 0] - where[ok, 0, 0], 12, atol=0.5)
@@ -77,7 +84,7 @@ def test_vertical_limit_rejects_shifted_matches():
 
 def test_orb_and_reference_traversal():
     records, images, _ = place_series(n=6)
-    method = TemporalMasks(detector="orb", reference=2)
+    method = Temporal(detector="orb", reference=2)
     result = method.run(method.plan(records)[0], images, {r.image_id: r for r in records})
     assert set(result.table.reference_id) <= {"p0_t2"}
     assert all(m.shape[1:] == (H, W) for m in result.masks.values())
@@ -86,7 +93,7 @@ def test_orb_and_reference_traversal():
 def test_plan_skips_places_with_one_traversal():
     records, _, _ = place_series(n=3)
     lonely = ImageRecord("p1_t0", 1, 0, EPOCH)
-    jobs = TemporalMasks().plan(records + [lonely])
+    jobs = Temporal().plan(records + [lonely])
     assert [j.targets for j in jobs] == [("p0_t0", "p0_t1", "p0_t2")]
     assert unplanned(records + [lonely], jobs) == ["p1_t0"]
 
@@ -94,7 +101,7 @@ def test_plan_skips_places_with_one_traversal():
 def test_featureless_place_gives_empty_masks_and_table():
     records, _, _ = place_series(n=3)
     flat = {r.image_id: np.full((H, W, 3), 90, np.uint8) for r in records}
-    result = TemporalMasks().run(MaskJob(tuple(flat)), flat, {r.image_id: r for r in records})
+    result = Temporal().run(MaskJob(tuple(flat)), flat, {r.image_id: r for r in records})
     assert all(m.shape == (0, H, W) for m in result.masks.values())
     assert len(result.table) == 0
 
@@ -103,4 +110,4 @@ def test_different_sizes_raise_data_error():
     records, images, _ = place_series(n=2)
     images["p0_t1"] = images["p0_t1"][:100]
     with pytest.raises(DataError, match="'p0_t0'.*'p0_t1'"):
-        TemporalMasks().run(MaskJob(("p0_t0", "p0_t1")), images, {r.image_id: r for r in records})
+        Temporal().run(MaskJob(("p0_t0", "p0_t1")), images, {r.image_id: r for r in records})

@@ -1,5 +1,9 @@
 # Autodidact: structure from appearance change between two visits of a place, 32 colours (study 3.1.1).
 # Pixel values are at 640x320 and scale with the image (landmarks.masks.base.scale_length / scale_area).
+# The refinement (radius 6.4, min_area 1500, GrabCut) is conf/method/refine/default.yaml's, unchanged.
+defaults:
+  - refine@impl.refine: default
+  - _self_
 name: autodidact32
 label: A32
 impl:
@@ -14,15 +18,10 @@ impl:
   max_threshold: 250        # the study's blob-detector setting
   threshold_step: 10
   min_repeatability: 2
-  # OpenCV's default 10 fuses neighbouring peaks of a 32x32 accumulator into one blob between them (a test in
-  # tests/test_masks_autodidact.py shows it); 3 keeps them apart.
+  # OpenCV's default 10 fuses neighbouring peaks of a 32x32 (or 64x64) accumulator into one blob between them (a
+  # test in tests/test_masks_autodidact.py shows it); 3 keeps them apart.
   min_dist_between_blobs: 3
   min_inertia_ratio: 0.05   # filter by inertia only, as the study
   blob_color: 255
-  radius: 6.4               # closing/opening element at 640x320
-  min_area: 1500            # px at 640x320
-  max_area_fraction: null
-  grabcut_iterations: 3
-  grabcut_band: 10
   dedup_iou: 0.8
   seed: ${seed}

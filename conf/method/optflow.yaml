@@ -1,4 +1,8 @@
 # OptFlow: structure from camera motion between consecutive places of one traversal (study 3.1.2).
+# The refinement is conf/method/refine/default.yaml's without the morphology (the study applies none here).
+defaults:
+  - refine@impl.refine: default
+  - _self_
 name: optflow
 label: OF
 impl:
@@ -12,9 +16,5 @@ impl:
   quant_levels: 10
   direction_range: full
   keep_top: 0.5
-  radius: 0
-  min_area: 1500
-  max_area_fraction: null
-  grabcut_iterations: 3
-  grabcut_band: 10
-  seed: ${seed}
+  refine:
+    radius: 0

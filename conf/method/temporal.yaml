@@ -1,6 +1,10 @@
 # Temporal: landmarks from temporal stability, FreMEn models of feature visibility over visits (study 3.1.3).
 # Periods in seconds; the band suits hourly-to-daily data (the synthetic world). Real sets with monthly or
 # seasonal visits set their own band in conf/dataset/<name>.yaml (method_overrides.temporal).
+# The refinement is conf/method/refine/default.yaml's with a smaller closing radius.
+defaults:
+  - refine@impl.refine: default
+  - _self_
 name: temporal
 label: TM
 impl:
@@ -21,9 +25,5 @@ impl:
                             # whose one periodic process is the day-night cycle (docs/tuning/README.md)
   square: 40
   keep_top: 1.0
-  radius: 6                 # close the gaps between neighbouring squares (tuned on synthetic, docs/tuning)
-  min_area: 1500
-  max_area_fraction: null
-  grabcut_iterations: 3
-  grabcut_band: 10
-  seed: ${seed}
+  refine:
+    radius: 6               # close the gaps between neighbouring squares (tuned on synthetic, docs/tuning)

@@ -105,26 +105,27 @@ class AutodidactMasks:
     min_dist_between_blobs : float
         Detections closer than this (cells) are grouped into one blob (OpenCV's default 10, which the study
         implies). In a 32 x 32 accumulator that fuses neighbouring peaks into one blob placed between them,
-        which can cover colour pairs no pixel has; 2 - 3 keeps the peaks apart. Tune per dataset.
+        which can cover colour pairs no pixel has; 2 - 3 keeps the peaks apart (3 here). Tune per dataset.
     min_inertia_ratio : float
         The only shape filter (study: 0.05).
     blob_color : int or None
         Keep blobs of this colour at their centre; 255 (bright, the default) finds the peaks of the
         accumulator. None turns the colour filter off as the study's "inertia only" wording reads; the
         detector then also reports dark regions enclosed by bright ones.
-    radius, min_area, max_area_fraction, grabcut_iterations, grabcut_band :
-        Refinement (study: radius 6.4, min_area 1500; ``max_area_fraction`` is relative to the analysed top
-        part and off by default).
+    refine : Refinement
+        Rough mask -> instance masks (study: radius 6.4, min_area 1500; ``max_area_fraction`` is relative to the
+        analysed top part).
     dedup_iou : float
         Masks of one target (from several blobs or partners) with at least this IoU are duplicates.
     seed : int
-        For ``pairing="random"`` and GrabCut.
+        For ``pairing="random"`` (GrabCut's seed is ``refine.seed``).
     """
 
     def __init__(
         self,
+        refine: Refinement,
         colours: int = 32,
-        partners: int = 1,
+        partners: int = 2,
         pairing: str = "nearest",
         keep_top: float = 0.5,
         clip_percent: float = 1.0,
@@ -133,14 +134,9 @@ class AutodidactMasks:
         max_threshold: float = 250.0,
         threshold_step: float = 10.0,
         min_repeatability: int = 2,
-        min_dist_between_blobs: float = 10.0,
+        min_dist_between_blobs: float = 3.0,
         min_inertia_ratio: float = 0.05,
         blob_color: int | None = 255,
-        radius: float = 6.4,
-        min_area: float = 1500.0,
-        max_area_fraction: float | None = None,
-        grabcut_iterations: int = 3,
-        grabcut_band: float = 10.0,
         dedup_iou: float = 0.8,
         seed: int = 0,
     ) -> None:
@@ -165,7 +161,7 @@ class AutodidactMasks:
         self.min_dist_between_blobs = min_dist_between_blobs
         self.min_inertia_ratio = min_inertia_ratio
         self.blob_color = blob_color
-        self.refinement = Refinement(radius, min_area, max_area_fraction, grabcut_iterations, grabcut_band, seed)
+        self.refine = refine
         self.dedup_iou = dedup_iou
         self.seed = seed
 
@@ -206,7 +202,7 @@ class AutodidactMasks:
             for pairs in self.colour_changes(p, q):
                 rough = np.zeros((h, w), bool)
                 rough[:top] = backproject(pairs, p, q)
-                found.append(self.refinement(target, rough, allowed))
+                found.append(self.refine(target, rough, allowed))
         # Different blobs or partners can refine to the same object.
         masks = deduplicate(np.concatenate(found), self.dedup_iou)
         return MaskResult({job.targets[0]: masks})

@@ -114,16 +114,14 @@ class OptFlowMasks:
         How the direction is mapped to 0..255 (see ``motion_levels``; "image" is the study's literal reading).
     keep_top : float
         Fraction of the image height, from the top, kept (study: 0.5).
-    radius : float
-        Morphology radius at 640 wide; 0 (default) as the study applies none for this method.
-    min_area, max_area_fraction, grabcut_iterations, grabcut_band :
-        Refinement (``min_area`` 1500 px at 640 x 320, as for Autodidact).
-    seed : int
-        GrabCut seed.
+    refine : Refinement
+        Rough mask -> instance masks; conf: radius 0 (the study applies no morphology for this method), the
+        rest as for Autodidact (``min_area`` 1500 px at 640 x 320).
     """
 
     def __init__(
         self,
+        refine: Refinement,
         pyr_scale: float = 0.5,
         levels: int = 6,
         winsize: float = 20.0,
@@ -133,12 +131,6 @@ class OptFlowMasks:
         quant_levels: int = 10,
         direction_range: str = "full",
         keep_top: float = 0.5,
-        radius: float = 0.0,
-        min_area: float = 1500.0,
-        max_area_fraction: float | None = None,
-        grabcut_iterations: int = 3,
-        grabcut_band: float = 10.0,
-        seed: int = 0,
     ) -> None:
         if direction_range not in ("full", "image"):
             raise ValueError(f"OptFlowMasks: direction_range must be 'full' or 'image', got {direction_range!r}")
@@ -151,7 +143,7 @@ class OptFlowMasks:
         self.quant_levels = quant_levels
         self.direction_range = direction_range
         self.keep_top = keep_top
-        self.refinement = Refinement(radius, min_area, max_area_fraction, grabcut_iterations, grabcut_band, seed)
+        self.refine = refine
 
     def plan(self, records: Sequence[ImageRecord]) -> list[MaskJob]:
         """One job per image: ``targets = (image,)``, ``context = (next place of its traversal,)``; the last
@@ -178,7 +170,7 @@ class OptFlowMasks:
         for segment in segment_by_colour(hsv[:top]):
             rough = np.zeros((h, w), bool)
             rough[:top] = segment
-            found.append(self.refinement(imgs[0], rough, allowed))
+            found.append(self.refine(imgs[0], rough, allowed))
         return MaskResult({job.targets[0]: np.concatenate(found)})
 
     def motion(self, image0: np.ndarray, image1: np.ndarray) -> np.ndarray:

@@ -118,7 +118,9 @@ class Refinement:
     """Rough mask -> instance masks: closing + opening, connected components, area filter, GrabCut.
 
     Pixel parameters are at 640 x 320 and scale with the image: lengths by ``width / 640``, areas by
-    ``(height * width) / (640 * 320)``.
+    ``(height * width) / (640 * 320)``. Every mask method takes one as its ``refine`` (conf/method/refine/
+    default.yaml, which the methods' files pull in and override key by key; the defaults here equal that file's,
+    tested so).
 
     Parameters
     ----------

@@ -86,13 +86,15 @@ class TemporalMasks:
     detector : {"sift", "orb"}
         Local features (the study used the feature tracking of its reference [78]; SIFT here by default).
     n_features : int
-        At most this many features per image.
+        At most this many features per image (the study does not say; 1500: most do not survive day to night).
     ratio : float
         Lowe's ratio-test threshold.
     max_dy : float
         Largest vertical difference of a match, pixels at 640 wide.
     reference : int or None
         Traversal whose features are tracked; None (or a traversal missing at a place): the place's first.
+        Required, as the period band: they depend on the dataset's sampling (conf/method/temporal.yaml and the
+        datasets' ``method_overrides``).
     min_visibility : float
         Keep features seen in more than this fraction of the observations (study: 0.1).
     longest_period, shortest_period : float
@@ -107,34 +109,28 @@ class TemporalMasks:
     keep_top : float
         Fraction of the image height, from the top, where features are detected (1: all; the study does not
         cut the ground for this method).
-    radius, min_area, max_area_fraction, grabcut_iterations, grabcut_band :
-        Refinement; ``radius`` 0 (no morphology, none in the study for this method), ``min_area`` 1500 px at
-        640 x 320 (a single 40 x 40 square passes at a 2:1 aspect ratio; taller images need a lower value).
-    seed : int
-        GrabCut seed.
+    refine : Refinement
+        Rough mask -> instance masks (``min_area`` 1500 px at 640 x 320: a single 40 x 40 square passes at a 2:1
+        aspect ratio; taller images need a lower value). The study applies no morphology for this method; conf
+        closes the gaps between neighbouring squares (radius 6).
     """
 
     def __init__(
         self,
+        refine: Refinement,
+        reference: int | None,
+        period_min: float,
+        period_max: float,
         detector: str = "sift",
-        n_features: int = 500,
+        n_features: int = 1500,
         ratio: float = 0.8,
         max_dy: float = 10.0,
-        reference: int | None = None,
         min_visibility: float = 0.1,
         longest_period: float = 86400.0,
         shortest_period: float = 3600.0,
         order: int = 2,
-        period_min: float = 12600.0,
-        period_max: float = 43200.0,
         square: float = 40.0,
         keep_top: float = 1.0,
-        radius: float = 0.0,
-        min_area: float = 1500.0,
-        max_area_fraction: float | None = None,
-        grabcut_iterations: int = 3,
-        grabcut_band: float = 10.0,
-        seed: int = 0,
     ) -> None:
         if detector not in ("sift", "orb"):
             raise ValueError(f"TemporalMasks: detector must be 'sift' or 'orb', got {detector!r}")
@@ -152,7 +148,7 @@ class TemporalMasks:
         self.period_max = period_max
         self.square = square
         self.keep_top = keep_top
-        self.refinement = Refinement(radius, min_area, max_area_fraction, grabcut_iterations, grabcut_band, seed)
+        self.refine = refine
 
     def plan(self, records: Sequence[ImageRecord]) -> list[MaskJob]:
         """One job per place, ``targets`` = its images by traversal. Places seen in a single traversal give no
@@ -197,7 +193,7 @@ class TemporalMasks:
             if image_id not in job.targets:
                 continue
             rough = draw_squares((h, w), where[kept[seen[kept, t]], t], side)
-            masks[image_id] = self.refinement(img, rough)
+            masks[image_id] = self.refine(img, rough)
 
         table = fremen.parameter_table(model)
         ids = np.flatnonzero(frequent)
