@@ -17,7 +17,6 @@ import numpy as np
 
 from pathlib import Path
 
-from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from landmarks.align.colour_hist import ColourHistAligner
@@ -42,11 +41,14 @@ CONF = Path(__file__).resolve().parents[1] / "conf"
 REF = dict(reference_width=OmegaConf.load(CONF / "rectify.yaml").reference_width)
 
 
-def study_sift() -> SiftAligner:
-    """The study's SIFT setting, from conf/aligner/sift_study.yaml (its one home)."""
+def sift_settings(name: str) -> dict:
+    """``SiftAligner`` keyword arguments from their one home, conf/aligner/<name>.yaml (sift: the baseline,
+    sift_study: the study's)."""
     cfg = OmegaConf.merge({"rectify": OmegaConf.load(CONF / "rectify.yaml")},
-                          {"aligner": OmegaConf.load(CONF / "aligner" / "sift_study.yaml")})
-    return instantiate(cfg.aligner.impl)
+                          {"aligner": OmegaConf.load(CONF / "aligner" / f"{name}.yaml")})
+    impl = OmegaConf.to_container(cfg.aligner.impl, resolve=True)
+    impl.pop("_target_")
+    return impl
 
 
 def make_pair(rng: np.random.Generator, width: int, height: int, n_det: int, shift: int):
@@ -80,16 +82,16 @@ def make_pair(rng: np.random.Generator, width: int, height: int, n_det: int, shi
 
 def aligners() -> dict:
     return {
-        "sift (default)": SiftAligner(**REF),
-        "sift (study: ratio)": study_sift(),
+        "sift (default)": SiftAligner(**sift_settings("sift")),
+        "sift (study: ratio)": SiftAligner(**sift_settings("sift_study")),
         "template (T)": TemplateAligner(**REF),
         "conv (S)": ConvAligner(**REF),
         "conv_colour (SC)": ConvColourAligner(**REF),
-        "sift_masked (F)": SiftMaskedAligner(**REF),
+        "sift_masked (F)": SiftMaskedAligner(**sift_settings("sift")),
         "position (P)": PositionAligner(**REF),
         "mean_colour (C)": MeanColourAligner(**REF),
         "colour_hist (CH)": ColourHistAligner(**REF),
-        "fused (P + SIFT)": FusedAligner(PositionAligner(**REF), fine=SiftAligner(**REF), **REF),
+        "fused (P + SIFT)": FusedAligner(PositionAligner(**REF), fine=SiftAligner(**sift_settings("sift")), **REF),
     }
 
 

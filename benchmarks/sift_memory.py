@@ -39,12 +39,11 @@ def image_of_size(path: Path, width: int, height: int) -> np.ndarray:
 def measure(data: Path, width: int, height: int, matcher: str, dense_limit_gb: float) -> dict:
     """One size and matcher, in this process."""
     from landmarks.align.matching import euclidean_distances, match_positions
-    from omegaconf import OmegaConf
+    from tune_sift import conf_settings
 
     from landmarks.align.sift import SiftAligner
 
-    width_ref = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "rectify.yaml").reference_width
-    aligner = SiftAligner(reference_width=width_ref)  # the default setting: contrast threshold 0, every keypoint
+    aligner = SiftAligner(**conf_settings("sift"))  # the baseline: contrast threshold 0, every keypoint
     root = data / "stromovka"
     m = aligner.features(image_of_size(root / "season_00" / "000000000.png", width, height))
     q = aligner.features(image_of_size(root / "season_01" / "000000000.png", width, height))

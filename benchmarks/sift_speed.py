@@ -53,7 +53,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from tune_sift import FAIL_PX, REFERENCE_WIDTH, conf_settings, load_planetarium, load_stromovka  # noqa: E402
+from tune_sift import FAIL_PX, conf_settings, load_planetarium, load_stromovka  # noqa: E402
 
 from landmarks.align.matching import euclidean_distances, match_in_band, match_positions  # noqa: E402
 from landmarks.align.regions import gray  # noqa: E402
@@ -80,7 +80,7 @@ LEVERS: dict[str, tuple[dict, str]] = {
     # A budget on the query side only: the map keeps every keypoint (stored at teach time, free per pair).
     "band-query-kpx26": (dict(OLD, query=dict(keypoints_per_kpx=26)), "band"),
     "band-query-kpx13": (dict(OLD, query=dict(keypoints_per_kpx=13)), "band"),
-    "new-default": ({}, "band"),  # SiftAligner()'s own defaults
+    "new-default": ({}, "band"),  # conf/aligner/sift.yaml
     "new-default-float16": ({}, "float16"),
     "new-default-flann": ({}, "flann"),
     "study": ({"study": True}, "band"),
@@ -132,8 +132,8 @@ def make_aligners(kwargs: dict) -> tuple[SiftAligner, SiftAligner]:
     """(map-side aligner, query-side aligner): the same one unless ``query`` overrides the query's extraction."""
     kwargs = dict(kwargs)
     query = kwargs.pop("query", None)
-    # The study's setting is conf/aligner/sift_study.yaml's; the others start from SiftAligner's defaults (sift.yaml).
-    base = conf_settings("sift_study") if kwargs.pop("study", False) else {"reference_width": REFERENCE_WIDTH}
+    # Every lever starts from conf/aligner/sift.yaml (the tuned baseline) or sift_study.yaml (the study's).
+    base = conf_settings("sift_study" if kwargs.pop("study", False) else "sift")
     aligner = SiftAligner(**{**base, **kwargs})
     return aligner, (SiftAligner(**{**base, **kwargs, **query}) if query else aligner)
 
@@ -216,7 +216,7 @@ def profile(images: list[np.ndarray]) -> None:
             t0 = time.perf_counter()
             desc = [sift.compute(g, k)[1] for g, k in zip(grays, kps)]
             descr = (time.perf_counter() - t0) / len(grays)
-            aligner = SiftAligner(n_octave_layers=layers, root_sift=False, reference_width=REFERENCE_WIDTH)
+            aligner = SiftAligner(**{**conf_settings("sift"), "n_octave_layers": layers, "root_sift": False})
             feats = [SiftFeatures(np.array([k.pt for k in kp], np.float32), d.astype(np.float32))
                      for kp, d in zip(kps, desc)]
             pairs = list(zip(feats[0::2], feats[1::2]))

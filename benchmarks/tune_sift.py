@@ -47,7 +47,7 @@ FAIL_PX = 70.0
 # name -> constructor keyword arguments of SiftAligner. PLAIN is OpenCV's SIFT at contrast threshold 0 (the study's
 # extraction); each line changes one thing against a neighbour, so the table reads as an ablation: matching rule,
 # vertical limit after vs. during matching, voting window, then extraction (RootSIFT, octave layers, CLAHE,
-# upsampling) and the same ablations around the chosen default (SiftAligner()'s own defaults).
+# upsampling) and the same ablations around the chosen default (conf/aligner/sift.yaml; a variant overrides it).
 PLAIN = dict(n_octave_layers=3, root_sift=False)
 VARIANTS: dict[str, dict] = {
     "study-ratio": dict(PLAIN, matcher="ratio", vertical="filter", window_px=5),
@@ -168,7 +168,7 @@ def main() -> None:
     print(f"\n{'variant':26s} {'dataset':12s} {'mean':>7s} {'median':>7s} {'fail%':>6s} {'undec':>5s} {'s/pair':>7s}")
     results = {}
     for variant in args.variants.split(","):
-        aligner = SiftAligner(**VARIANTS[variant], reference_width=REFERENCE_WIDTH)
+        aligner = SiftAligner(**{**conf_settings("sift"), **VARIANTS[variant]})
         for name, (images, pairs) in data.items():
             r = evaluate(aligner, images, pairs)
             results[variant, name] = r

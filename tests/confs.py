@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from hydra.utils import instantiate
@@ -10,8 +12,9 @@ from omegaconf import DictConfig
 from stages.common import CONFIG_DIR
 
 
+@lru_cache(maxsize=None)
 def composed(*overrides: str) -> DictConfig:
-    """The stages' config with ``overrides`` (e.g. ``"+aligner=sift_study"``)."""
+    """The stages' config with ``overrides`` (e.g. ``"+aligner=sift_study"``); cached, so treat it as read-only."""
     if GlobalHydra.instance().is_initialized():
         return compose(config_name="config", overrides=list(overrides))
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):

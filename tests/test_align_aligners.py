@@ -5,6 +5,7 @@ crop starting at column MARGIN, the query the crop starting at MARGIN - k: a sce
 lies at query column u + k, so the true shift x(query) - x(map) is +k.
 """
 
+from dataclasses import replace
 from functools import partial
 
 import cv2
@@ -20,7 +21,6 @@ from landmarks.align.fused import FusedAligner
 from landmarks.align.mean_colour import MeanColourAligner
 from landmarks.align.position import PositionAligner
 from landmarks.align.sift import SiftAligner
-from landmarks.align.sift_masked import SiftMaskedAligner
 from landmarks.align.template import TemplateAligner
 from landmarks.detect.detections import Detections
 
@@ -77,21 +77,27 @@ def make_pair(k=K, scale=1, keep_map=None, keep_query=None, seed=0):
 
 # Pixel parameters are stated at the scene's own width.
 REF = dict(reference_width=W)
+
+
+def sift() -> SiftAligner:
+    """The baseline, as conf/aligner/sift.yaml sets it (SIFT's settings live only there and in sift_study.yaml;
+    their reference width is rectify's, 320 = W)."""
+    return component("aligner", "sift")
+
+
 LANDMARK_ALIGNERS = {
     "template": partial(TemplateAligner, **REF),
     "conv": partial(ConvAligner, **REF),
     "conv_colour": partial(ConvColourAligner, **REF),
-    "sift_masked": partial(SiftMaskedAligner, **REF),
+    "sift_masked": partial(component, "aligner", "sift_masked"),
     "position": partial(PositionAligner, **REF),
     "mean_colour": partial(MeanColourAligner, **REF),
     "mean_colour_ratio": partial(MeanColourAligner, matcher="ratio", **REF),
     "colour_hist": partial(ColourHistAligner, **REF),
     "colour_hist_chi2": partial(ColourHistAligner, distance="chi2", **REF),
-    "fused_position": lambda: FusedAligner(PositionAligner(**REF), fine=SiftAligner(**REF), **REF),
+    "fused_position": lambda: FusedAligner(PositionAligner(**REF), fine=sift(), **REF),
 }
-# The study's SIFT setting lives only in conf/aligner/sift_study.yaml (its reference width is rectify's, 320 = W).
-ALL_ALIGNERS = {"sift": partial(SiftAligner, **REF), "sift_study": partial(component, "aligner", "sift_study"),
-                **LANDMARK_ALIGNERS}
+ALL_ALIGNERS = {"sift": sift, "sift_study": partial(component, "aligner", "sift_study"), **LANDMARK_ALIGNERS}
 
 
 @pytest.mark.parametrize("k", [K, -K])
@@ -180,16 +186,16 @@ def test_position_prefers_more_pairs_over_forbidden_ones():
 
 def test_sift_undecided_without_texture():
     flat = np.full((H, W, 3), 128, np.uint8)
-    assert SiftAligner(**REF)(flat, flat, None, None) == Alignment.undecided()
+    assert sift()(flat, flat, None, None) == Alignment.undecided()
     map_img, _, map_det, _ = make_pair()
-    assert SiftAligner(**REF)(map_img, flat, None, None) == Alignment.undecided()
+    assert sift()(map_img, flat, None, None) == Alignment.undecided()
 
 
 def test_sift_rejects_unknown_options():
     with pytest.raises(ValueError):
-        SiftAligner(matcher="best", **REF)
+        replace(sift(), matcher="best")
     with pytest.raises(ValueError):
-        SiftAligner(vertical="ignore", **REF)
+        replace(sift(), vertical="ignore")
 
 
 class FixedAligner:
@@ -206,7 +212,7 @@ class FixedAligner:
 
 def test_fused_refines_a_coarse_shift():
     map_img, query_img, map_det, query_det = make_pair(K)
-    fused = FusedAligner(FixedAligner(Alignment(K + 8.0, 2, True)), fine=SiftAligner(**REF), **REF)
+    fused = FusedAligner(FixedAligner(Alignment(K + 8.0, 2, True)), fine=sift(), **REF)
     result = fused(map_img, query_img, map_det, query_det)
     assert result.ok and result.votes >= 3 and result.shift_px == pytest.approx(K, abs=1.0)
 
@@ -215,11 +221,11 @@ def test_fused_window_excludes_the_true_shift_keeps_coarse():
     # Coarse shift 60 px off with a 10 px window: SIFT finds (almost) nothing there, so the coarse shift stays.
     map_img, query_img, map_det, query_det = make_pair(K)
     coarse = Alignment(K + 60.0, 2, True)
-    fused = FusedAligner(FixedAligner(coarse), fine=SiftAligner(**REF), window_px=10, min_votes=10, **REF)
+    fused = FusedAligner(FixedAligner(coarse), fine=sift(), window_px=10, min_votes=10, **REF)
     assert fused(map_img, query_img, map_det, query_det) == coarse
 
 
 def test_fused_falls_back_to_sift_when_coarse_is_undecided():
     map_img, query_img, map_det, query_det = make_pair(-K)
-    fused = FusedAligner(FixedAligner(Alignment.undecided()), fine=SiftAligner(**REF), **REF)
-    assert fused(map_img, query_img, map_det, query_det) == SiftAligner(**REF)(map_img, query_img, None, None)
+    fused = FusedAligner(FixedAligner(Alignment.undecided()), fine=sift(), **REF)
+    assert fused(map_img, query_img, map_det, query_det) == sift()(map_img, query_img, None, None)

@@ -2,13 +2,14 @@
 teach/repeat split of the aligners (the map side computed once gives the same answer as a whole call)."""
 
 import tracemalloc
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from landmarks.align.base import repeat, teach
 from landmarks.align.matching import MATCHERS, euclidean_distances, match_in_band, match_positions, select_matches
-from landmarks.align.sift import SiftParams, match_features, sift_features
+from landmarks.align.sift import match_features, sift_features
 from tests.test_align_aligners import ALL_ALIGNERS, make_pair
 
 
@@ -65,8 +66,8 @@ def test_band_memory_is_bounded():
 
 def test_match_features_equals_the_dense_rule_on_real_keypoints():
     map_img, query_img, _, _ = make_pair()
-    params = SiftParams(n_octave_layers=5, root_sift=True)
-    m, q = sift_features(map_img, params=params), sift_features(query_img, params=params)
+    params = ALL_ALIGNERS["sift"]().params  # the baseline's extraction (RootSIFT, 5 octave layers)
+    m, q = sift_features(map_img, None, params), sift_features(query_img, None, params)
     for matcher in MATCHERS:
         for vertical in ("guided", "filter"):
             dx = match_features(m, q, matcher, 0.8, 30.0, vertical)
@@ -77,16 +78,16 @@ def test_match_features_equals_the_dense_rule_on_real_keypoints():
 
 def test_keypoint_budget_keeps_the_strongest_per_area():
     map_img, _, _, _ = make_pair()
-    plain = dict(n_octave_layers=3, root_sift=False)  # OpenCV's SIFT (the budget counts its keypoints)
-    all_f = sift_features(map_img, params=SiftParams(**plain))
-    budget = SiftParams(keypoints_per_kpx=2.0, **plain)  # 2 per 1000 px of 320 x 160: at most 103
-    few = sift_features(map_img, params=budget)
+    plain = ALL_ALIGNERS["sift_study"]().params  # the study's extraction: OpenCV's SIFT, contrast threshold 0
+    all_f = sift_features(map_img, None, plain)
+    budget = replace(plain, keypoints_per_kpx=2.0)  # 2 per 1000 px of 320 x 160: at most 103
+    few = sift_features(map_img, None, budget)
     assert len(all_f) > 103 >= len(few) > 90
     # A twice-as-large image gets four times the budget.
     big = np.kron(map_img, np.ones((2, 2, 1), np.uint8))
-    assert len(sift_features(big, params=budget)) > 3 * 103
+    assert len(sift_features(big, None, budget)) > 3 * 103
     with pytest.raises(ValueError):
-        sift_features(map_img, params=SiftParams(keypoints_per_kpx=-1))
+        sift_features(map_img, None, replace(plain, keypoints_per_kpx=-1))
 
 
 @pytest.mark.parametrize("make", ["sift", "sift_study", "sift_masked", "fused_position", "position"])

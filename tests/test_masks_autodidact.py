@@ -17,7 +17,7 @@ from landmarks.masks.base import MaskJob, unplanned
 from landmarks.masks.refine import Refinement
 
 # The refinement of conf/method/refine/default.yaml (Refinement's defaults).
-Autodidact = partial(AutodidactMasks, refine=Refinement())
+Autodidact = partial(AutodidactMasks, refine=Refinement(), colours=32)
 
 H, W = 80, 160
 RECT = (slice(10, 40), slice(30, 90))

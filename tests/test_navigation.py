@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from confs import component
 
 from landmarks.align.base import Alignment
 from landmarks.data.synthetic import Camera, Pose, Route, make_route, make_world, render
@@ -83,11 +84,9 @@ def test_the_renderer_agrees_with_the_sensor_sign():
     world = make_world(0, length_m=30.0)
     cam = Camera(160, 80)
     x, y, h = (float(v) for v in world.route.pose(10.0))
-    from landmarks.align.sift import SiftAligner
-
     base = render(world, Pose(x, y, h), 0.0, cam)[0]
     left = render(world, Pose(x, y, h + 0.05), 0.0, cam)[0]
-    shift = SiftAligner(reference_width=320)(base, left).shift_px
+    shift = component("aligner", "sift")(base, left).shift_px
     assert shift == pytest.approx(0.05 * cam.px_per_rad, abs=1.5)
     assert correction_rate(shift, cam.px_per_rad, 0.5) < 0
 
@@ -262,12 +261,10 @@ def test_sift_sensor_holds_a_drifting_robot_on_a_short_rendered_path():
     def render_fn(pose, t, key):
         return render(world, Pose(*pose), t, cam, key)[0]
 
-    from landmarks.align.sift import SiftAligner
-
     taught = teach(path, 1.0, 1.0, 0.0, render=lambda pose, t, k: render_fn(pose, t, 1000 + k))
     odo = OdometryError(gyro_bias_rad_s=0.03, heading_offset_deg=3.0)
     settings = RepeatSettings(camera_hz=1.0, latency_s=0.1)
-    sift = AlignerSensor(SiftAligner(reference_width=320), name="sift")
+    sift = AlignerSensor(component("aligner", "sift"), name="sift")
     sift.teach(taught.maps)
     with_sift = run_metrics(repeat(taught, sift, odo, settings, 3600.0, cam.px_per_rad, render=render_fn), path)
     none = NoCorrection()

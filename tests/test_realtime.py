@@ -6,16 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from confs import component
 
 from landmarks.align.position import PositionAligner
-from landmarks.align.sift import SiftAligner
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import detect
 from landmarks.detect.model import build_model
 from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, align_in_flight, apply_profile
 
-# Pixel parameters at 320 wide (conf/rectify.yaml's reference width) for these 160 px images.
-POSITION, SIFT = PositionAligner(reference_width=320), SiftAligner(reference_width=320)
+# Pixel parameters at 320 wide (conf/rectify.yaml's reference width) for these 160 px images; SIFT as conf sets it.
+POSITION, SIFT = PositionAligner(reference_width=320), component("aligner", "sift")
 
 
 def small_model():

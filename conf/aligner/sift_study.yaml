@@ -1,4 +1,5 @@
-# The study's SIFT setting: contrast threshold 0, Lowe's ratio test, 30 px vertical filter after matching.
+# The study's SIFT setting: contrast threshold 0 and otherwise OpenCV's SIFT, Lowe's ratio test, the 30 px vertical
+# limit as a filter after matching, a 5 px voting window. Its one home (SiftAligner has no defaults).
 name: sift_study
 label: SIFT-study
 impl:
@@ -11,6 +12,11 @@ impl:
   window_px: 5.0
   min_votes: 1
   reference_width: ${rectify.reference_width}
+  keypoints_per_kpx: 0.0   # no keypoint budget
   contrast_threshold: 0.0
-  n_octave_layers: 3
+  edge_threshold: 10.0     # OpenCV's default
+  sigma: 1.6               # OpenCV's default
+  n_octave_layers: 3       # OpenCV's default
+  upsample: 1.0
+  clahe_clip: 0.0
   root_sift: false

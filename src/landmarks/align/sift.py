@@ -34,10 +34,10 @@ from landmarks.detect.detections import Detections
 VERTICAL_MODES = ("filter", "guided")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SiftParams:
-    """How keypoints are extracted. Defaults: the baseline's (conf/aligner/sift.yaml, tested so); the study's
-    setting is conf/aligner/sift_study.yaml.
+    """How keypoints are extracted; no defaults: the settings are conf's (conf/aligner/sift.yaml, the tuned
+    baseline, and conf/aligner/sift_study.yaml, the study's), through ``SiftAligner``.
 
     keypoints_per_kpx: keypoint budget per thousand pixels of the image (0: no budget): at most
         ``ceil(keypoints_per_kpx * H * W / 1000)`` keypoints, those of the strongest response kept (OpenCV's
@@ -51,14 +51,14 @@ class SiftParams:
         kernel and is less dominated by a few large gradient bins.
     """
 
-    keypoints_per_kpx: float = 0.0
-    contrast_threshold: float = 0.0
-    edge_threshold: float = 10.0
-    sigma: float = 1.6
-    n_octave_layers: int = 5
-    upsample: float = 1.0
-    clahe_clip: float = 0.0
-    root_sift: bool = True
+    keypoints_per_kpx: float
+    contrast_threshold: float
+    edge_threshold: float
+    sigma: float
+    n_octave_layers: int
+    upsample: float
+    clahe_clip: float
+    root_sift: bool
 
 
 @dataclass(frozen=True)
@@ -72,7 +72,7 @@ class SiftFeatures:
         return len(self.xy)
 
 
-def sift_features(img: np.ndarray, mask: np.ndarray | None = None, params: SiftParams = SiftParams()) -> SiftFeatures:
+def sift_features(img: np.ndarray, mask: np.ndarray | None, params: SiftParams) -> SiftFeatures:
     """SIFT keypoints and descriptors of an H x W x 3 RGB (or H x W gray) uint8 image.
 
     mask: optional H x W bool; keypoints are only detected where it is True (their descriptors still see the
@@ -117,10 +117,10 @@ def sift_features(img: np.ndarray, mask: np.ndarray | None = None, params: SiftP
 def match_features(
     map_f: SiftFeatures,
     query_f: SiftFeatures,
-    matcher: str = "mutual",
-    ratio: float = 0.8,
-    max_dy: float | None = 30.0,
-    vertical: str = "filter",
+    matcher: str,
+    ratio: float,
+    max_dy: float | None,
+    vertical: str,
 ) -> np.ndarray:
     """Horizontal differences ``x(query) - x(map)`` of the accepted matches between two feature sets.
 
@@ -147,29 +147,29 @@ class SiftAligner(TeachRepeat):
 
     Pixel parameters (``max_dy_px``, ``bin_px``, ``window_px``) are given at ``reference_width`` and scale with
     the images' width. ``min_votes``: fewer votes in the winning window than this -> undecided.
-    The extraction fields are ``SiftParams``'s (and default to its defaults); see the module docstring for
-    ``matcher``/``vertical``. The defaults are the tuned baseline of conf/aligner/sift.yaml (tested so); the
-    study's setting is conf/aligner/sift_study.yaml.
+    The extraction fields are ``SiftParams``'s; see the module docstring for ``matcher``/``vertical``. No
+    defaults: the settings are conf's, the tuned baseline (conf/aligner/sift.yaml) and the study's
+    (conf/aligner/sift_study.yaml).
     """
 
     uses_detections = False
 
-    matcher: str = "mutual"
-    ratio: float = 0.8
-    max_dy_px: float | None = 30.0
-    vertical: str = "guided"
-    bin_px: float = 1.0
-    window_px: float = 12.0
-    min_votes: int = 1
+    matcher: str
+    ratio: float
+    max_dy_px: float | None
+    vertical: str
+    bin_px: float
+    window_px: float
+    min_votes: int
     reference_width: int
-    keypoints_per_kpx: float = SiftParams.keypoints_per_kpx
-    contrast_threshold: float = SiftParams.contrast_threshold
-    edge_threshold: float = SiftParams.edge_threshold
-    sigma: float = SiftParams.sigma
-    n_octave_layers: int = SiftParams.n_octave_layers
-    upsample: float = SiftParams.upsample
-    clahe_clip: float = SiftParams.clahe_clip
-    root_sift: bool = SiftParams.root_sift
+    keypoints_per_kpx: float
+    contrast_threshold: float
+    edge_threshold: float
+    sigma: float
+    n_octave_layers: int
+    upsample: float
+    clahe_clip: float
+    root_sift: bool
     params: SiftParams = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:

@@ -20,7 +20,7 @@ from landmarks.detect.detections import Detections
 
 @dataclass(frozen=True, kw_only=True)
 class SiftMaskedAligner(SiftAligner):
-    """F aligner; fields and defaults as ``SiftAligner``. Undecided when either image has no detections or no
+    """F aligner; fields as ``SiftAligner`` (conf: the baseline's, inherited). Undecided when either image has no detections or no
     keypoints inside them (the guard of ``regions.DetectionAligner``, here on the teach and the repeat side)."""
 
     uses_detections = True

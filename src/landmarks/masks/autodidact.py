@@ -88,7 +88,7 @@ class AutodidactMasks:
     Parameters
     ----------
     colours : int
-        Gray levels after quantisation (study: 32 or 64).
+        Gray levels after quantisation (study: 32 or 64; required: conf has one file for each).
     partners : int
         Other traversals each target is paired with.
     pairing : {"nearest", "random"}
@@ -124,7 +124,7 @@ class AutodidactMasks:
     def __init__(
         self,
         refine: Refinement,
-        colours: int = 32,
+        colours: int,
         partners: int = 2,
         pairing: str = "nearest",
         keep_top: float = 0.5,
