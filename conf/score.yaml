@@ -1,7 +1,7 @@
 # @package score
 # Catastrophic-failure threshold in pixels at score.reference_width (the study: 70 px at 320 wide).
 failure_px: 70.0
-reference_width: 320
+reference_width: ${rectify.reference_width}   # the one value: conf/rectify.yaml
 # CDF grid (pixels at the reference width).
 cdf_max_px: 150.0
 cdf_step_px: 1.0

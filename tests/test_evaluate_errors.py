@@ -38,9 +38,12 @@ def test_absolute_errors_and_validation():
 
 
 def test_scale_px_and_split_combination():
-    assert scale_px(70, width=320) == 70
-    assert scale_px(70, width=640) == 140
+    assert scale_px(70, width=320, reference_width=320) == 70
+    assert scale_px(70, width=640, reference_width=320) == 140
     assert scale_px(10, width=100, reference_width=50) == 20
+    assert scale_px(70) == 70  # no widths: the length as it is
+    with pytest.raises(ValueError, match="both"):
+        scale_px(70, width=640)  # a width without the reference it scales from
     assert split_combination("autodidact32-template") == ("autodidact32", "template")
     assert split_combination("none-sift") == ("none", "sift")
     assert split_combination("m-two-part") == ("m", "two-part")  # the first hyphen splits
@@ -60,7 +63,7 @@ def test_cdf_on_grid_by_hand_and_scaled():
     np.testing.assert_array_equal(t, [0, 2, 4, 6, 8])
     np.testing.assert_array_equal(f, [0.2, 0.6, 0.8, 0.8, 1.0])
     # At twice the reference width the grid covers twice the pixels: 0, 4, 8.
-    t, f = cdf_on_grid(E, max_t_px=4, step_px=2, width=640)
+    t, f = cdf_on_grid(E, max_t_px=4, step_px=2, width=640, reference_width=320)
     np.testing.assert_array_equal(t, [0, 4, 8])
     np.testing.assert_array_equal(f, [0.2, 0.8, 1.0])
     assert cdf_grid(1.0, 0.1).size == 11  # the end point survives floating-point division
@@ -69,7 +72,7 @@ def test_cdf_on_grid_by_hand_and_scaled():
 def test_failure_rate_by_hand():
     assert failure_rate(E, 3) == pytest.approx(1 / 5)  # e == T is not a failure
     assert failure_rate(E, 2) == pytest.approx(2 / 5)
-    assert failure_rate(E, 2, width=640) == pytest.approx(1 / 5)  # T = 4 px at 640 wide
+    assert failure_rate(E, 2, width=640, reference_width=320) == pytest.approx(1 / 5)  # T = 4 px at 640 wide
     assert failure_rate(E) == 0.0  # default 70 px
     assert math.isnan(failure_rate([]))
 
@@ -132,7 +135,7 @@ def test_score_without_pairs_serialises_nan_as_none():
 
 
 def test_score_threshold_scales_with_width():
-    s = score([100.0, 0.0], [0.0, 0.0], combination="a-b", width=640)  # T = 140 px at 640 wide
+    s = score([100.0, 0.0], [0.0, 0.0], combination="a-b", width=640, reference_width=320)  # T = 140 px at 640 wide
     assert s.threshold_px == 140 and s.failure_rate == 0.0
     assert score([100.0, 0.0], [0.0, 0.0], combination="a-b").failure_rate == 0.5
 

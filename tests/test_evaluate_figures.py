@@ -45,7 +45,7 @@ def test_plot_cdf_lines_steps_and_labels():
 def test_plot_cdf_scales_threshold_and_draws_into_given_axes():
     fig = Figure()
     ax = fig.add_subplot()
-    assert plot_cdf({"a-b": [1.0]}, ax=ax, width=640, max_t_px=100) is fig
+    assert plot_cdf({"a-b": [1.0]}, ax=ax, width=640, reference_width=320, max_t_px=100) is fig
     assert _threshold_lines(ax)[0].get_xdata()[0] == 140.0 and ax.get_xlim() == (0.0, 200.0)
 
 

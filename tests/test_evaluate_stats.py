@@ -200,7 +200,7 @@ def test_representatives_from_a_long_frame_and_without_baseline():
 def test_threshold_is_scaled_to_the_width():
     errs = {"m-a": [100.0, 100.0], "m-b": [0.0, 200.0]}
     assert select_representatives(errs) == ["m-b"]  # T = 70: F = 0 vs 1/2
-    assert select_representatives(errs, width=640) == ["m-a"]  # T = 140: F = 1 vs 1/2
+    assert select_representatives(errs, width=640, reference_width=320) == ["m-a"]  # T = 140: F = 1 vs 1/2
 
 
 def test_combination_without_errors_is_never_chosen():

@@ -15,7 +15,6 @@ Pure functions: arrays, DataFrames and dataclasses in, the same (or matplotlib F
 from landmarks.evaluate.errors import (
     BASELINE,
     FAILURE_THRESHOLD_PX,
-    REFERENCE_WIDTH_PX,
     Scores,
     absolute_errors,
     area_under_cdf,
@@ -56,7 +55,6 @@ from landmarks.evaluate.tables import (
 __all__ = [
     "BASELINE",
     "FAILURE_THRESHOLD_PX",
-    "REFERENCE_WIDTH_PX",
     "DifferenceTest",
     "Meaningfulness",
     "Scores",

@@ -6,9 +6,9 @@ the pair has a ground truth ``g_i``, both in pixels at the evaluation width; the
 ``e_i = |a_i - g_i|``.
 
 Pixel lengths taken as parameters (thresholds, plot ranges, grid steps) are given at a *reference width*
-(``REFERENCE_WIDTH_PX`` = 320 px, the width the study's thresholds were chosen at) and scaled to the evaluation
-``width`` with :func:`scale_px`; with the defaults (both 320) scaling is the identity. Errors themselves are never
-rescaled: they are in pixels at the evaluation width.
+(``rectify.reference_width`` in conf/, 320 px: the width the study's thresholds were chosen at) and scaled to the
+evaluation ``width`` with :func:`scale_px`; without the two widths (the defaults) scaling is the identity. Errors
+themselves are never rescaled: they are in pixels at the evaluation width.
 """
 
 from __future__ import annotations
@@ -21,21 +21,30 @@ import numpy as np
 import pandas as pd
 import scipy.stats
 
-REFERENCE_WIDTH_PX = 320
 #: A pair whose error exceeds this (at the reference width) counts as a failure.
 FAILURE_THRESHOLD_PX = 70.0
 #: The SIFT baseline combination: always a representative, drawn dashed in figures.
 BASELINE = "none-sift"
 
 
-def scale_px(px: float, width: float, reference_width: float = REFERENCE_WIDTH_PX) -> float:
+def scale_px(px: float, width: float | None = None, reference_width: float | None = None) -> float:
     """Scale a pixel length given at ``reference_width`` to an image ``width`` pixels wide.
+
+    Without either width the length is taken as it is (the errors are at the width the length was given at);
+    a caller that scales gives both (the stages: the evaluation width and ``score.reference_width``, which is
+    ``rectify.reference_width``). One without the other is an error.
 
     Examples
     --------
-    >>> scale_px(70.0, width=640)
+    >>> scale_px(70.0, width=640, reference_width=320)
     140.0
+    >>> scale_px(70.0)
+    70.0
     """
+    if width is None and reference_width is None:
+        return float(px)
+    if width is None or reference_width is None:
+        raise ValueError(f"give both widths or neither, got width={width}, reference_width={reference_width}")
     if width <= 0 or reference_width <= 0:
         raise ValueError(f"widths must be positive, got width={width}, reference_width={reference_width}")
     return float(px) * float(width) / float(reference_width)
@@ -115,8 +124,8 @@ def cdf_grid(
     max_t_px: float = 2 * FAILURE_THRESHOLD_PX,
     step_px: float = 1.0,
     *,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
 ) -> np.ndarray:
     """The evaluation grid ``0, step, 2 step, ..., max_t`` (inclusive), scaled from ``reference_width``."""
     if step_px <= 0 or max_t_px < 0:
@@ -130,8 +139,8 @@ def cdf_on_grid(
     max_t_px: float = 2 * FAILURE_THRESHOLD_PX,
     step_px: float = 1.0,
     *,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``F`` on :func:`cdf_grid`; returns ``(t, F(t))``, ``t`` in pixels at ``width``."""
     t = cdf_grid(max_t_px, step_px, width=width, reference_width=reference_width)
@@ -142,8 +151,8 @@ def failure_rate(
     errors,
     threshold_px: float = FAILURE_THRESHOLD_PX,
     *,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
 ) -> float:
     """``P(e > T) = 1 - F(T)``, ``T`` = ``threshold_px`` scaled to ``width``. NaN without errors."""
     e = _as_errors(errors)
@@ -156,8 +165,8 @@ def clipped_mean_error(
     errors,
     threshold_px: float = FAILURE_THRESHOLD_PX,
     *,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
 ) -> float:
     """``mean(min(e, T))`` in pixels at ``width``: the mean error with every failure counted as ``T``."""
     e = _as_errors(errors)
@@ -170,8 +179,8 @@ def area_under_cdf(
     errors,
     threshold_px: float = FAILURE_THRESHOLD_PX,
     *,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
 ) -> float:
     """Normalised area under the empirical CDF up to the threshold, in [0, 1].
 
@@ -192,8 +201,8 @@ def mean_error_excluding_failures(
     errors,
     threshold_px: float = FAILURE_THRESHOLD_PX,
     *,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
 ) -> float:
     """Mean of the errors ``e <= T`` (the pairs that did not fail); NaN when every pair failed."""
     e = _as_errors(errors)
@@ -318,8 +327,8 @@ def score(
     detection_s=None,
     matching_s=None,
     threshold_px: float = FAILURE_THRESHOLD_PX,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
 ) -> Scores:
     """Score one combination on one dataset.
 
@@ -335,8 +344,8 @@ def score(
         Seconds per pair; see :func:`seconds_per_pair`.
     threshold_px : float
         Failure threshold at ``reference_width``.
-    width, reference_width : float
-        Evaluation and reference widths in pixels.
+    width, reference_width : float, optional
+        Evaluation and reference widths in pixels; neither: ``threshold_px`` is taken unscaled.
 
     Returns
     -------
@@ -353,7 +362,7 @@ def score(
         combination=combination,
         method=method,
         aligner=aligner,
-        width=float(width),
+        width=math.nan if width is None else float(width),  # NaN: lengths taken unscaled
         threshold_px=t,
         n_pairs=int(e.size),
         n_undecided=n_undecided,
@@ -376,8 +385,8 @@ def unscored(
     detection_s=None,
     matching_s=None,
     threshold_px: float = FAILURE_THRESHOLD_PX,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
 ) -> Scores:
     """The :class:`Scores` of a combination whose pairs have no ground truth: the pairs aligned, the undecided
     ones and the timings; every error statistic NaN and ``n_failures`` 0 (nothing can be called a failure)."""
@@ -387,7 +396,8 @@ def unscored(
         raise ValueError("estimates must be finite (undecided aligners report 0.0, not NaN)")
     n_undecided = 0 if ok is None else int(np.count_nonzero(~np.asarray(ok, dtype=bool).reshape(-1)))
     nan = math.nan
-    return Scores(combination=combination, method=method, aligner=aligner, width=float(width),
+    return Scores(combination=combination, method=method, aligner=aligner,
+                  width=math.nan if width is None else float(width),
                   threshold_px=scale_px(threshold_px, width, reference_width), n_pairs=int(a.size),
                   n_undecided=n_undecided, n_failures=0, mean_error_px=nan, median_error_px=nan,
                   f_at_threshold=nan, failure_rate=nan, auc_at_threshold=nan, mean_error_ok_px=nan,
@@ -406,8 +416,8 @@ def score_frame(
     pairs: pd.DataFrame,
     *,
     threshold_px: float = FAILURE_THRESHOLD_PX,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
 ) -> dict[str, Scores]:
     """:func:`score` every combination of a long per-pair frame.
 

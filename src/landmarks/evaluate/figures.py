@@ -22,7 +22,6 @@ from matplotlib.lines import Line2D
 from landmarks.evaluate.errors import (
     BASELINE,
     FAILURE_THRESHOLD_PX,
-    REFERENCE_WIDTH_PX,
     errors_by_combination,
     scale_px,
     split_combination,
@@ -62,12 +61,12 @@ def _draw_ecdf(ax: Axes, errors: np.ndarray, t_max: float, **style) -> Line2D | 
     return line
 
 
-def _finish_cdf_axes(ax: Axes, threshold: float, t_max: float, width: float, title: str | None) -> None:
+def _finish_cdf_axes(ax: Axes, threshold: float, t_max: float, width: float | None, title: str | None) -> None:
     label = f"failure threshold ({threshold:g} px)"
     ax.axvline(threshold, color="0.45", linestyle=":", linewidth=1.2, gid=THRESHOLD_GID, label=label)
     ax.set_xlim(0, t_max)
     ax.set_ylim(0, 1.02)
-    ax.set_xlabel(f"absolute error t [px at {width:g} px width]")
+    ax.set_xlabel("absolute error t [px]" if width is None else f"absolute error t [px at {width:g} px width]")
     ax.set_ylabel("F(t) = P(error ≤ t)")
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize="small")
@@ -82,8 +81,8 @@ def plot_cdf(
     dashed: Iterable[str] = (BASELINE,),
     threshold_px: float = FAILURE_THRESHOLD_PX,
     max_t_px: float | None = None,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
     title: str | None = None,
     colors: Mapping[str, object] | None = None,
     linewidths: Mapping[str, float] | None = None,
@@ -153,8 +152,8 @@ def plot_cdf_grid(
     baseline: str = BASELINE,
     threshold_px: float = FAILURE_THRESHOLD_PX,
     max_t_px: float | None = None,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
     ncols: int = 3,
     panel_size: tuple[float, float] = (4.6, 3.4),
     title: str | None = None,
@@ -242,8 +241,8 @@ def plot_error_distribution(
     order: Iterable[str] | None = None,
     kind: str = "box",
     threshold_px: float | None = FAILURE_THRESHOLD_PX,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
     log: bool = False,
     title: str | None = "Absolute error per representative",
 ) -> Figure:
@@ -293,7 +292,7 @@ def plot_error_distribution(
     if log:
         ax.set_yscale("symlog", linthresh=1.0)
     ax.set_ylim(bottom=0)  # errors are non-negative; also crops violins' density tails below 0
-    ax.set_ylabel(f"absolute error [px at {width:g} px width]")
+    ax.set_ylabel("absolute error [px]" if width is None else f"absolute error [px at {width:g} px width]")
     ax.set_xlabel("combination (mask method-aligner)")
     ax.tick_params(axis="x", labelrotation=30)
     for lbl in ax.get_xticklabels():
@@ -310,8 +309,8 @@ def plot_error_by_hour(
     *,
     conditions=None,
     threshold_px: float | None = FAILURE_THRESHOLD_PX,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
     title: str | None = "Error against the query's hour",
 ) -> Figure:
     """Mean and median absolute error against the query's local hour, one panel per combination.
@@ -348,7 +347,7 @@ def plot_error_by_hour(
         ax.set_xticks(range(0, 25, 4))
         ax.set_ylim(bottom=0)
         ax.set_xlabel("query hour (local)")
-        ax.set_ylabel(f"abs. error [px at {width:g}]")
+        ax.set_ylabel("abs. error [px]" if width is None else f"abs. error [px at {width:g}]")
         ax.grid(alpha=0.3)
         if k == 0:
             ax.legend(fontsize="x-small")

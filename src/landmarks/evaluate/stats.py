@@ -29,7 +29,6 @@ from statsmodels.stats.multitest import multipletests
 from landmarks.evaluate.errors import (
     BASELINE,
     FAILURE_THRESHOLD_PX,
-    REFERENCE_WIDTH_PX,
     _combination_column,
     absolute_errors,
     area_under_cdf,
@@ -49,8 +48,8 @@ def rank_aligners(
     errors,
     *,
     threshold_px: float = FAILURE_THRESHOLD_PX,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
     tolerance: float = 0.0,
     baseline: str | None = BASELINE,
 ) -> pd.DataFrame:
@@ -128,8 +127,8 @@ def select_representatives(
     errors,
     *,
     threshold_px: float = FAILURE_THRESHOLD_PX,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
     tolerance: float = 0.0,
     baseline: str | None = BASELINE,
 ) -> list[str]:
@@ -210,8 +209,8 @@ def meaningfulness_test(
     alpha: float = 0.05,
     combination: str = "",
     threshold_px: float = FAILURE_THRESHOLD_PX,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
 ) -> Meaningfulness:
     """Does the estimate follow the ground truth? OLS of estimate on ground truth, F-test of the slope.
 
@@ -282,8 +281,8 @@ def meaningfulness_tests(
     alpha: float = 0.05,
     include: Iterable[str] | None = None,
     threshold_px: float = FAILURE_THRESHOLD_PX,
-    width: float = REFERENCE_WIDTH_PX,
-    reference_width: float = REFERENCE_WIDTH_PX,
+    width: float | None = None,
+    reference_width: float | None = None,
 ) -> dict[str, Meaningfulness]:
     """:func:`meaningfulness_test` for every representative at the Šidák-corrected level (Table 1).
 
