@@ -2,7 +2,7 @@
 baseline, in the same run, on a dataset's evaluation pairs, with the map images' detections computed once at
 teach time (``landmarks.realtime.TeachMap``), as a robot would.
 
-    python benchmarks/bench_realtime.py [--dataset synthetic] [--method autodidact32] [--pairs 60] [--profiles 0,6]
+    python benchmarks/bench_realtime.py [--dataset synthetic] [--method autodidact32] [--pairs 60] [--profiles 0,3]
 
 Needs the pipeline's rectified images and the method's trained detector (`dvc repro`, or the stages). For each
 speed profile (the levers, cumulative from the pipeline's own settings) it prints and writes, per aligner: seconds
@@ -34,42 +34,26 @@ from hydra.utils import instantiate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from landmarks.realtime import FastDetector, SpeedProfile, TeachMap  # noqa: E402
+from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, onnx_export  # noqa: E402
 from landmarks.realtime.in_flight import align_in_flight  # noqa: E402
 from stages.common import CONFIG_DIR, Layout, write_json_atomic  # noqa: E402
 from stages.infer import load_detector  # noqa: E402
 from stages.rectified import Rectified  # noqa: E402
 
-PROFILES = [  # cumulative levers; the first is the pipeline's own inference setting (its precision: infer.precision)
+PROFILES = [  # the levers README's table reports; the first is the pipeline's own setting (precision: infer.precision)
     SpeedProfile("pipeline (eager, 2 threads)", threads=2, precision="auto"),
     SpeedProfile("float32 (eager, 2 threads)", threads=2),
-    SpeedProfile("1 thread", threads=1),
-    SpeedProfile("fewer proposals (100/50)", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, threads=2),
-    SpeedProfile("+ at most 10 detections", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, detections_per_img=10,
-                 threads=2),
-    SpeedProfile("+ int8 linear layers", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, detections_per_img=10,
-                 quantize_linear=True, threads=2),
-    SpeedProfile("+ input at 0.75 scale", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, detections_per_img=10,
-                 quantize_linear=True, input_scale=0.75, threads=2),
-    SpeedProfile("+ input at 0.5 scale", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50, detections_per_img=10,
-                 quantize_linear=True, input_scale=0.5, threads=2),
-    SpeedProfile("int8 + TorchScript (scale 1)", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50,
-                 detections_per_img=10, quantize_linear=True, script=True, threads=2),
-    # ONNX Runtime: the same detections as the pipeline's (exported parts, or the whole graph), then proposals
-    SpeedProfile("ONNX Runtime: whole model", onnx=("model",), threads=2),
-    SpeedProfile("ONNX Runtime: backbone", onnx=("backbone",), threads=2),
-    SpeedProfile("ONNX Runtime: backbone, RPN, mask head", onnx=("backbone", "rpn_head", "mask_head"), threads=2),
-    SpeedProfile("ONNX Runtime: all dense parts", onnx=("backbone", "rpn_head", "box_head", "mask_head"), threads=2),
+    # ONNX Runtime (the optional extra [onnx]): float32 only; no faster than bfloat16 here
     SpeedProfile("ONNX Runtime (backbone, RPN, mask) + 100 proposals", rpn_post_nms_top_n=100,
                  onnx=("backbone", "rpn_head", "mask_head"), threads=2),
     # bfloat16 autocast: native on CPUs with AMX / AVX512-BF16 (landmarks.detect.precision)
-    SpeedProfile("bfloat16 (eager, 2 threads)", precision="bfloat16", threads=2),
     SpeedProfile("bfloat16 + channels-last", precision="bfloat16", channels_last=True, threads=2),
     SpeedProfile("bfloat16 + channels-last + 100 proposals", rpn_post_nms_top_n=100, precision="bfloat16",
                  channels_last=True, threads=2),
     SpeedProfile("bfloat16 + channels-last + 50 proposals", rpn_pre_nms_top_n=100, rpn_post_nms_top_n=50,
                  precision="bfloat16", channels_last=True, threads=2),
 ]
+PROFILES = [p for p in PROFILES if not p.onnx or onnx_export.available()]  # without the extra [onnx]: no ONNX row
 
 # For the frames-in-flight run: bfloat16 + channels-last + 100 proposals, 80 ms per frame on 2 threads against
 # float32's 159, on all 180 synthetic evaluation pairs conv_colour 13.25 px / 5.0% failures against the pipeline's

@@ -12,7 +12,7 @@ from landmarks.align.position import PositionAligner
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import detect
 from landmarks.detect.model import build_model
-from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, align_in_flight, apply_profile
+from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, align_in_flight, apply_profile, onnx_export
 
 # Pixel parameters at 320 wide (conf/rectify.yaml's reference width) for these 160 px images; SIFT as conf sets it.
 POSITION, SIFT = PositionAligner(reference_width=320), component("aligner", "sift")
@@ -56,9 +56,12 @@ def test_fast_detector_in_bfloat16_equals_the_pipeline_detector_in_bfloat16():
         FastDetector(model, SpeedProfile("onnx bf16", onnx=("backbone",), precision="bfloat16"))
 
 
+# The ONNX Runtime export is the optional extra [onnx] (pyproject.toml): its tests need it.
+needs_onnx = pytest.mark.skipif(not onnx_export.available(), reason="optional extra [onnx] not installed")
 ONNX_CHOICES = [("model",), ("backbone", "rpn_head", "mask_head"), ("backbone", "rpn_head", "box_head", "mask_head")]
 
 
+@needs_onnx
 @pytest.mark.parametrize("parts", ONNX_CHOICES)
 def test_onnx_runtime_gives_the_pipeline_detections(parts):
     model = small_model()
@@ -73,6 +76,7 @@ def test_onnx_runtime_gives_the_pipeline_detections(parts):
     assert all(type(m).__module__ != "landmarks.realtime.onnx_export" for m in model.modules())  # model untouched
 
 
+@needs_onnx
 @pytest.mark.parametrize("parts", ONNX_CHOICES)
 def test_onnx_runtime_without_any_detection(parts):
     # nothing scores 1.0: no RoI reaches the mask head, which ONNX Runtime would reject as an empty batch

@@ -4,7 +4,7 @@
   proposals, fewer detections, int8 dynamic quantisation of the box head's linear layers) that change no weight
   the detector learned; whether accuracy holds is measured, not assumed (``benchmarks/bench_realtime.py``).
 - ``onnx_export.onnx_accelerated`` (``SpeedProfile(onnx=...)``): the detector's dense layers, or the whole graph,
-  in ONNX Runtime: an inference-only export with the same detections.
+  in ONNX Runtime: an inference-only export with the same detections (the optional extra ``[onnx]``).
 - :class:`TeachMap`: detections of the map images computed once, at teach time, so a frame costs one network run
   (the query image) plus matching.
 - :func:`align_in_flight`: several frames in flight, one single-threaded detector each: throughput on 2 cores.

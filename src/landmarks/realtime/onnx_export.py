@@ -14,12 +14,14 @@ threads must not spin here, or they take the cores from the PyTorch operators in
 What it gives (2 CPU cores, 320 x 160, ``benchmarks/bench_realtime.py``): in isolation the backbone + FPN runs
 about twice as fast as in eager PyTorch (about 30 ms against 68 ms), but over a whole frame on 2 threads the
 gain measured nil (145 ms against 147 ms eager; the whole graph: 156 ms). It is kept as a lever to measure on
-other machines, not as a default.
+other machines, not as a default, and so is an optional extra: ``pip install -e ".[onnx]"`` (``onnx`` and
+``onnxruntime``, imported only when an export runs).
 """
 
 from __future__ import annotations
 
 import copy
+import importlib.util
 import io
 import warnings
 from collections import OrderedDict
@@ -32,9 +34,17 @@ from torchvision.models.detection import MaskRCNN
 OPSET = 17
 
 
+def available() -> bool:
+    """Whether the optional extra ``[onnx]`` (onnx, onnxruntime) is installed."""
+    try:
+        return all(importlib.util.find_spec(name) is not None for name in ("onnx", "onnxruntime"))
+    except (ImportError, ValueError):  # a module blocked or half-imported
+        return False
+
+
 def _session(module: nn.Module, examples: tuple, dynamic: dict[int, dict[int, str]], n_outputs: int, threads: int,
              output_axes: dict[int, dict[int, str]] | None = None):
-    import onnxruntime  # imported here: only this export needs it
+    import onnxruntime  # imported here: the optional extra [onnx], only this export needs it
 
     inputs = [f"in{i}" for i in range(len(examples))]
     outputs = [f"out{i}" for i in range(n_outputs)]
@@ -133,6 +143,8 @@ def onnx_accelerated(model: MaskRCNN, example: torch.Tensor, threads: int | None
     unknown = set(parts) - set(PARTS) - ({"model"} if tuple(parts) == ("model",) else set())
     if unknown or not parts:
         raise ValueError(f"unknown parts {sorted(unknown)}; expected some of {PARTS}, or ('model',)")
+    if not available():
+        raise ImportError('the ONNX Runtime export needs the optional extra: pip install -e ".[onnx]"')
     fast = copy.deepcopy(model).eval()
     threads = int(threads or torch.get_num_threads())
     if tuple(parts) == ("model",):

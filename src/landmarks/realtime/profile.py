@@ -14,7 +14,6 @@ from torchvision.models.detection import MaskRCNN
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import filter_detections, to_detections, to_tensor
 from landmarks.detect.precision import mixed_precision, resolve_precision
-from landmarks.realtime.onnx_export import onnx_accelerated
 
 
 @dataclass(frozen=True)
@@ -36,7 +35,7 @@ class SpeedProfile:
     script: compile the model with TorchScript (``torch.jit.script``), an inference-only export.
     onnx: parts of the detector to run in ONNX Runtime (``onnx_export.onnx_accelerated``: some of ``PARTS``, or
         ``("model",)`` for the whole graph), on ``threads`` threads (or torch's current number); the same
-        detections as PyTorch's to float rounding. Empty: PyTorch only.
+        detections as PyTorch's to float rounding. Empty: PyTorch only. Needs the optional extra ``[onnx]``.
     precision: ``"float32"``, ``"bfloat16"`` (mixed precision: about twice as fast on a CPU with AMX
         or AVX512-BF16) or ``"auto"`` (bfloat16 where native); see ``landmarks.detect.precision``.
     channels_last: convolution weights in channels-last layout (faster oneDNN convolutions, bfloat16 above all).
@@ -111,6 +110,8 @@ class FastDetector:
         for image in images:
             tensor = to_tensor(image)
             if not self._exported:
+                from landmarks.realtime.onnx_export import onnx_accelerated  # the optional extra [onnx]
+
                 self.model = onnx_accelerated(self.model, tensor, self.profile.threads, self.profile.onnx)
                 self._exported = True
             with mixed_precision(self.model, self.precision):
