@@ -85,7 +85,7 @@ def main() -> None:
         image = synthetic_sample(rng)[0]
         n_dets = len(predict(model, [image], precision=precision)[0])
         worst = median_seconds(lambda: predict(model, [image], precision=precision), args.reps)
-        best = median_seconds(lambda: detect(model, [image], min_score=1.01, precision=precision), args.reps)
+        best = median_seconds(lambda: detect(model, [image], min_score=1.01, max_area_fraction=1.0, precision=precision), args.reps)
 
         samples = [synthetic_sample(rng) for _ in range(2)]
         images = [torch.from_numpy(i).permute(2, 0, 1).float() / 255 for i, _ in samples]

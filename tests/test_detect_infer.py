@@ -35,12 +35,12 @@ def test_filter_keeps_confident_small_non_empty_detections():
         np.zeros((h, w), bool),     # empty mask: dropped
     ])
     det = Detections(np.array([0.9, 0.49, 0.5, 0.95, 0.8]), np.zeros((5, 4)), masks)
-    kept = filter_detections(det)
+    kept = filter_detections(det, min_score=0.5, max_area_fraction=1 / 3)
     assert kept.scores.tolist() == pytest.approx([0.9, 0.5])
     assert kept.image_shape == (h, w)
     loose = filter_detections(det, min_score=0.4, max_area_fraction=0.5)
     assert loose.scores.tolist() == pytest.approx([0.9, 0.49, 0.5, 0.95])
-    assert len(filter_detections(Detections.empty(h, w))) == 0
+    assert len(filter_detections(Detections.empty(h, w), min_score=0.5, max_area_fraction=1 / 3)) == 0
 
 
 def test_predict_and_detect_shapes_and_mode_restored():
@@ -64,7 +64,7 @@ def test_predict_and_detect_shapes_and_mode_restored():
     assert model.roi_heads.score_thresh == 0.05
     # Original-resolution images: detections at half size.
     big = [np.zeros((128, 256, 3), np.uint8)]
-    assert detect(model, big, downsample=True)[0].image_shape == (64, 128)
+    assert detect(model, big, min_score=0.5, max_area_fraction=1 / 3, downsample=True)[0].image_shape == (64, 128)
 
 
 def test_rle_round_trip_and_json():

@@ -47,7 +47,8 @@ def test_learns_a_planted_rectangle():
     test = [planted(rng) for _ in range(16)]
     torch.manual_seed(0)
     model = build_model(box_score_thresh=0.0, **TINY)  # score_thresh 0: always a top detection to score
-    state = fit(model, train, epochs=3, lr=0.0025, warmup_iters=10, seed=0, device="cpu", progress=False)
+    state = fit(model, train, epochs=3, batch_size=2, lr=0.0025, warmup_iters=10, seed=0, device="cpu", progress=False,
+                precision="float32", channels_last=False)
     losses = [h["loss"] for h in state["history"]]
     assert losses[-1] < 0.5 * losses[0], losses
 

@@ -16,6 +16,7 @@ from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, align_in_fl
 
 # Pixel parameters at 320 wide (conf/rectify.yaml's reference width) for these 160 px images; SIFT as conf sets it.
 POSITION, SIFT = PositionAligner(reference_width=320), component("aligner", "sift")
+FILTERS = dict(min_score=0.5, max_area_fraction=1 / 3)  # the detector's filters (conf/infer.yaml's in the stages)
 
 
 def small_model():
@@ -53,7 +54,7 @@ def test_fast_detector_in_bfloat16_equals_the_pipeline_detector_in_bfloat16():
     assert len(got) == len(want) > 0
     assert np.allclose(got.scores, want.scores, atol=1e-2) and (got.masks != want.masks).mean() < 1e-2
     with pytest.raises(ValueError, match="float32"):
-        FastDetector(model, SpeedProfile("onnx bf16", onnx=("backbone",), precision="bfloat16"))
+        FastDetector(model, SpeedProfile("onnx bf16", onnx=("backbone",), precision="bfloat16"), **FILTERS)
 
 
 # The ONNX Runtime export is the optional extra [onnx] (pyproject.toml): its tests need it.
@@ -80,16 +81,17 @@ def test_onnx_runtime_gives_the_pipeline_detections(parts):
 @pytest.mark.parametrize("parts", ONNX_CHOICES)
 def test_onnx_runtime_without_any_detection(parts):
     # nothing scores 1.0: no RoI reaches the mask head, which ONNX Runtime would reject as an empty batch
-    fast = FastDetector(small_model(), SpeedProfile("onnx", onnx=parts, threads=1), min_score=1.0)
+    fast = FastDetector(small_model(), SpeedProfile("onnx", onnx=parts, threads=1), min_score=1.0,
+                        max_area_fraction=1 / 3)
     (found,) = fast([np.zeros((80, 160, 3), np.uint8)])
     assert len(found) == 0 and found.image_shape == (80, 160)
 
 
 def test_onnx_export_excludes_the_torch_only_levers():
     with pytest.raises(ValueError, match="choose one export"):
-        FastDetector(small_model(), SpeedProfile("both", onnx=("backbone",), script=True))
+        FastDetector(small_model(), SpeedProfile("both", onnx=("backbone",), script=True), **FILTERS)
     with pytest.raises(ValueError, match="unknown parts"):
-        FastDetector(small_model(), SpeedProfile("typo", onnx=("backbon",)))([np.zeros((80, 160, 3), np.uint8)])
+        FastDetector(small_model(), SpeedProfile("typo", onnx=("backbon",)), **FILTERS)([np.zeros((80, 160, 3), np.uint8)])
 
 
 def test_teach_map_aligns_with_map_detections_from_teach_time():

@@ -85,10 +85,11 @@ def predict(
 
 
 def filter_detections(
-    detections: Detections, *, min_score: float = 0.5, max_area_fraction: float = 1 / 3
+    detections: Detections, *, min_score: float, max_area_fraction: float
 ) -> Detections:
     """Keep detections with ``score >= min_score`` whose mask covers at most ``max_area_fraction`` of the image
-    and at least one pixel (an empty mask gives an aligner nothing to work with)."""
+    and at least one pixel (an empty mask gives an aligner nothing to work with). No defaults: the filters are
+    conf/infer.yaml's."""
     h, w = detections.image_shape
     area = detections.masks.sum(axis=(1, 2))
     keep = (detections.scores >= min_score) & (area <= max_area_fraction * h * w) & (area > 0)
@@ -99,8 +100,8 @@ def detect(
     model: MaskRCNN,
     images: Sequence[np.ndarray],
     *,
-    min_score: float = 0.5,
-    max_area_fraction: float = 1 / 3,
+    min_score: float,
+    max_area_fraction: float,
     mask_threshold: float = 0.5,
     batch_size: int = 4,
     downsample: bool = False,

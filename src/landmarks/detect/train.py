@@ -132,14 +132,14 @@ def fit(
     train_samples: Sequence[Sample],
     val_samples: Sequence[Sample] = (),
     *,
-    epochs: int = 10,
-    batch_size: int = 2,
-    lr: float = 0.0025,
+    epochs: int,
+    batch_size: int,
+    lr: float,
     momentum: float = 0.9,
     weight_decay: float = 1e-4,
     lr_steps: Sequence[int] = (),
     lr_gamma: float = 0.1,
-    warmup_iters: int = 100,
+    warmup_iters: int,
     seed: int = 0,
     device: str | torch.device = "auto",
     resume_state: dict | None = None,
@@ -147,13 +147,13 @@ def fit(
     progress: bool = True,
     skip_empty: bool = False,
     val_batch_size: int = 4,
-    precision: str = "float32",
-    channels_last: bool = False,
+    precision: str,
+    channels_last: bool,
 ) -> dict:
     """Train ``model`` in place for ``epochs`` epochs in all (resumed ones included); return the final state.
 
-    lr: the learning rate after warm-up; 0.0025 is torchvision's reference 0.02 for 16 images per batch,
-        scaled linearly to 2. lr_steps: epochs after which the rate is multiplied by lr_gamma.
+    epochs, batch_size, lr, warmup_iters, precision, channels_last: no defaults, they are conf/train.yaml's.
+    lr: the learning rate after warm-up (torchvision's reference is 0.02 for 16 images per batch). lr_steps: epochs after which the rate is multiplied by lr_gamma.
     warmup_iters: iterations of linear warm-up at the start of training.
     device: ``"auto"`` uses the GPU when there is one; the model is moved there.
     precision: ``"float32"``, ``"bfloat16"`` (mixed precision for the dense layers' forward passes, training
