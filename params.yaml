@@ -216,9 +216,15 @@ datasets:
         period_max: 1000000000000.0
 methods:
   autodidact32:
-    name: autodidact32
-    label: A32
     impl:
+      refine:
+        _target_: landmarks.masks.refine.Refinement
+        radius: 6.4
+        min_area: 1500
+        max_area_fraction: null
+        grabcut_iterations: 3
+        grabcut_band: 10
+        seed: 0
       _target_: landmarks.masks.autodidact.AutodidactMasks
       colours: 32
       partners: 2
@@ -233,17 +239,20 @@ methods:
       min_dist_between_blobs: 3
       min_inertia_ratio: 0.05
       blob_color: 255
-      radius: 6.4
-      min_area: 1500
-      max_area_fraction: null
-      grabcut_iterations: 3
-      grabcut_band: 10
       dedup_iou: 0.8
       seed: 0
+    name: autodidact32
+    label: A32
   autodidact64:
-    name: autodidact64
-    label: A64
     impl:
+      refine:
+        _target_: landmarks.masks.refine.Refinement
+        radius: 6.4
+        min_area: 1500
+        max_area_fraction: null
+        grabcut_iterations: 3
+        grabcut_band: 10
+        seed: 0
       _target_: landmarks.masks.autodidact.AutodidactMasks
       colours: 64
       partners: 2
@@ -258,21 +267,24 @@ methods:
       min_dist_between_blobs: 3
       min_inertia_ratio: 0.05
       blob_color: 255
-      radius: 6.4
-      min_area: 1500
-      max_area_fraction: null
-      grabcut_iterations: 3
-      grabcut_band: 10
       dedup_iou: 0.8
       seed: 0
+    name: autodidact64
+    label: A64
   none:
     name: none
     label: none
     impl: null
   optflow:
-    name: optflow
-    label: OF
     impl:
+      refine:
+        _target_: landmarks.masks.refine.Refinement
+        radius: 0
+        min_area: 1500
+        max_area_fraction: null
+        grabcut_iterations: 3
+        grabcut_band: 10
+        seed: 0
       _target_: landmarks.masks.optflow.OptFlowMasks
       pyr_scale: 0.5
       levels: 6
@@ -283,16 +295,18 @@ methods:
       quant_levels: 10
       direction_range: full
       keep_top: 0.5
-      radius: 0
-      min_area: 1500
-      max_area_fraction: null
-      grabcut_iterations: 3
-      grabcut_band: 10
-      seed: 0
+    name: optflow
+    label: OF
   temporal:
-    name: temporal
-    label: TM
     impl:
+      refine:
+        _target_: landmarks.masks.refine.Refinement
+        radius: 6
+        min_area: 1500
+        max_area_fraction: null
+        grabcut_iterations: 3
+        grabcut_band: 10
+        seed: 0
       _target_: landmarks.masks.temporal.TemporalMasks
       detector: sift
       n_features: 1500
@@ -307,12 +321,8 @@ methods:
       period_max: 86400
       square: 40
       keep_top: 1.0
-      radius: 6
-      min_area: 1500
-      max_area_fraction: null
-      grabcut_iterations: 3
-      grabcut_band: 10
-      seed: 0
+    name: temporal
+    label: TM
 aligners:
   colour_hist:
     name: colour_hist
@@ -473,8 +483,13 @@ aligners:
       window_px: 5.0
       min_votes: 1
       reference_width: 320
+      keypoints_per_kpx: 0.0
       contrast_threshold: 0.0
+      edge_threshold: 10.0
+      sigma: 1.6
       n_octave_layers: 3
+      upsample: 1.0
+      clahe_clip: 0.0
       root_sift: false
   template:
     name: template

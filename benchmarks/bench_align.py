@@ -15,6 +15,10 @@ import time
 import cv2
 import numpy as np
 
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
 from landmarks.align.colour_hist import ColourHistAligner
 from landmarks.align.conv import ConvAligner
 from landmarks.align.conv_colour import ConvColourAligner
@@ -30,6 +34,21 @@ from landmarks.detect.detections import Detections
 def smooth_noise(rng: np.random.Generator, shape: tuple[int, ...], sigma: float) -> np.ndarray:
     n = cv2.GaussianBlur(rng.random(shape).astype(np.float32), (0, 0), sigma)
     return (n - n.min()) / (n.max() - n.min() + 1e-9)
+
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+#: Pixel parameters at the project's reference width (conf/rectify.yaml, the one value).
+REF = dict(reference_width=OmegaConf.load(CONF / "rectify.yaml").reference_width)
+
+
+def sift_settings(name: str) -> dict:
+    """``SiftAligner`` keyword arguments from their one home, conf/aligner/<name>.yaml (sift: the baseline,
+    sift_study: the study's)."""
+    cfg = OmegaConf.merge({"rectify": OmegaConf.load(CONF / "rectify.yaml")},
+                          {"aligner": OmegaConf.load(CONF / "aligner" / f"{name}.yaml")})
+    impl = OmegaConf.to_container(cfg.aligner.impl, resolve=True)
+    impl.pop("_target_")
+    return impl
 
 
 def make_pair(rng: np.random.Generator, width: int, height: int, n_det: int, shift: int):
@@ -63,16 +82,16 @@ def make_pair(rng: np.random.Generator, width: int, height: int, n_det: int, shi
 
 def aligners() -> dict:
     return {
-        "sift (default)": SiftAligner(),
-        "sift (study: ratio)": SiftAligner.study(),
-        "template (T)": TemplateAligner(),
-        "conv (S)": ConvAligner(),
-        "conv_colour (SC)": ConvColourAligner(),
-        "sift_masked (F)": SiftMaskedAligner(),
-        "position (P)": PositionAligner(),
-        "mean_colour (C)": MeanColourAligner(),
-        "colour_hist (CH)": ColourHistAligner(),
-        "fused (P + SIFT)": FusedAligner(PositionAligner()),
+        "sift (default)": SiftAligner(**sift_settings("sift")),
+        "sift (study: ratio)": SiftAligner(**sift_settings("sift_study")),
+        "template (T)": TemplateAligner(**REF),
+        "conv (S)": ConvAligner(**REF),
+        "conv_colour (SC)": ConvColourAligner(**REF),
+        "sift_masked (F)": SiftMaskedAligner(**sift_settings("sift")),
+        "position (P)": PositionAligner(**REF),
+        "mean_colour (C)": MeanColourAligner(**REF),
+        "colour_hist (CH)": ColourHistAligner(**REF),
+        "fused (P + SIFT)": FusedAligner(PositionAligner(**REF), fine=SiftAligner(**sift_settings("sift")), **REF),
     }
 
 

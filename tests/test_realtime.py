@@ -6,13 +6,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from confs import component
 
 from landmarks.align.position import PositionAligner
-from landmarks.align.sift import SiftAligner
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import detect
 from landmarks.detect.model import build_model
-from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, align_in_flight, apply_profile
+from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, align_in_flight, apply_profile, onnx_export
+
+# Pixel parameters at 320 wide (conf/rectify.yaml's reference width) for these 160 px images; SIFT as conf sets it.
+POSITION, SIFT = PositionAligner(reference_width=320), component("aligner", "sift")
+FILTERS = dict(min_score=0.5, max_area_fraction=1 / 3)  # the detector's filters (conf/infer.yaml's in the stages)
 
 
 def small_model():
@@ -50,12 +54,15 @@ def test_fast_detector_in_bfloat16_equals_the_pipeline_detector_in_bfloat16():
     assert len(got) == len(want) > 0
     assert np.allclose(got.scores, want.scores, atol=1e-2) and (got.masks != want.masks).mean() < 1e-2
     with pytest.raises(ValueError, match="float32"):
-        FastDetector(model, SpeedProfile("onnx bf16", onnx=("backbone",), precision="bfloat16"))
+        FastDetector(model, SpeedProfile("onnx bf16", onnx=("backbone",), precision="bfloat16"), **FILTERS)
 
 
+# The ONNX Runtime export is the optional extra [onnx] (pyproject.toml): its tests need it.
+needs_onnx = pytest.mark.skipif(not onnx_export.available(), reason="optional extra [onnx] not installed")
 ONNX_CHOICES = [("model",), ("backbone", "rpn_head", "mask_head"), ("backbone", "rpn_head", "box_head", "mask_head")]
 
 
+@needs_onnx
 @pytest.mark.parametrize("parts", ONNX_CHOICES)
 def test_onnx_runtime_gives_the_pipeline_detections(parts):
     model = small_model()
@@ -70,19 +77,21 @@ def test_onnx_runtime_gives_the_pipeline_detections(parts):
     assert all(type(m).__module__ != "landmarks.realtime.onnx_export" for m in model.modules())  # model untouched
 
 
+@needs_onnx
 @pytest.mark.parametrize("parts", ONNX_CHOICES)
 def test_onnx_runtime_without_any_detection(parts):
     # nothing scores 1.0: no RoI reaches the mask head, which ONNX Runtime would reject as an empty batch
-    fast = FastDetector(small_model(), SpeedProfile("onnx", onnx=parts, threads=1), min_score=1.0)
+    fast = FastDetector(small_model(), SpeedProfile("onnx", onnx=parts, threads=1), min_score=1.0,
+                        max_area_fraction=1 / 3)
     (found,) = fast([np.zeros((80, 160, 3), np.uint8)])
     assert len(found) == 0 and found.image_shape == (80, 160)
 
 
 def test_onnx_export_excludes_the_torch_only_levers():
     with pytest.raises(ValueError, match="choose one export"):
-        FastDetector(small_model(), SpeedProfile("both", onnx=("backbone",), script=True))
+        FastDetector(small_model(), SpeedProfile("both", onnx=("backbone",), script=True), **FILTERS)
     with pytest.raises(ValueError, match="unknown parts"):
-        FastDetector(small_model(), SpeedProfile("typo", onnx=("backbon",)))([np.zeros((80, 160, 3), np.uint8)])
+        FastDetector(small_model(), SpeedProfile("typo", onnx=("backbon",)), **FILTERS)([np.zeros((80, 160, 3), np.uint8)])
 
 
 def test_teach_map_aligns_with_map_detections_from_teach_time():
@@ -95,10 +104,10 @@ def test_teach_map_aligns_with_map_detections_from_teach_time():
     query_det = Detections(np.ones(2), np.zeros((2, 4)), np.roll(masks, 6, axis=2))
     calls = []
     teach = TeachMap.record({"m": map_img}, lambda imgs: calls.append(len(imgs)) or [map_det] * len(imgs))
-    result, timing = teach.align("m", query, lambda imgs: [query_det] * len(imgs), PositionAligner())
+    result, timing = teach.align("m", query, lambda imgs: [query_det] * len(imgs), POSITION)
     assert calls == [1] and result.ok and result.shift_px == 6
     assert timing.detect_s >= 0 and timing.match_s >= 0 and timing.total_s == timing.detect_s + timing.match_s
-    sift_result, sift_timing = teach.align("m", query, None, SiftAligner())  # no detections needed
+    sift_result, sift_timing = teach.align("m", query, None, SIFT)  # no detections needed
     assert abs(sift_result.shift_px - 6) < 1 and sift_timing.detect_s < 1e-3
 
 
@@ -127,9 +136,9 @@ def test_frames_in_flight_give_the_serial_results_in_order():
         return detect_frames
 
     teach = TeachMap({"m": scene[:, 50:210]}, {"m": Detections(np.ones(1), np.zeros((1, 4)), masks)})
-    serial = [teach.align(key, img, make_detector("s"), PositionAligner())[0].shift_px for key, img in frames]
-    run = align_in_flight(teach, frames, [make_detector("a"), make_detector("b")], PositionAligner())
+    serial = [teach.align(key, img, make_detector("s"), POSITION)[0].shift_px for key, img in frames]
+    run = align_in_flight(teach, frames, [make_detector("a"), make_detector("b")], POSITION)
     assert [r.shift_px for r, _ in run.results] == serial == shifts
     assert run.wall_s > 0 and run.frames_per_s > 0 and run.latency_s >= 0
     with pytest.raises(ValueError, match="at least one detector"):
-        align_in_flight(teach, frames, [], PositionAligner())
+        align_in_flight(teach, frames, [], POSITION)

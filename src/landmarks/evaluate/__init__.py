@@ -21,7 +21,6 @@ Pure functions: arrays, DataFrames and dataclasses in, the same (or matplotlib F
 from landmarks.evaluate.errors import (
     BASELINE,
     FAILURE_THRESHOLD_PX,
-    REFERENCE_WIDTH_PX,
     Scores,
     absolute_errors,
     area_under_cdf,
@@ -62,7 +61,6 @@ from landmarks.evaluate.tables import (
 __all__ = [
     "BASELINE",
     "FAILURE_THRESHOLD_PX",
-    "REFERENCE_WIDTH_PX",
     "DifferenceTest",
     "Meaningfulness",
     "Scores",

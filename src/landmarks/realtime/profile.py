@@ -14,7 +14,6 @@ from torchvision.models.detection import MaskRCNN
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import filter_detections, to_detections, to_tensor
 from landmarks.detect.precision import mixed_precision, resolve_precision
-from landmarks.realtime.onnx_export import onnx_accelerated
 
 
 @dataclass(frozen=True)
@@ -36,7 +35,7 @@ class SpeedProfile:
     script: compile the model with TorchScript (``torch.jit.script``), an inference-only export.
     onnx: parts of the detector to run in ONNX Runtime (``onnx_export.onnx_accelerated``: some of ``PARTS``, or
         ``("model",)`` for the whole graph), on ``threads`` threads (or torch's current number); the same
-        detections as PyTorch's to float rounding. Empty: PyTorch only.
+        detections as PyTorch's to float rounding. Empty: PyTorch only. Needs the optional extra ``[onnx]``.
     precision: ``"float32"``, ``"bfloat16"`` (mixed precision: about twice as fast on a CPU with AMX
         or AVX512-BF16) or ``"auto"`` (bfloat16 where native); see ``landmarks.detect.precision``.
     channels_last: convolution weights in channels-last layout (faster oneDNN convolutions, bfloat16 above all).
@@ -85,11 +84,12 @@ class FastDetector:
     """Filtered detections of single camera frames with a :class:`SpeedProfile`, as ``landmarks.detect.detect``
     gives them (score >= min_score, mask area <= max_area_fraction of the image, non-empty masks).
 
-    Call it with a sequence of H x W x 3 uint8 RGB images at the evaluation resolution.
+    Call it with a sequence of H x W x 3 uint8 RGB images at the evaluation resolution. The filters have no
+    defaults: they are conf/infer.yaml's.
     """
 
-    def __init__(self, model: MaskRCNN, profile: SpeedProfile, *, min_score: float = 0.5,
-                 max_area_fraction: float = 1 / 3, mask_threshold: float = 0.5) -> None:
+    def __init__(self, model: MaskRCNN, profile: SpeedProfile, *, min_score: float, max_area_fraction: float,
+                 mask_threshold: float = 0.5) -> None:
         precision = resolve_precision(profile.precision)
         if profile.onnx and (profile.script or profile.quantize_linear):
             raise ValueError(f"{profile.name}: choose one export (script or onnx); onnx runs float layers only")
@@ -111,6 +111,8 @@ class FastDetector:
         for image in images:
             tensor = to_tensor(image)
             if not self._exported:
+                from landmarks.realtime.onnx_export import onnx_accelerated  # the optional extra [onnx]
+
                 self.model = onnx_accelerated(self.model, tensor, self.profile.threads, self.profile.onnx)
                 self._exported = True
             with mixed_precision(self.model, self.precision):
