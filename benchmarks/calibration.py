@@ -22,13 +22,17 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
+from omegaconf import OmegaConf
 
 from landmarks.evaluate.inference import rank_meaningfulness_pvalues
 from landmarks.evaluate.stats import meaningfulness_test, sidak_level
 
 N_PLACES, PER_PLACE, GT_SD = 60, 3, 23.0
+#: The study's failure threshold (the simulation's pixels are at the reference width): conf/score.yaml's.
+FAILURE_PX = float(OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "score.yaml").failure_px)
 
 
 def simulate(case: str, draws: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -70,7 +74,7 @@ def main() -> None:
     print("|---|---|---:|---:|---:|---:|---:|")
     for case in CASES:
         est, gt = simulate(case, args.draws, rng)
-        study = np.array([meaningfulness_test(a, g).p_value for a, g in zip(est, gt)])
+        study = np.array([meaningfulness_test(a, g, threshold_px=FAILURE_PX).p_value for a, g in zip(est, gt)])
         study = np.where(np.isfinite(study), study, 1.0)
         _, cal = rank_meaningfulness_pvalues(est[:, None, :], gt, places=places, n_permutations=args.permutations,
                                              seed=args.seed + 1)

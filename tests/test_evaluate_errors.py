@@ -73,8 +73,8 @@ def test_failure_rate_by_hand():
     assert failure_rate(E, 3) == pytest.approx(1 / 5)  # e == T is not a failure
     assert failure_rate(E, 2) == pytest.approx(2 / 5)
     assert failure_rate(E, 2, width=640, reference_width=320) == pytest.approx(1 / 5)  # T = 4 px at 640 wide
-    assert failure_rate(E) == 0.0  # default 70 px
-    assert math.isnan(failure_rate([]))
+    assert failure_rate(E, 70.0) == 0.0  # the study's 70 px
+    assert math.isnan(failure_rate([], 70.0))
 
 
 def test_area_under_cdf_by_hand_and_by_integration():
@@ -108,7 +108,7 @@ def test_seconds_per_pair():
 
 def test_score_fields_and_json_round_trip():
     timing = dict(detection_s=[0.1] * 5, matching_s=[0.3] * 5)
-    s = score([0, 1, 1, 3, 108], [0] * 5, combination="autodidact32-template", ok=[1, 1, 0, 1, 0], **timing)
+    s = score([0, 1, 1, 3, 108], [0] * 5, combination="autodidact32-template", ok=[1, 1, 0, 1, 0], threshold_px=70.0, **timing)
     assert (s.method, s.aligner, s.n_pairs, s.n_undecided, s.n_failures) == ("autodidact32", "template", 5, 2, 1)
     assert s.mean_error_px == pytest.approx(113 / 5)
     assert s.median_error_px == 1.0
@@ -123,21 +123,21 @@ def test_score_fields_and_json_round_trip():
 
 
 def test_score_without_pairs_serialises_nan_as_none():
-    s = score([], [], combination="none-sift")
+    s = score([], [], combination="none-sift", threshold_px=70.0)
     d = s.to_dict()
     assert d["n_pairs"] == 0 and d["mean_error_px"] is None and d["fps"] is None
     json.dumps(d, allow_nan=False)
     back = Scores.from_dict(d)
     assert math.isnan(back.mean_error_px) and math.isnan(back.fps)
     # fps = inf (zero time) also serialises as None and comes back as inf.
-    z = score([1.0], [1.0], combination="a-b", detection_s=[0.0], matching_s=[0.0])
+    z = score([1.0], [1.0], combination="a-b", detection_s=[0.0], matching_s=[0.0], threshold_px=70.0)
     assert z.to_dict()["fps"] is None and Scores.from_dict(z.to_dict()).fps == math.inf
 
 
 def test_score_threshold_scales_with_width():
-    s = score([100.0, 0.0], [0.0, 0.0], combination="a-b", width=640, reference_width=320)  # T = 140 px at 640 wide
+    s = score([100.0, 0.0], [0.0, 0.0], combination="a-b", threshold_px=70.0, width=640, reference_width=320)  # T = 140 px at 640 wide
     assert s.threshold_px == 140 and s.failure_rate == 0.0
-    assert score([100.0, 0.0], [0.0, 0.0], combination="a-b").failure_rate == 0.5
+    assert score([100.0, 0.0], [0.0, 0.0], combination="a-b", threshold_px=70.0).failure_rate == 0.5
 
 
 def test_frames_are_grouped_by_combination_in_order():
@@ -150,7 +150,7 @@ def test_frames_are_grouped_by_combination_in_order():
             "ok": [True, False, True],
         }
     )
-    scores = score_frame(df)
+    scores = score_frame(df, threshold_px=70.0)
     assert list(scores) == ["m-a", "none-sift"]
     assert scores["m-a"].mean_error_px == 2.0 and scores["none-sift"].n_undecided == 1
     errs = errors_by_combination(df)

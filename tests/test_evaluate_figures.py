@@ -25,14 +25,14 @@ def _threshold_lines(ax):
 
 
 def test_plot_cdf_lines_steps_and_labels():
-    fig = plot_cdf({"m1-template": ERRS["m1-template"], "none-sift": ERRS["none-sift"], "e-empty": []})
+    fig = plot_cdf({"m1-template": ERRS["m1-template"], "none-sift": ERRS["none-sift"], "e-empty": []}, threshold_px=70.0, max_t_px=140.0)
     assert isinstance(fig, Figure) and len(fig.axes) == 1
     ax = fig.axes[0]
     lines = _data_lines(ax)
     assert [ln.get_label() for ln in lines] == ["m1-template", "none-sift"]  # the empty series is skipped
     assert lines[1].get_linestyle() == "--"  # the baseline is dashed
     x, y = lines[0].get_data()
-    assert (x[0], y[0]) == (0.0, 0.0) and x[-1] == 140.0  # from 0 to the default 2 T
+    assert (x[0], y[0]) == (0.0, 0.0) and x[-1] == 140.0  # from 0 to max_t_px
     np.testing.assert_allclose(y[1:], [0.25, 0.5, 0.75, 1.0, 1.0])
     (thr,) = _threshold_lines(ax)
     assert thr.get_xdata()[0] == 70.0
@@ -45,12 +45,12 @@ def test_plot_cdf_lines_steps_and_labels():
 def test_plot_cdf_scales_threshold_and_draws_into_given_axes():
     fig = Figure()
     ax = fig.add_subplot()
-    assert plot_cdf({"a-b": [1.0]}, ax=ax, width=640, reference_width=320, max_t_px=100) is fig
+    assert plot_cdf({"a-b": [1.0]}, ax=ax, threshold_px=70.0, width=640, reference_width=320, max_t_px=100) is fig
     assert _threshold_lines(ax)[0].get_xdata()[0] == 140.0 and ax.get_xlim() == (0.0, 200.0)
 
 
 def test_cdf_grid_panels_and_lines():
-    fig = plot_cdf_grid(ERRS, ncols=2)
+    fig = plot_cdf_grid(ERRS, ncols=2, threshold_px=70.0, max_t_px=140.0)
     # m1, m2 (none has only the baseline: no panel) and the representatives: 3 of the 2 x 2 grid.
     assert len(fig.axes) == 3
     m1, m2, reps = fig.axes
@@ -61,11 +61,11 @@ def test_cdf_grid_panels_and_lines():
     assert all(len(_threshold_lines(ax)) == 1 for ax in fig.axes)
     assert all(ax.get_legend() is not None for ax in fig.axes)
     assert fig.get_suptitle() == ""
-    assert plot_cdf_grid(ERRS, title="dataset X").get_suptitle() == "dataset X"
+    assert plot_cdf_grid(ERRS, title="dataset X", threshold_px=70.0, max_t_px=140.0).get_suptitle() == "dataset X"
 
 
 def test_cdf_grid_baseline_method_with_other_aligners_gets_a_panel():
-    fig = plot_cdf_grid({**ERRS, "none-template": [0.0, 1.0]}, representatives=["m1-votes", "none-sift"])
+    fig = plot_cdf_grid({**ERRS, "none-template": [0.0, 1.0]}, representatives=["m1-votes", "none-sift"], threshold_px=70.0, max_t_px=140.0)
     assert [ax.get_title() for ax in fig.axes] == ["mask: m1", "mask: m2", "mask: none", "representatives"]
     assert [ln.get_label() for ln in _data_lines(fig.axes[2])] == ["template", "none-sift"]
     assert len(_data_lines(fig.axes[3])) == 2
@@ -73,7 +73,7 @@ def test_cdf_grid_baseline_method_with_other_aligners_gets_a_panel():
 
 @pytest.mark.parametrize("kind", ["box", "violin"])
 def test_error_distribution(kind):
-    fig = plot_error_distribution(ERRS, kind=kind, order=["none-sift", "m2-template"], log=True)
+    fig = plot_error_distribution(ERRS, kind=kind, order=["none-sift", "m2-template"], log=True, threshold_px=70.0)
     assert isinstance(fig, Figure) and len(fig.axes) == 1
     ax = fig.axes[0]
     assert [t.get_text() for t in ax.get_xticklabels()] == ["none-sift", "m2-template"]
@@ -82,7 +82,7 @@ def test_error_distribution(kind):
 
 def test_error_distribution_rejects_unknown_kind():
     with pytest.raises(ValueError):
-        plot_error_distribution(ERRS, kind="bar")
+        plot_error_distribution(ERRS, kind="bar", threshold_px=70.0)
 
 
 def test_cdf_grid_draws_references_dotted_everywhere_and_bands_in_the_representatives_panel():
@@ -91,7 +91,7 @@ def test_cdf_grid_draws_references_dotted_everywhere_and_bands_in_the_representa
     t = np.array([0.0, 50.0, 100.0])
     bands = {"m1-template": (t, [0.0, 0.5, 0.9], [0.1, 0.9, 1.0]), "none-constant": (t, [0.0, 0.2, 0.5], [0.0, 0.6, 0.9])}
     fig = plot_cdf_grid({**ERRS, "none-constant": [5.0, 50.0, 60.0]}, ncols=2, references=["none-constant"],
-                        bands=bands)
+                        bands=bands, threshold_px=70.0, max_t_px=140.0)
     assert [ax.get_title() for ax in fig.axes] == ["mask: m1", "mask: m2", "representatives"]  # no "none" panel
     for ax in fig.axes:
         ref = [ln for ln in _data_lines(ax) if ln.get_label() == "none-constant"]
@@ -107,7 +107,7 @@ def test_error_by_hour_has_a_panel_per_combination_and_a_point_per_hour():
 
     hours = np.array([6.0, 6.0, 12.0, 22.0])
     fig = plot_error_by_hour({"a": np.array([1.0, 3.0, 5.0, 9.0]), "b": np.ones(4)}, hours,
-                             conditions=["night-day", "night-day", "night-day", "night-night"])
+                             conditions=["night-day", "night-day", "night-day", "night-night"], threshold_px=70.0)
     axes = fig.get_axes()
     assert len(axes) == 2
     mean_line = axes[0].get_lines()[0]

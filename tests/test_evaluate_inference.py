@@ -73,7 +73,7 @@ def test_calibrated_test_finds_an_informative_estimate():
 def test_the_studys_test_is_not_calibrated():
     """What the issue measured: failures removed before the regression build a slope out of nothing."""
     rng = np.random.default_rng(5)
-    passed = [meaningfulness_test(rng.uniform(-160, 160, N), rng.normal(0, GT_SD, N), alpha=SIDAK).passed
+    passed = [meaningfulness_test(rng.uniform(-160, 160, N), rng.normal(0, GT_SD, N), alpha=SIDAK, threshold_px=70.0).passed
               for _ in range(100)]
     assert np.mean(passed) > 10 * 2 * SIDAK
 

@@ -47,7 +47,7 @@ G = np.linspace(-60.0, 60.0, 13)
 def test_exact_line_with_planted_outlier_removed():
     a = 2 * G + 1
     a[4] = G[4] + 200  # error 200 px > 70: a failure, must not enter the fit
-    r = meaningfulness_test(a, G)
+    r = meaningfulness_test(a, G, threshold_px=70.0)
     assert (r.n_pairs, r.n_used) == (13, 12)
     assert r.slope == pytest.approx(2.0) and r.intercept == pytest.approx(1.0)
     assert r.r_squared == pytest.approx(1.0) and r.passed and r.note == ""
@@ -59,7 +59,7 @@ def test_exact_line_with_planted_outlier_removed():
 def test_noisy_fit_matches_linregress():
     rng = np.random.default_rng(0)
     a = 0.8 * G + 3 + rng.normal(0, 5, G.size)
-    r = meaningfulness_test(a, G, alpha=0.01)
+    r = meaningfulness_test(a, G, alpha=0.01, threshold_px=70.0)
     ref = scipy.stats.linregress(G, a)
     assert r.slope == pytest.approx(ref.slope) and r.intercept == pytest.approx(ref.intercept)
     assert r.r_squared == pytest.approx(ref.rvalue**2)
@@ -70,7 +70,7 @@ def test_noisy_fit_matches_linregress():
 
 def test_unrelated_estimate_fails():
     a = np.array([1.0, -1.0] * 6 + [1.0])  # no trend in g
-    r = meaningfulness_test(a, G)
+    r = meaningfulness_test(a, G, threshold_px=70.0)
     assert r.p_value > 0.5 and not r.passed
 
 
@@ -85,7 +85,7 @@ def test_unrelated_estimate_fails():
     ],
 )
 def test_degenerate_inputs_fail_without_raising(a, g, note):
-    r = meaningfulness_test(a, g)
+    r = meaningfulness_test(a, g, threshold_px=70.0)
     assert not r.passed and note in r.note
     assert math.isnan(r.p_value) and math.isnan(r.f_value) and math.isnan(r.r_squared)
     assert r.to_dict()["p_value"] is None
@@ -95,17 +95,17 @@ def test_meaningfulness_tests_use_sidak_and_count_undefined_tests():
     rng = np.random.default_rng(1)
     good = 2 * G + rng.normal(0, 2, G.size)
     data = {"m-a": (good, G), "n-b": (np.zeros(13), G), "none-sift": (G + rng.normal(0, 3, G.size), G)}
-    res = meaningfulness_tests(data, alpha=0.05)
+    res = meaningfulness_tests(data, alpha=0.05, threshold_px=70.0)
     assert list(res) == ["m-a", "n-b", "none-sift"]
     assert all(r.alpha == pytest.approx(1 - 0.95 ** (1 / 3)) for r in res.values())
     assert res["m-a"].passed and res["none-sift"].passed and not res["n-b"].passed
-    sub = meaningfulness_tests(data, include=["m-a"])
+    sub = meaningfulness_tests(data, include=["m-a"], threshold_px=70.0)
     assert list(sub) == ["m-a"] and sub["m-a"].alpha == pytest.approx(0.05)
     df = pd.DataFrame({"combination": ["m-a"] * 13, "estimate": good, "gt": G})
-    assert meaningfulness_tests(df)["m-a"].slope == pytest.approx(res["m-a"].slope)
-    assert meaningfulness_tests({}) == {}
+    assert meaningfulness_tests(df, threshold_px=70.0)["m-a"].slope == pytest.approx(res["m-a"].slope)
+    assert meaningfulness_tests({}, threshold_px=70.0) == {}
     with pytest.raises(KeyError):
-        meaningfulness_tests(data, include=["x-y"])
+        meaningfulness_tests(data, include=["x-y"], threshold_px=70.0)
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -176,16 +176,16 @@ TIE = {
 
 
 def test_tie_on_f_is_broken_by_clipped_mean_and_baseline_is_always_in():
-    ranked = rank_aligners(TIE).set_index("combination")
+    ranked = rank_aligners(TIE, threshold_px=70.0).set_index("combination")
     assert ranked.loc[["m-a", "m-b", "m-c"], "rank"].tolist() == [1, 2, 3]
     assert ranked.loc["m-a", "clipped_mean_error_px"] == pytest.approx(40.0)
     # none-template beats the baseline on F, yet the baseline stays a representative.
-    assert select_representatives(TIE) == ["m-a", "none-template", "none-sift"]
+    assert select_representatives(TIE, threshold_px=70.0) == ["m-a", "none-template", "none-sift"]
 
 
 def test_tolerance_widens_the_tie():
     # With tolerance 0.2, "c" (F = 0.5, within 1/6 of 2/3) joins the tie and wins on clipped mean error.
-    assert select_representatives(TIE, tolerance=0.2)[0] == "m-c"
+    assert select_representatives(TIE, tolerance=0.2, threshold_px=70.0)[0] == "m-c"
 
 
 def test_representatives_from_a_long_frame_and_without_baseline():
@@ -193,16 +193,16 @@ def test_representatives_from_a_long_frame_and_without_baseline():
         [("m", al, e) for al, es in [("b", TIE["m-b"]), ("a", TIE["m-a"])] for e in es],
         columns=["method", "aligner", "error"],
     )
-    assert select_representatives(df) == ["m-a"]  # no baseline in the data: nothing to add
-    assert select_representatives(TIE, baseline=None) == ["m-a", "none-template"]
+    assert select_representatives(df, threshold_px=70.0) == ["m-a"]  # no baseline in the data: nothing to add
+    assert select_representatives(TIE, baseline=None, threshold_px=70.0) == ["m-a", "none-template"]
 
 
 def test_threshold_is_scaled_to_the_width():
     errs = {"m-a": [100.0, 100.0], "m-b": [0.0, 200.0]}
-    assert select_representatives(errs) == ["m-b"]  # T = 70: F = 0 vs 1/2
-    assert select_representatives(errs, width=640, reference_width=320) == ["m-a"]  # T = 140: F = 1 vs 1/2
+    assert select_representatives(errs, threshold_px=70.0) == ["m-b"]  # T = 70: F = 0 vs 1/2
+    assert select_representatives(errs, threshold_px=70.0, width=640, reference_width=320) == ["m-a"]  # T = 140: F = 1 vs 1/2
 
 
 def test_combination_without_errors_is_never_chosen():
-    ranked = rank_aligners({"m-a": [], "m-b": [5.0]})
+    ranked = rank_aligners({"m-a": [], "m-b": [5.0]}, threshold_px=70.0)
     assert ranked["representative"].tolist() == [False, True] and math.isnan(ranked["rank"].iloc[0])

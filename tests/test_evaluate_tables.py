@@ -23,10 +23,10 @@ GT = np.zeros(4)
 @pytest.fixture
 def scores():
     return {
-        "m-a": score([1, 2, 3, 100], GT, combination="m-a", detection_s=[0.2] * 4, matching_s=[0.05] * 4),
-        "m-b": score([5, 5, 5, 5], GT, combination="m-b", detection_s=[0.2] * 4, matching_s=[0.3] * 4),
-        "none-sift": score([0, 1, 1, 2], GT, combination="none-sift", matching_s=[0.5] * 4),
-        "n-x": score([], [], combination="n-x"),
+        "m-a": score([1, 2, 3, 100], GT, combination="m-a", detection_s=[0.2] * 4, matching_s=[0.05] * 4, threshold_px=70.0),
+        "m-b": score([5, 5, 5, 5], GT, combination="m-b", detection_s=[0.2] * 4, matching_s=[0.3] * 4, threshold_px=70.0),
+        "none-sift": score([0, 1, 1, 2], GT, combination="none-sift", matching_s=[0.5] * 4, threshold_px=70.0),
+        "n-x": score([], [], combination="n-x", threshold_px=70.0),
     }
 
 
@@ -54,7 +54,7 @@ def test_timing_table_separates_detection_and_matching(scores):
 
 def test_meaningfulness_table():
     g = np.linspace(-50, 50, 9)
-    res = meaningfulness_tests({"m-a": (2 * g + np.sin(g), g), "m-b": (np.zeros(9), g)})
+    res = meaningfulness_tests({"m-a": (2 * g + np.sin(g), g), "m-b": (np.zeros(9), g)}, threshold_px=70.0)
     df = meaningfulness_table(res)
     assert list(df.index) == ["m-a", "m-b"]
     assert df["meaningful"].tolist() == [True, False]
@@ -64,7 +64,7 @@ def test_meaningfulness_table():
 
 
 def test_cross_dataset_table(scores):
-    other = [score([3, 3], [0, 0], combination="m-a"), score([1, 1], [0, 0], combination="z-z")]
+    other = [score([3, 3], [0, 0], combination="m-a", threshold_px=70.0), score([1, 1], [0, 0], combination="z-z", threshold_px=70.0)]
     df = cross_dataset_table({"d1": scores, "d2": other})
     assert list(df.index) == ["m-a", "m-b", "none-sift", "n-x", "z-z"]
     assert list(df.columns) == [(d, m) for d in ("d1", "d2") for m in ("mean_error_px", "failure_rate")]

@@ -157,6 +157,6 @@ def test_analysis_with_one_seed_says_the_seeds_are_not_measured():
     assert "at least 3" in two.friedman.note
     from landmarks.evaluate.errors import score
 
-    scores = {k: score(runs.estimate[k][0], gt, combination=k) for k in runs.estimate}
+    scores = {k: score(runs.estimate[k][0], gt, combination=k, threshold_px=70.0) for k in runs.estimate}
     md = "\n".join(statistics_markdown(two, scores, {k: s.to_dict() for k, s in scores.items()}))
     assert "needs at least 3" in md and "Seeds:" not in md

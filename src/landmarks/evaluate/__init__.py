@@ -20,7 +20,6 @@ Pure functions: arrays, DataFrames and dataclasses in, the same (or matplotlib F
 
 from landmarks.evaluate.errors import (
     BASELINE,
-    FAILURE_THRESHOLD_PX,
     Scores,
     absolute_errors,
     area_under_cdf,
@@ -60,7 +59,6 @@ from landmarks.evaluate.tables import (
 
 __all__ = [
     "BASELINE",
-    "FAILURE_THRESHOLD_PX",
     "DifferenceTest",
     "Meaningfulness",
     "Scores",

@@ -21,8 +21,6 @@ import numpy as np
 import pandas as pd
 import scipy.stats
 
-#: A pair whose error exceeds this (at the reference width) counts as a failure.
-FAILURE_THRESHOLD_PX = 70.0
 #: The SIFT baseline combination: always a representative, drawn dashed in figures.
 BASELINE = "none-sift"
 
@@ -121,8 +119,8 @@ def ecdf(errors, t):
 
 
 def cdf_grid(
-    max_t_px: float = 2 * FAILURE_THRESHOLD_PX,
-    step_px: float = 1.0,
+    max_t_px: float,
+    step_px: float,
     *,
     width: float | None = None,
     reference_width: float | None = None,
@@ -136,8 +134,8 @@ def cdf_grid(
 
 def cdf_on_grid(
     errors,
-    max_t_px: float = 2 * FAILURE_THRESHOLD_PX,
-    step_px: float = 1.0,
+    max_t_px: float,
+    step_px: float,
     *,
     width: float | None = None,
     reference_width: float | None = None,
@@ -149,7 +147,7 @@ def cdf_on_grid(
 
 def failure_rate(
     errors,
-    threshold_px: float = FAILURE_THRESHOLD_PX,
+    threshold_px: float,
     *,
     width: float | None = None,
     reference_width: float | None = None,
@@ -163,7 +161,7 @@ def failure_rate(
 
 def clipped_mean_error(
     errors,
-    threshold_px: float = FAILURE_THRESHOLD_PX,
+    threshold_px: float,
     *,
     width: float | None = None,
     reference_width: float | None = None,
@@ -177,7 +175,7 @@ def clipped_mean_error(
 
 def area_under_cdf(
     errors,
-    threshold_px: float = FAILURE_THRESHOLD_PX,
+    threshold_px: float,
     *,
     width: float | None = None,
     reference_width: float | None = None,
@@ -199,7 +197,7 @@ def area_under_cdf(
 
 def mean_error_excluding_failures(
     errors,
-    threshold_px: float = FAILURE_THRESHOLD_PX,
+    threshold_px: float,
     *,
     width: float | None = None,
     reference_width: float | None = None,
@@ -326,7 +324,7 @@ def score(
     ok=None,
     detection_s=None,
     matching_s=None,
-    threshold_px: float = FAILURE_THRESHOLD_PX,
+    threshold_px: float,
     width: float | None = None,
     reference_width: float | None = None,
 ) -> Scores:
@@ -384,7 +382,7 @@ def unscored(
     ok=None,
     detection_s=None,
     matching_s=None,
-    threshold_px: float = FAILURE_THRESHOLD_PX,
+    threshold_px: float,
     width: float | None = None,
     reference_width: float | None = None,
 ) -> Scores:
@@ -415,7 +413,7 @@ def _combination_column(df: pd.DataFrame) -> pd.Series:
 def score_frame(
     pairs: pd.DataFrame,
     *,
-    threshold_px: float = FAILURE_THRESHOLD_PX,
+    threshold_px: float,
     width: float | None = None,
     reference_width: float | None = None,
 ) -> dict[str, Scores]:

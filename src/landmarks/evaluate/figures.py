@@ -22,7 +22,6 @@ from matplotlib.lines import Line2D
 
 from landmarks.evaluate.errors import (
     BASELINE,
-    FAILURE_THRESHOLD_PX,
     errors_by_combination,
     scale_px,
     split_combination,
@@ -80,8 +79,8 @@ def plot_cdf(
     *,
     ax: Axes | None = None,
     dashed: Iterable[str] = (BASELINE,),
-    threshold_px: float = FAILURE_THRESHOLD_PX,
-    max_t_px: float | None = None,
+    threshold_px: float,
+    max_t_px: float,
     width: float | None = None,
     reference_width: float | None = None,
     title: str | None = None,
@@ -103,8 +102,8 @@ def plot_cdf(
         Series drawn black and dashed (the SIFT baseline).
     threshold_px : float
         Failure threshold at ``reference_width``, drawn as a dotted vertical line with ``gid`` THRESHOLD_GID.
-    max_t_px : float, optional
-        Right end of the t axis at ``reference_width``; default twice the threshold.
+    max_t_px : float
+        Right end of the t axis at ``reference_width`` (``score.cdf_max_px``).
     width, reference_width : float
         Evaluation and reference widths in pixels.
     title : str, optional
@@ -124,7 +123,7 @@ def plot_cdf(
     errs = errors_by_combination(errors)
     dashed, dotted, bands = set(dashed), set(dotted), bands or {}
     threshold = scale_px(threshold_px, width, reference_width)
-    t_max = scale_px(2 * threshold_px if max_t_px is None else max_t_px, width, reference_width)
+    t_max = scale_px(max_t_px, width, reference_width)
     if ax is None:
         ax = _new_figure((6.0, 4.0)).add_subplot()
     colors = {**_palette(n for n in errs if n not in dashed | dotted), **(colors or {})}
@@ -151,8 +150,8 @@ def plot_cdf_grid(
     representatives: Iterable[str] | None = None,
     *,
     baseline: str = BASELINE,
-    threshold_px: float = FAILURE_THRESHOLD_PX,
-    max_t_px: float | None = None,
+    threshold_px: float,
+    max_t_px: float,
     width: float | None = None,
     reference_width: float | None = None,
     ncols: int = 3,
@@ -241,7 +240,7 @@ def plot_error_distribution(
     *,
     order: Iterable[str] | None = None,
     kind: str = "box",
-    threshold_px: float | None = FAILURE_THRESHOLD_PX,
+    threshold_px: float | None,
     width: float | None = None,
     reference_width: float | None = None,
     log: bool = False,
@@ -309,7 +308,7 @@ def plot_error_by_hour(
     hours,
     *,
     conditions=None,
-    threshold_px: float | None = FAILURE_THRESHOLD_PX,
+    threshold_px: float | None,
     width: float | None = None,
     reference_width: float | None = None,
     title: str | None = "Error against the query's hour",

@@ -130,7 +130,8 @@ def _condition_sections(rect: Rectified, runs: Runs, reps: list[str], baseline: 
         sub = {k: runs.errors(k)[:, cond == label].ravel() for k in runs.estimate}
         figures[name] = figure_png(plot_cdf_grid(sub, representatives=reps, baseline=baseline,
                                                  references=[s.reference_name],
-                                                 title=f"{rect.meta['dataset']}: error CDFs, {label}", **scaling))
+                                                 title=f"{rect.meta['dataset']}: error CDFs, {label}",
+                                                 max_t_px=s.cdf_max_px, **scaling))
         lines += [f"![error CDFs {label}]({name})", ""]
     hours = np.array([rect.record_by_id[p.query_id].time / 3600.0 % 24.0 for p in rect.eval_pairs])
     figures[f"{figures_dir}/error_by_hour.png"] = figure_png(
@@ -157,7 +158,7 @@ def build_report(inputs: ReportInputs, runs: Runs, settings: ReportSettings) -> 
     figures = {}
     figures[f"{fig_dir}/cdf_grid.png"] = figure_png(plot_cdf_grid(
         errors, representatives=reps, baseline=baseline, references=[s.reference_name], bands=bands,
-        title=f"{meta['dataset']}: error CDFs", **scaling))
+        title=f"{meta['dataset']}: error CDFs", max_t_px=s.cdf_max_px, **scaling))
     figures[f"{fig_dir}/errors_representatives.png"] = figure_png(
         plot_error_distribution({k: errors[k] for k in reps}, title="absolute error per representative", **scaling))
     by_condition = _condition_sections(rect, runs, reps, baseline, s, width, fig_dir, figures)

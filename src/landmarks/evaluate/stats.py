@@ -28,7 +28,6 @@ from statsmodels.stats.multitest import multipletests
 
 from landmarks.evaluate.errors import (
     BASELINE,
-    FAILURE_THRESHOLD_PX,
     _combination_column,
     absolute_errors,
     area_under_cdf,
@@ -47,7 +46,7 @@ from landmarks.evaluate.errors import (
 def rank_aligners(
     errors,
     *,
-    threshold_px: float = FAILURE_THRESHOLD_PX,
+    threshold_px: float,
     width: float | None = None,
     reference_width: float | None = None,
     tolerance: float = 0.0,
@@ -126,7 +125,7 @@ def rank_aligners(
 def select_representatives(
     errors,
     *,
-    threshold_px: float = FAILURE_THRESHOLD_PX,
+    threshold_px: float,
     width: float | None = None,
     reference_width: float | None = None,
     tolerance: float = 0.0,
@@ -208,7 +207,7 @@ def meaningfulness_test(
     *,
     alpha: float = 0.05,
     combination: str = "",
-    threshold_px: float = FAILURE_THRESHOLD_PX,
+    threshold_px: float,
     width: float | None = None,
     reference_width: float | None = None,
 ) -> Meaningfulness:
@@ -280,7 +279,7 @@ def meaningfulness_tests(
     *,
     alpha: float = 0.05,
     include: Iterable[str] | None = None,
-    threshold_px: float = FAILURE_THRESHOLD_PX,
+    threshold_px: float,
     width: float | None = None,
     reference_width: float | None = None,
 ) -> dict[str, Meaningfulness]:
