@@ -48,11 +48,20 @@ def loop() -> TaughtPath:
     return TaughtPath.from_route(make_route(0, 60.0, closed=True))
 
 
-def run(path, sensor, odometry=OdometryError(), **settings):
+#: The repeat of these tests (their own values, not conf's: a camera at 1 Hz, no latency, no abort).
+REPEAT = dict(dt_s=0.05, camera_hz=1.0, gain=0.5, along_search=0, along_gain=0.5, abort_m=100.0, latency_s=0.0)
+
+
+def odometry_error(**errors) -> OdometryError:
+    """A perfect robot but for ``errors``."""
+    return OdometryError(**{**dict(gyro_bias_rad_s=0.0, slip_std=0.0, slip_tau_s=2.0, slip_bias_v=0.0,
+                                   lateral_offset_m=0.0, heading_offset_deg=0.0), **errors})
+
+
+def run(path, sensor, odometry=None, **settings):
     taught = teach(path, 1.0, 1.0, 0.0)
     sensor.teach(taught.maps)
-    settings = {"latency_s": 0.0, "abort_m": 100.0, **settings}
-    return repeat(taught, sensor, odometry, RepeatSettings(**settings), 0.0, PPR)
+    return repeat(taught, sensor, odometry or odometry_error(), RepeatSettings(**{**REPEAT, **settings}), 0.0, PPR)
 
 
 # ---- geometry and teach -------------------------------------------------------------------------------------------
@@ -111,7 +120,7 @@ def test_the_renderer_agrees_with_the_sensor_sign():
 
 
 def test_a_heading_offset_is_corrected_on_a_straight_path():
-    traj = run(straight(), PerfectSensor(PPR), OdometryError(heading_offset_deg=5.0), camera_hz=5.0)
+    traj = run(straight(), PerfectSensor(PPR), odometry_error(heading_offset_deg=5.0), camera_hz=5.0)
     err = step_errors(traj, straight())
     assert err.heading[0] == pytest.approx(math.radians(5.0))
     assert abs(err.heading[-1]) < math.radians(0.1)
@@ -122,7 +131,7 @@ def test_a_heading_offset_is_corrected_on_a_straight_path():
 
 def test_no_correction_drifts_exactly_as_dead_reckoning_with_a_gyro_bias():
     bias, length = 0.01, 30.0
-    traj = run(straight(length), NoCorrection(), OdometryError(gyro_bias_rad_s=bias))
+    traj = run(straight(length), NoCorrection(), odometry_error(gyro_bias_rad_s=bias))
     t = traj.t[-1]
     assert t == pytest.approx(length, abs=0.06)
     # Constant bias on a straight line: an arc of radius v / bias from the start.
@@ -136,7 +145,7 @@ def test_no_correction_drifts_exactly_as_dead_reckoning_with_a_gyro_bias():
 # ---- convergence -------------------------------------------------------------------------------------------------
 
 
-DRIFT = OdometryError(gyro_bias_rad_s=0.005, slip_std=0.05, slip_tau_s=2.0, lateral_offset_m=0.8,
+DRIFT = odometry_error(gyro_bias_rad_s=0.005, slip_std=0.05, slip_tau_s=2.0, lateral_offset_m=0.8,
                       heading_offset_deg=5.0, seed=3)
 
 
@@ -147,22 +156,22 @@ def test_perfect_correction_converges_on_the_loop_despite_drift_and_offset(loop)
     assert lap1 > lap2 and lap3 < 0.3  # the initial 0.8 m decays and the error stays small
     assert m.within_corridor and not m.lost and m.final_error_m < 0.6
     # Without vision the same robot leaves the corridor.
-    none = run_metrics(run(loop, NoCorrection(), DRIFT, laps=3), loop)
+    none = run_metrics(run(loop, NoCorrection(), DRIFT, laps=3), loop, corridor_m=1.0)
     assert not none.within_corridor and none.lateral_rms_per_lap[-1] > 3 * lap3
 
 
 def test_heading_only_truth_keeps_the_heading_but_not_the_offset(loop):
     """No parallax, no return: the repeat stays parallel to the path, so an initial offset persists."""
-    traj = run(loop, PerfectSensor(PPR), OdometryError(lateral_offset_m=0.5), laps=1, camera_hz=2.0)
+    traj = run(loop, PerfectSensor(PPR), odometry_error(lateral_offset_m=0.5), laps=1, camera_hz=2.0)
     err = step_errors(traj, loop)
     assert np.max(np.abs(err.lateral)) < 1.0 and np.sqrt(np.mean(err.lateral[-200:] ** 2)) > 0.2
 
 
 def test_along_path_correction_recovers_systematic_slip():
     path = straight(40.0)
-    slip = OdometryError(slip_bias_v=-0.05)  # the robot covers 5 % less ground than its wheels count
-    plain = run_metrics(run(path, PerfectSensor(PPR), slip, camera_hz=1.0), path)
-    along = run_metrics(run(path, PerfectSensor(PPR), slip, camera_hz=1.0, along_search=2), path)
+    slip = odometry_error(slip_bias_v=-0.05)  # the robot covers 5 % less ground than its wheels count
+    plain = run_metrics(run(path, PerfectSensor(PPR), slip, camera_hz=1.0), path, corridor_m=1.0)
+    along = run_metrics(run(path, PerfectSensor(PPR), slip, camera_hz=1.0, along_search=2), path, corridor_m=1.0)
     assert plain.final_error_m > 1.5  # 2 m short
     assert along.final_error_m < 0.7
 
@@ -171,7 +180,7 @@ def test_runs_are_deterministic_for_a_seed_and_fixed_latency(loop):
     a = run(loop, PerfectSensor(PPR, 13.0), DRIFT, camera_hz=1.0, latency_s=0.2)
     b = run(loop, PerfectSensor(PPR, 13.0), DRIFT, camera_hz=1.0, latency_s=0.2)
     np.testing.assert_array_equal(a.x, b.x)
-    c = run(loop, PerfectSensor(PPR, 13.0), OdometryError(**{**DRIFT.__dict__, "seed": 4}), camera_hz=1.0,
+    c = run(loop, PerfectSensor(PPR, 13.0), odometry_error(**{**DRIFT.__dict__, "seed": 4}), camera_hz=1.0,
             latency_s=0.2)
     assert not np.array_equal(a.x, c.x)
 
@@ -196,7 +205,7 @@ def test_next_measurement_waits_for_the_previous_and_the_camera():
 
 
 def test_a_correction_applies_only_after_its_latency():
-    traj = run(straight(), PerfectSensor(PPR), OdometryError(heading_offset_deg=5.0), camera_hz=1.0,
+    traj = run(straight(), PerfectSensor(PPR), odometry_error(heading_offset_deg=5.0), camera_hz=1.0,
                latency_s=0.5, dt_s=0.05)
     nonzero = traj.t[traj.correction != 0.0]
     # The correction of the view at t = 0 holds during the step from 0.5 to 0.55 s, recorded at its end.
@@ -270,7 +279,7 @@ def test_landmark_sensor_drives_a_repeat_with_a_stub_detector():
         frames.append(key)
         return np.zeros((8, 16, 3), np.uint8)
 
-    traj = repeat(taught, sensor, OdometryError(), RepeatSettings(camera_hz=2.0), 0.0, PPR, render=render_fn)
+    traj = repeat(taught, sensor, odometry_error(), RepeatSettings(**{**REPEAT, "camera_hz": 2.0, "latency_s": None, "abort_m": 3.0}), 0.0, PPR, render=render_fn)
     m = traj.measurements
     assert frames == list(range(len(m["t"]))) and len(frames) == 16
     assert np.all(m["seconds"] > 0) and np.all(m["ready_t"] - m["t"] == m["seconds"])
@@ -285,14 +294,14 @@ def test_sift_sensor_holds_a_drifting_robot_on_a_short_rendered_path():
         return render(world, Pose(*pose), t, cam, key)[0]
 
     taught = teach(path, 1.0, 1.0, 0.0, render=lambda pose, t, k: render_fn(pose, t, 1000 + k))
-    odo = OdometryError(gyro_bias_rad_s=0.03, heading_offset_deg=3.0)
-    settings = RepeatSettings(camera_hz=1.0, latency_s=0.1)
+    odo = odometry_error(gyro_bias_rad_s=0.03, heading_offset_deg=3.0)
+    settings = RepeatSettings(**{**REPEAT, "latency_s": 0.1, "abort_m": 3.0})
     sift = AlignerSensor(component("aligner", "sift"), name="sift")
     sift.teach(taught.maps)
-    with_sift = run_metrics(repeat(taught, sift, odo, settings, 3600.0, cam.px_per_rad, render=render_fn), path)
+    with_sift = run_metrics(repeat(taught, sift, odo, settings, 3600.0, cam.px_per_rad, render=render_fn), path, corridor_m=1.0)
     none = NoCorrection()
     none.teach(taught.maps)
-    without = run_metrics(repeat(taught, none, odo, settings, 3600.0, cam.px_per_rad), path)
+    without = run_metrics(repeat(taught, none, odo, settings, 3600.0, cam.px_per_rad), path, corridor_m=1.0)
     assert with_sift.undecided < 0.3 and with_sift.shift_error_median_px < 4.0
     assert with_sift.lateral_max < 0.6 and without.lateral_max > 4 * with_sift.lateral_max
 

@@ -31,7 +31,7 @@ def _colours(labels) -> dict[str, tuple]:
 
 
 def plot_trajectories(path: TaughtPath, runs: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
-                      corridor_m: float = 1.0, title: str = "") -> Figure:
+                      corridor_m: float, title: str = "") -> Figure:
     """Top view, one panel per condition: ``runs[condition][label] = (x, y)`` of each repeat, over the taught
     path (black) and its corridor of ``corridor_m`` either side (grey). A repeat that was lost ends early."""
     fig, axes = _subplots(max(1, len(runs)), (4.8, 4.8))

@@ -62,7 +62,7 @@ def step_errors(traj: Trajectory, path: TaughtPath) -> StepErrors:
     return StepErrors(lateral, heading, lap)
 
 
-def run_metrics(traj: Trajectory, path: TaughtPath, corridor_m: float = 1.0) -> RunMetrics:
+def run_metrics(traj: Trajectory, path: TaughtPath, corridor_m: float) -> RunMetrics:
     """Summarise ``traj`` (a repeat of ``path``) with a corridor of ``corridor_m`` either side."""
     err = step_errors(traj, path)
     per_lap = [_rms(err.lateral[err.lap == k]) for k in range(int(err.lap.max()) + 1)]

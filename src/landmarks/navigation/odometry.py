@@ -23,7 +23,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class OdometryError:
-    """The injected odometry error of a repeat run (all zero: a perfect robot).
+    """The injected odometry error of a repeat run (all zero: a perfect robot). Every error is required, as
+    ``conf/navigate.yaml``'s ``odometry`` sets it; the seed is the condition's (the experiment sets it).
 
     gyro_bias_rad_s: constant error of the executed yaw rate (positive: the robot turns left of its command).
     slip_std, slip_tau_s: wheel slip, a multiplicative error on v and on omega (see the module docstring).
@@ -32,12 +33,12 @@ class OdometryError:
     seed: seed of the slip processes.
     """
 
-    gyro_bias_rad_s: float = 0.0
-    slip_std: float = 0.0
-    slip_tau_s: float = 2.0
-    slip_bias_v: float = 0.0
-    lateral_offset_m: float = 0.0
-    heading_offset_deg: float = 0.0
+    gyro_bias_rad_s: float
+    slip_std: float
+    slip_tau_s: float
+    slip_bias_v: float
+    lateral_offset_m: float
+    heading_offset_deg: float
     seed: int = 0
 
 

@@ -40,17 +40,18 @@ class RepeatSettings:
     measurements per second. gain: heading-correction gain (1/s). latency_s: None: each measurement's own
     ``seconds``; a number: that fixed latency for every measurement (reproducible runs).
     along_search, along_gain: the along-path correction (0: off). abort_m: a run whose lateral error exceeds
-    this is lost and stops there.
+    this is lost and stops there. Those ``conf/navigate.yaml``'s ``repeat`` sets are required (no second value
+    here); laps and latency are the run's (:func:`landmarks.navigation.experiment.navigate` sets them per run).
     """
 
+    dt_s: float
+    camera_hz: float
+    gain: float
+    along_search: int
+    along_gain: float
+    abort_m: float
     laps: int = 1
-    dt_s: float = 0.05
-    camera_hz: float = 1.0
-    gain: float = 0.5
     latency_s: float | None = None
-    along_search: int = 0
-    along_gain: float = 0.5
-    abort_m: float = 3.0
 
 
 @dataclass(frozen=True)
