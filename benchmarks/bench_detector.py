@@ -23,10 +23,12 @@ import argparse
 import os
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 import torchvision
+from omegaconf import OmegaConf
 
 from landmarks.detect.infer import detect, predict
 from landmarks.detect.model import BACKBONES, build_model
@@ -34,6 +36,8 @@ from landmarks.detect.precision import PRECISIONS, mixed_precision, native_bfloa
 from landmarks.detect.train import make_target
 
 H, W = 160, 320
+#: detect's mask binarisation, as the pipeline's (conf/infer.yaml).
+MASK_THRESHOLD = float(OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "infer.yaml").mask_threshold)
 
 
 def median_seconds(fn, reps: int) -> float:
@@ -85,7 +89,8 @@ def main() -> None:
         image = synthetic_sample(rng)[0]
         n_dets = len(predict(model, [image], precision=precision)[0])
         worst = median_seconds(lambda: predict(model, [image], precision=precision), args.reps)
-        best = median_seconds(lambda: detect(model, [image], min_score=1.01, max_area_fraction=1.0, precision=precision), args.reps)
+        best = median_seconds(lambda: detect(model, [image], min_score=1.01, max_area_fraction=1.0,
+                                             mask_threshold=MASK_THRESHOLD, precision=precision), args.reps)
 
         samples = [synthetic_sample(rng) for _ in range(2)]
         images = [torch.from_numpy(i).permute(2, 0, 1).float() / 255 for i, _ in samples]

@@ -48,7 +48,7 @@ def test_predict_and_detect_shapes_and_mode_restored():
     torch.manual_seed(0)
     model = build_model(min_size=64, max_size=128).train()
     images = [np.random.default_rng(i).integers(0, 255, (64, 128, 3), dtype=np.uint8) for i in range(3)]
-    raw = predict(model, images, batch_size=2)
+    raw = predict(model, images, batch_size=2, precision="float32")
     assert model.training and len(raw) == 3
     assert all(d.image_shape == (64, 128) for d in raw)
     # detect() thresholds before the mask head; the result equals filtering the raw detections. The random
@@ -56,7 +56,8 @@ def test_predict_and_detect_shapes_and_mode_restored():
     scores = np.unique(np.concatenate([d.scores for d in raw]))
     i = int(np.argmax(np.diff(scores[len(scores) // 4 : 3 * len(scores) // 4]))) + len(scores) // 4
     min_score = float(scores[i] + scores[i + 1]) / 2
-    filtered = detect(model, images, min_score=min_score, max_area_fraction=1.0, batch_size=2)
+    filtered = detect(model, images, min_score=min_score, max_area_fraction=1.0, batch_size=2, mask_threshold=0.5,
+                      precision="float32")
     assert 0 < sum(map(len, filtered)) < sum(map(len, raw))
     for r, f in zip(raw, filtered):
         expected = filter_detections(r, min_score=min_score, max_area_fraction=1.0)
@@ -65,8 +66,8 @@ def test_predict_and_detect_shapes_and_mode_restored():
     assert model.roi_heads.score_thresh == 0.05
     # Working-resolution images: detections at the evaluation size, ``levels`` pyramid steps down.
     big = [np.zeros((128, 256, 3), np.uint8)]
-    assert detect(model, big, levels=1, min_score=0.5, max_area_fraction=1 / 3)[0].image_shape == (64, 128)
-    assert detect(model, big, levels=2, min_score=0.5, max_area_fraction=1 / 3)[0].image_shape == (32, 64)
+    assert detect(model, big, levels=1, min_score=0.5, max_area_fraction=1 / 3, mask_threshold=0.5, precision="float32")[0].image_shape == (64, 128)
+    assert detect(model, big, levels=2, min_score=0.5, max_area_fraction=1 / 3, mask_threshold=0.5, precision="float32")[0].image_shape == (32, 64)
 
 
 def test_rle_round_trip_and_json():
@@ -145,7 +146,7 @@ def test_precision_choice_and_bfloat16_detections_come_back_as_float32():
     torch.manual_seed(0)
     model = build_model(min_size=64, max_size=128, box_score_thresh=0.0)
     image = np.random.default_rng(0).integers(0, 255, (64, 128, 3), dtype=np.uint8)
-    (full,) = predict(model, [image])
+    (full,) = predict(model, [image], precision="float32")
     (half,) = predict(model, [image], precision="bfloat16")
     assert len(half) > 0 and half.scores.dtype == np.float32 and half.boxes.dtype == np.float32
     # bfloat16 keeps 8 bits of mantissa: its best box is one of float32's, to rounding

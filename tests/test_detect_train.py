@@ -52,7 +52,7 @@ def test_learns_a_planted_rectangle():
     losses = [h["loss"] for h in state["history"]]
     assert losses[-1] < 0.5 * losses[0], losses
 
-    detections = predict(model, [image for image, _ in test])
+    detections = predict(model, [image for image, _ in test], precision="float32")
     top_iou = [box_iou(torch.from_numpy(d.boxes[:1]), box_of(m[0])).item() if len(d) else 0.0
                for d, (_, m) in zip(detections, test)]
     # Chance: a uniformly random box in the image, averaged over many draws per test image.

@@ -16,7 +16,7 @@ from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, align_in_fl
 
 # Pixel parameters at 320 wide (conf/rectify.yaml's reference width) for these 160 px images; SIFT as conf sets it.
 POSITION, SIFT = PositionAligner(reference_width=320), component("aligner", "sift")
-FILTERS = dict(min_score=0.5, max_area_fraction=1 / 3)  # the detector's filters (conf/infer.yaml's in the stages)
+FILTERS = dict(min_score=0.5, max_area_fraction=1 / 3, mask_threshold=0.5)  # the detector's filters (conf/infer.yaml's in the stages)
 
 
 def small_model():
@@ -39,8 +39,8 @@ def test_profile_changes_inference_settings_on_a_copy():
 def test_fast_detector_as_trained_equals_the_pipeline_detector():
     model = small_model()
     image = np.random.default_rng(0).integers(0, 255, (80, 160, 3), dtype=np.uint8)
-    want = detect(model, [image], min_score=0.0, max_area_fraction=1.0)[0]
-    got = FastDetector(model, SpeedProfile(), min_score=0.0, max_area_fraction=1.0)([image])[0]
+    want = detect(model, [image], min_score=0.0, max_area_fraction=1.0, mask_threshold=0.5, precision="float32")[0]
+    got = FastDetector(model, SpeedProfile(), min_score=0.0, max_area_fraction=1.0, mask_threshold=0.5)([image])[0]
     assert len(got) == len(want) > 0
     assert np.allclose(got.scores, want.scores) and np.array_equal(got.masks, want.masks)
 
@@ -48,9 +48,9 @@ def test_fast_detector_as_trained_equals_the_pipeline_detector():
 def test_fast_detector_in_bfloat16_equals_the_pipeline_detector_in_bfloat16():
     model = small_model()
     image = np.random.default_rng(0).integers(0, 255, (80, 160, 3), dtype=np.uint8)
-    want = detect(model, [image], min_score=0.0, max_area_fraction=1.0, precision="bfloat16")[0]
+    want = detect(model, [image], min_score=0.0, max_area_fraction=1.0, mask_threshold=0.5, precision="bfloat16")[0]
     profile = SpeedProfile("bf16", precision="bfloat16", channels_last=True)
-    got = FastDetector(model, profile, min_score=0.0, max_area_fraction=1.0)([image])[0]
+    got = FastDetector(model, profile, min_score=0.0, max_area_fraction=1.0, mask_threshold=0.5)([image])[0]
     assert len(got) == len(want) > 0
     assert np.allclose(got.scores, want.scores, atol=1e-2) and (got.masks != want.masks).mean() < 1e-2
     with pytest.raises(ValueError, match="float32"):
@@ -67,9 +67,10 @@ ONNX_CHOICES = [("model",), ("backbone", "rpn_head", "mask_head"), ("backbone", 
 def test_onnx_runtime_gives_the_pipeline_detections(parts):
     model = small_model()
     images = [np.random.default_rng(i).integers(0, 255, (80, 160, 3), dtype=np.uint8) for i in range(2)]
-    fast = FastDetector(model, SpeedProfile("onnx", onnx=parts, threads=1), min_score=0.0, max_area_fraction=1.0)
+    fast = FastDetector(model, SpeedProfile("onnx", onnx=parts, threads=1), min_score=0.0, max_area_fraction=1.0,
+                         mask_threshold=0.5)
     for image in images:  # the second image is not the one the export traced
-        want = detect(model, [image], min_score=0.0, max_area_fraction=1.0)[0]
+        want = detect(model, [image], min_score=0.0, max_area_fraction=1.0, mask_threshold=0.5, precision="float32")[0]
         got = fast([image])[0]
         assert len(got) == len(want) > 0
         assert np.allclose(got.scores, want.scores, atol=1e-5) and np.allclose(got.boxes, want.boxes, atol=1e-3)
@@ -82,7 +83,7 @@ def test_onnx_runtime_gives_the_pipeline_detections(parts):
 def test_onnx_runtime_without_any_detection(parts):
     # nothing scores 1.0: no RoI reaches the mask head, which ONNX Runtime would reject as an empty batch
     fast = FastDetector(small_model(), SpeedProfile("onnx", onnx=parts, threads=1), min_score=1.0,
-                        max_area_fraction=1 / 3)
+                        max_area_fraction=1 / 3, mask_threshold=0.5)
     (found,) = fast([np.zeros((80, 160, 3), np.uint8)])
     assert len(found) == 0 and found.image_shape == (80, 160)
 

@@ -54,7 +54,7 @@ def predict(
     batch_size: int = 4,
     mask_threshold: float = 0.5,
     min_score: float | None = None,
-    precision: str = "float32",
+    precision: str,
 ) -> list[Detections]:
     """The model's raw detections for each image (unfiltered, except by ``min_score`` when given).
 
@@ -102,10 +102,10 @@ def detect(
     *,
     min_score: float,
     max_area_fraction: float,
-    mask_threshold: float = 0.5,
+    mask_threshold: float,
     batch_size: int = 4,
     levels: int = 0,
-    precision: str = "float32",
+    precision: str,
 ) -> list[Detections]:
     """Filtered detections for each image (see the module docstring for resolutions and filters).
 

@@ -84,12 +84,12 @@ class FastDetector:
     """Filtered detections of single camera frames with a :class:`SpeedProfile`, as ``landmarks.detect.detect``
     gives them (score >= min_score, mask area <= max_area_fraction of the image, non-empty masks).
 
-    Call it with a sequence of H x W x 3 uint8 RGB images at the evaluation resolution. The filters have no
-    defaults: they are conf/infer.yaml's.
+    Call it with a sequence of H x W x 3 uint8 RGB images at the evaluation resolution. The filters and the
+    mask threshold have no defaults: they are conf/infer.yaml's.
     """
 
     def __init__(self, model: MaskRCNN, profile: SpeedProfile, *, min_score: float, max_area_fraction: float,
-                 mask_threshold: float = 0.5) -> None:
+                 mask_threshold: float) -> None:
         precision = resolve_precision(profile.precision)
         if profile.onnx and (profile.script or profile.quantize_linear):
             raise ValueError(f"{profile.name}: choose one export (script or onnx); onnx runs float layers only")
