@@ -17,7 +17,7 @@ from landmarks.align.regions import DetectionAligner, Regions, align_by_descript
 DISTANCES = ("l2", "l1", "chi2", "hellinger", "intersection")
 
 
-def gray_histograms(img: np.ndarray, masks: np.ndarray, bins: int = 50) -> np.ndarray:
+def gray_histograms(img: np.ndarray, masks: np.ndarray, bins: int) -> np.ndarray:
     """(K, bins) float64 histograms of the grayscale values under each of the K non-empty masks, each summing to 1."""
     g = gray(img)
     hists = np.array([np.histogram(g[m], bins=bins, range=(0, 256))[0] for m in masks], np.float64)
@@ -25,7 +25,7 @@ def gray_histograms(img: np.ndarray, masks: np.ndarray, bins: int = 50) -> np.nd
     return hists / np.maximum(hists.sum(axis=1, keepdims=True), 1.0)
 
 
-def histogram_distances(query_h: np.ndarray, map_h: np.ndarray, distance: str = "l2") -> np.ndarray:
+def histogram_distances(query_h: np.ndarray, map_h: np.ndarray, distance: str) -> np.ndarray:
     """(Q, M) distances between rows of normalised histograms.
 
     l2, l1: Minkowski; chi2: sum (a - b)^2 / (a + b) over the bins where a + b > 0; hellinger:
