@@ -34,12 +34,23 @@ def stromovka_root() -> Path:
     return require_shared("stromovka")
 
 
-@pytest.fixture(scope="session")
-def tiny(tmp_path_factory) -> Path:
-    """Tiny-world results through infer for the optflow method (treat as read-only: copy before changing)."""
-    from tiny import run_stage
+TINY_RUN_STAGES = ("rectify", "generate_masks", "train", "collect_metrics", "infer", "align", "score", "report")
 
-    results = tmp_path_factory.mktemp("tiny") / "results"
-    for name in ("rectify", "generate_masks", "train", "infer"):
-        run_stage(name, results, *([] if name == "rectify" else ["+method=optflow"]))
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory) -> Path:
+    """The whole pipeline once, in this process, on the tiny world with two mask methods (``tiny.TINY_METHODS``):
+    rectify, masks, training, metrics, inference, every aligner for both methods plus the baseline, scores, report.
+    Read-only: a test that changes it works on a copy (``shutil.copytree(tiny_run, tmp_path / "results")``)."""
+    from tiny import TINY_RUN, run_stage_inprocess
+
+    results = tmp_path_factory.mktemp("tiny_run") / "results"
+    for name in TINY_RUN_STAGES:
+        run_stage_inprocess(name, results, world=TINY_RUN)
     return results
+
+
+@pytest.fixture(scope="session")
+def tiny(tiny_run) -> Path:
+    """The tiny run, for tests that need results through inference (optflow's masks, model and detections)."""
+    return tiny_run

@@ -3,7 +3,9 @@ file, or is a documented, handled case; and nothing already computed is lost (is
 
 Dataset cases go through the rectify stage's real command line, with a complete earlier rectified output already in
 place: a failing run must leave it byte for byte as it was. Artifact cases (a corrupt checkpoint, model, mask or
-detections file) go through the stage that reads the artifact, on the tiny world.
+detections file) go through the stage that reads the artifact, on a copy of the shared tiny run, in-process (the
+same ``run`` and one-line policy); one of them, and four dataset cases, through the real command line (exit code 2,
+the line last on stderr, no traceback).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from pathlib import Path
 
 import pytest
 from conftest import PROJECT_ROOT
-from tiny import last_line, run_stage
+from tiny import last_line, run_stage, run_stage_inprocess
 
 CORPUS = PROJECT_ROOT / "tests" / "corpus"
 CASES = sorted(p.name for p in (CORPUS / "cases").iterdir())
@@ -378,13 +380,13 @@ def test_truncated_pairs_csv_keeps_the_good_alignment(tiny, tmp_path):
     one line naming the artifact and the CSV stays as it was."""
     results = tmp_path / "results"
     shutil.copytree(tiny, results)
-    run_stage("align", results, "+method=none", "+aligner=sift")
+    run_stage_inprocess("align", results, "+method=none", "+aligner=sift")
     csv = results / "synthetic" / "alignment" / "none-sift.csv"
     good = csv.read_bytes()
     assert len(good.splitlines()) > 1
     pairs = results / "synthetic" / "rectified" / "pairs.csv"
     pairs.write_text(pairs.read_text().splitlines()[0] + "\n")
-    one_line_error(run_stage("align", results, "+method=none", "+aligner=sift", check=False),
+    one_line_error(run_stage_inprocess("align", results, "+method=none", "+aligner=sift", check=False),
                    str(pairs.parent), "truncated or replaced")
     assert csv.read_bytes() == good
 
@@ -398,7 +400,7 @@ def test_masks_from_another_rectify_are_refused(tiny, tmp_path):
     doc["info"]["rectified"] = "0123456789abcdef"
     masks.write_text(json.dumps(doc))
     before = tree(results / "synthetic" / "seeds" / "0" / "models")
-    one_line_error(run_stage("train", results, "+method=optflow", check=False), str(masks), "0123456789abcdef")
+    one_line_error(run_stage_inprocess("train", results, "+method=optflow", check=False), str(masks), "0123456789abcdef")
     assert tree(results / "synthetic" / "seeds" / "0" / "models") == before
 
 
@@ -407,7 +409,8 @@ def test_detections_from_another_rectify_are_refused(tiny, tmp_path):
     shutil.copytree(tiny, results)
     folder = results / "synthetic" / "seeds" / "0" / "detections" / "optflow"
     (folder / "provenance.json").write_text(json.dumps({"rectified": "feedfacefeedface"}))
-    proc = run_stage("align", results, "+method=optflow", "+aligner=position", check=False)
+    (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").unlink()  # the tiny run's
+    proc = run_stage_inprocess("align", results, "+method=optflow", "+aligner=position", check=False)
     one_line_error(proc, str(folder), "feedfacefeedface")
     assert not (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").exists()
 
@@ -415,7 +418,9 @@ def test_detections_from_another_rectify_are_refused(tiny, tmp_path):
 # --- artifacts: checkpoints, models, mask and detection files -------------------------------------------------
 
 
-def one_line_error(proc: subprocess.CompletedProcess, *parts: str) -> None:
+def one_line_error(proc, *parts: str) -> None:
+    """A clean failure (a command line's ``CompletedProcess`` or an in-process ``tiny.StageRun``): exit code 2, no
+    traceback, the last line of stderr the one error line with all of ``parts``."""
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr[-2000:]
     line = last_line(proc.stderr)
     assert line.startswith("error: ") and all(p in line for p in parts), line
@@ -427,7 +432,7 @@ def test_corrupt_model_file_names_it_and_keeps_the_detections(tiny, tmp_path):
     model = results / "synthetic" / "seeds" / "0" / "models" / "optflow" / "fold0.pt"
     model.write_bytes(model.read_bytes()[:1000])
     before = tree(results / "synthetic" / "seeds" / "0" / "detections")
-    one_line_error(run_stage("infer", results, "+method=optflow", check=False), str(model))
+    one_line_error(run_stage("infer", results, "+method=optflow", check=False), str(model))  # the command line
     assert tree(results / "synthetic" / "seeds" / "0" / "detections") == before
 
 
@@ -449,7 +454,7 @@ def test_mask_file_that_does_not_match_its_images(tiny, tmp_path, damage):
         masks.write_text(json.dumps(doc))
         message = ""
     before = tree(results / "synthetic" / "seeds" / "0" / "models")
-    one_line_error(run_stage("train", results, "+method=optflow", check=False), str(masks), message)
+    one_line_error(run_stage_inprocess("train", results, "+method=optflow", check=False), str(masks), message)
     assert tree(results / "synthetic" / "seeds" / "0" / "models") == before
 
 
@@ -461,7 +466,8 @@ def test_detections_that_do_not_match_the_images(tiny, tmp_path):
     dropped = sorted(doc)[0]
     del doc[dropped]
     path.write_text(json.dumps(doc))
-    proc = run_stage("align", results, "+method=optflow", "+aligner=position", check=False)
+    (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").unlink()  # the tiny run's
+    proc = run_stage_inprocess("align", results, "+method=optflow", "+aligner=position", check=False)
     one_line_error(proc, str(path), "no detections")
     assert not (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").exists()
 
@@ -481,7 +487,7 @@ def test_corrupt_checkpoint_is_reported_and_training_starts_over(tiny, tmp_path)
     key = _training_key(results)
     planted = folder / f"fold0-{key}.pt"
     planted.write_bytes(b"not a checkpoint")
-    proc = run_stage("train", results, "+method=optflow")
+    proc = run_stage_inprocess("train", results, "+method=optflow")
     assert f"warning: {planted}: unreadable checkpoint" in proc.stderr
     import torch
 

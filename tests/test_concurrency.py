@@ -25,7 +25,7 @@ from landmarks.artifacts.atomic import (
 from stages.cli import StageError
 
 CORPUS = PROJECT_ROOT / "tests" / "corpus"
-ROUNDS = 40  # rounds of two concurrent atomic_dir writers (each round: two fresh processes)
+ROUNDS = 40  # rounds of two concurrent atomic_dir writers (each round: two fresh processes); the fast lane runs 5
 FILES = 25
 
 
@@ -52,13 +52,14 @@ def _check_published(path: Path, seed: int) -> int:
     return manifest["writer"]
 
 
-def test_two_writers_at_once_publish_a_complete_output(tmp_path):
-    """ROUNDS rounds of two processes building one atomic_dir at the same moment: every round publishes a complete,
-    consistent folder of one writer, and leaves no temporary behind."""
+@pytest.mark.parametrize("rounds", [5, pytest.param(ROUNDS, marks=pytest.mark.slow)])
+def test_two_writers_at_once_publish_a_complete_output(tmp_path, rounds):
+    """``rounds`` rounds of two processes building one atomic_dir at the same moment: every round publishes a
+    complete, consistent folder of one writer, and leaves no temporary behind."""
     ctx = mp.get_context("fork")
     target = tmp_path / "out" / "rectified"
     winners = []
-    for seed in range(ROUNDS):
+    for seed in range(rounds):
         start = ctx.Barrier(2)
         procs = [ctx.Process(target=_writer, args=(str(target), w, start, seed)) for w in (0, 1)]
         for p in procs:

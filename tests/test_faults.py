@@ -1,20 +1,28 @@
-"""Faults: `dvc repro` killed with SIGKILL at random points during mask generation, training and alignment, ten
-times each, then run again: it finishes, and its outputs are identical to an uninterrupted run's (issue 8).
+"""Faults: `dvc repro` killed with SIGKILL during mask generation, training and alignment, then run again: it
+finishes, and its outputs are identical to an uninterrupted run's (issue 8).
+
+Each stage is killed at fixed points, each the moment something observable happens (``KILL_POINTS``): its progress
+bar appears (computing, nothing written), its output's temporary appears or fills (writing), training's first
+per-epoch checkpoint appears (the next run must resume), the output is published (DVC has not recorded it yet).
+`benchmarks/fault_soak.py` runs the long randomized version (random moments, many kills per stage) and prints
+what it found.
 
 A throw-away DVC project in a temporary folder drives the stages' real command lines on the tiny world. Between
 a kill and the next `dvc repro`, every output is either absent or complete (identical to the reference): the
 stages write through temporary files and renames, and DVC records an output only after its stage exited cleanly.
-Training resumes from its last per-epoch checkpoint. Slow (several minutes); CI runs it.
+Training resumes from its last per-epoch checkpoint. Slow (a few minutes); CI runs it.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import shlex
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -27,7 +35,16 @@ import yaml
 from conftest import PROJECT_ROOT
 from tiny import TIMING_COLUMNS, TINY
 
-KILLS = 10
+# stage -> its kill points, in the order a run reaches them (see `reached`)
+KILL_POINTS = {
+    "masks": ["computing", "writing", "published"],
+    "train": ["training", "checkpointed", "writing"],
+    "align": ["aligning", "published"],
+}
+SOAK_KILLS = int(os.environ.get("LANDMARKS_FAULT_SOAK_KILLS", "0"))  # benchmarks/fault_soak.py sets it
+PROGRESS_BAR = re.compile(r"\d+/\d+ \[")  # tqdm's "n/total [elapsed": the stage is computing
+FIRST_EPOCH = re.compile(r"epoch 1/\d+\S*\s.*?\d+/\d+ \[")  # training's bar in its first epoch
+CHECKPOINTS = PROJECT_ROOT / ".checkpoints" / "synthetic" / "optflow"  # the train stage's per-epoch checkpoints
 R = "results/synthetic"
 S = f"{R}/seeds/0"  # the default training seed's artifacts
 OUTPUTS = {  # stage -> its one output, compared by `same_output`
@@ -113,41 +130,126 @@ def reference(tmp_path_factory):
     return project, {s: snapshot(project / p) for s, p in OUTPUTS.items()}, durations
 
 
+def temporaries(project: Path, stage: str) -> list[Path]:
+    """The declared output's temporary siblings (``.<name>.<host>.<pid>.<random>.tmp``), a writer's work in progress."""
+    out = project / DECLARED[stage]
+    return list(out.parent.glob(f".{out.name}.*.tmp")) if out.parent.is_dir() else []
+
+
+def reached(point: str, project: Path, stage: str, text: str) -> bool:
+    """Whether a run of ``stage`` has reached kill point ``point``; ``text`` is what `dvc repro` printed so far."""
+    published = (project / OUTPUTS[stage]).exists()
+    if point == "training":
+        return bool(FIRST_EPOCH.search(text))
+    if point in ("computing", "aligning"):  # the progress bar is up; for masks, the output's temporary too
+        return bool(PROGRESS_BAR.search(text)) and (point != "computing" or bool(temporaries(project, stage)))
+    if point == "writing":  # a file inside the output's temporary folder (or the temporary file itself)
+        # the model's temporary lives for milliseconds: a poll that misses it kills at publication instead
+        return any(_has_content(t) for t in temporaries(project, stage)) or (stage == "train" and published)
+    if point == "checkpointed":
+        return CHECKPOINTS.is_dir() and any(not p.name.startswith(".") for p in CHECKPOINTS.glob("fold0-*.pt"))
+    if point == "published":
+        return published
+    raise ValueError(point)
+
+
+def _has_content(tmp: Path) -> bool:
+    try:
+        return tmp.is_file() or any(tmp.iterdir())
+    except OSError:  # renamed into place meanwhile
+        return False
+
+
+def start_repro(project: Path, stage: str) -> tuple[subprocess.Popen, list[str]]:
+    """`dvc repro -s stage` in its own process group; what it prints (the stage's output with it) is collected."""
+    proc = subprocess.Popen(["dvc", "repro", "-s", stage], cwd=project, start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    chunks: list[str] = []
+
+    def read() -> None:
+        while chunk := proc.stdout.read1(4096):
+            chunks.append(chunk.decode(errors="replace"))
+
+    threading.Thread(target=read, daemon=True).start()
+    return proc, chunks
+
+
+def kill_at(project: Path, stage: str, point: str) -> bool:
+    """Kill `dvc repro -s stage` (all of its processes) the moment it reaches ``point``; False if it finished first."""
+    proc, chunks = start_repro(project, stage)
+    while proc.poll() is None:
+        if reached(point, project, stage, "".join(chunks)):
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            return True
+        time.sleep(0.002)
+    return False
+
+
+def kill_after(project: Path, stage: str, seconds: float) -> bool:
+    proc, _ = start_repro(project, stage)
+    time.sleep(seconds)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    return True
+
+
+def kill_then_repro(project: Path, expected: dict, stage: str, label: str, kill) -> dict[str, bool]:
+    """One fault: a never-finished run of ``stage`` killed by ``kill()``, then `dvc repro`; every check of the
+    recovery. Returns whether training resumed and whether dvc.lock had to be restored."""
+    # a run of the stage that has never finished: DVC has no record of it and no cached output to restore
+    forget(project, stage)
+    committed_lock = (project / "dvc.lock").read_bytes()  # what git holds in a real project
+    killed = kill()
+    out = project / OUTPUTS[stage]
+    if out.exists():  # never half-written: what is there is the complete, correct artifact
+        assert same_output(snapshot(out), expected[stage]), f"{label}: partial {out.name} left behind"
+    again = dvc(project, "repro", check=False)
+    lock_restored = False
+    if again.returncode != 0 and "dvc.lock' validation failed" in again.stderr:
+        # DVC rewrites dvc.lock in place: a kill during that write truncates it. The recovery (README,
+        # Faults) is `git checkout dvc.lock`, then `dvc repro`; every output is still checked below.
+        (project / "dvc.lock").write_bytes(committed_lock)
+        lock_restored = True
+        again = dvc(project, "repro", check=False)
+    assert again.returncode == 0, f"{label}: dvc repro failed\n{again.stdout[-2000:]}\n{again.stderr[-2000:]}"
+    for name, path in OUTPUTS.items():
+        assert same_output(snapshot(project / path), expected[name]), f"{label}: {name} output differs"
+    assert "up to date" in dvc(project, "status").stdout.lower() or not dvc(project, "status").stdout.strip()
+    # A killed writer's temporary is a hidden sibling (`.<name>.<random>.tmp`), never inside an output; the
+    # stage's next run removes it (one that DVC restores from its run cache instead of running may keep it).
+    for tmp in (p for p in (project / R).rglob("*") if p.name.endswith(".tmp")):
+        assert tmp.name.startswith("."), f"{label}: visible temporary {tmp}"
+        assert not any((project / o) in tmp.parents for o in OUTPUTS.values()), f"{label}: {tmp} in an output"
+    return {"killed": killed, "resumed": "resuming after epoch" in again.stdout, "lock_restored": lock_restored}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("stage", ["masks", "train", "align"])
+@pytest.mark.parametrize("stage", list(KILL_POINTS))
 def test_sigkill_then_repro_gives_the_uninterrupted_outputs(reference, stage):
+    project, expected, _ = reference
+    for point in KILL_POINTS[stage]:
+        got = kill_then_repro(project, expected, stage, f"{stage} killed when {point}",
+                              lambda: kill_at(project, stage, point))
+        assert got["killed"], f"{stage} finished before it was {point}: the kill point is never reached"
+        # a checkpoint is what a resume starts from: training resumes exactly when one was left behind
+        assert got["resumed"] == (point == "checkpointed"), f"{stage} killed when {point}: resumed {got['resumed']}"
+        print(f"{stage} killed when {point}: dvc.lock restored {got['lock_restored']}")
+
+
+@pytest.mark.skipif(not SOAK_KILLS, reason="the long randomized version: benchmarks/fault_soak.py")
+@pytest.mark.parametrize("stage", list(KILL_POINTS))
+def test_sigkill_at_random_moments(reference, stage):
+    """SOAK_KILLS kills at random moments of the stage's uninterrupted duration (seeded per stage)."""
     project, expected, durations = reference
     rng = np.random.default_rng(sorted(OUTPUTS).index(stage))
     resumed = lock_restored = 0
-    for kill in range(KILLS):
-        # a run of the stage that has never finished: DVC has no record of it and no cached output to restore
-        forget(project, stage)
-        committed_lock = (project / "dvc.lock").read_bytes()  # what git holds in a real project
-        proc = subprocess.Popen(["dvc", "repro", "-s", stage], cwd=project, start_new_session=True,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(rng.uniform(0.1, 0.95) * durations[stage])
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-        out = project / OUTPUTS[stage]
-        if out.exists():  # never half-written: what is there is the complete, correct artifact
-            assert same_output(snapshot(out), expected[stage]), f"kill {kill}: partial {out.name} left behind"
-        again = dvc(project, "repro", check=False)
-        if again.returncode != 0 and "dvc.lock' validation failed" in again.stderr:
-            # DVC rewrites dvc.lock in place: a kill during that write truncates it. The recovery (README,
-            # Faults) is `git checkout dvc.lock`, then `dvc repro`; every output is still checked below.
-            (project / "dvc.lock").write_bytes(committed_lock)
-            lock_restored += 1
-            again = dvc(project, "repro", check=False)
-        assert again.returncode == 0, f"kill {kill}: dvc repro failed\n{again.stdout[-2000:]}\n{again.stderr[-2000:]}"
-        resumed += "resuming after epoch" in again.stdout
-        for name, path in OUTPUTS.items():
-            assert same_output(snapshot(project / path), expected[name]), f"kill {kill}: {name} output differs"
-        assert "up to date" in dvc(project, "status").stdout.lower() or not dvc(project, "status").stdout.strip()
-        # A killed writer's temporary is a hidden sibling (`.<name>.<random>.tmp`), never inside an output; the
-        # stage's next run removes it (one that DVC restores from its run cache instead of running may keep it).
-        for tmp in (p for p in (project / R).rglob("*") if p.name.endswith(".tmp")):
-            assert tmp.name.startswith("."), f"kill {kill}: visible temporary {tmp}"
-            assert not any((project / o) in tmp.parents for o in OUTPUTS.values()), f"kill {kill}: {tmp} in an output"
-    print(f"{stage}: {KILLS} kills, training resumed {resumed} times, dvc.lock restored {lock_restored} times")
+    for kill in range(SOAK_KILLS):
+        delay = rng.uniform(0.1, 0.95) * durations[stage]
+        got = kill_then_repro(project, expected, stage, f"{stage} kill {kill} after {delay:.1f} s",
+                              lambda: kill_after(project, stage, delay))
+        resumed += got["resumed"]
+        lock_restored += got["lock_restored"]
+    print(f"SOAK {stage}: {SOAK_KILLS} kills, training resumed {resumed} times, dvc.lock restored {lock_restored} times")
     if stage == "train":
         assert resumed >= 1, "no kill fell after a checkpoint: training never resumed"

@@ -1,29 +1,35 @@
-"""The whole pipeline, every stage through its real command line, on a tiny synthetic world: all 29 combinations
-(plus fused) aligned, scored and reported. Slow (about a minute or two); CI runs it."""
+"""The whole pipeline, every stage, on a tiny synthetic world (conftest's ``tiny_run``: in-process, two mask methods):
+every aligner for both methods plus the baseline (and fused) aligned, scored and reported; a re-run is identical;
+the robot drives with the trained detectors; the notebook reproduces the report. Slow (a minute or two); CI runs it.
+The stages' command lines are driven by test_faults (`dvc repro`), test_launchers (multirun) and test_bad_inputs."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 
 import pandas as pd
 import pytest
 
 from conftest import PROJECT_ROOT
-from tiny import TIMING_COLUMNS, run_stage as stage
+from tiny import TIMING_COLUMNS, TINY_METHODS, TINY_RUN, run_stage_inprocess
+
+
+def stage(name, results, *extra):
+    return run_stage_inprocess(name, results, *extra, world=TINY_RUN)
 
 
 @pytest.mark.slow
-def test_every_combination_end_to_end(tmp_path):
+def test_every_combination_end_to_end(tiny_run, tmp_path):
     results = tmp_path / "results"
-    for name in ("rectify", "generate_masks", "train", "collect_metrics", "infer", "align", "score", "report"):
-        stage(name, results)
+    shutil.copytree(tiny_run, results)  # re-runs and navigation below write into it
     root = results / "synthetic"
     scores = json.loads((root / "scores.json").read_text())
-    methods = ["autodidact32", "autodidact64", "optflow", "temporal"]
+    methods = TINY_METHODS
     aligners = ["template", "conv", "conv_colour", "sift_masked", "position", "mean_colour", "colour_hist"]
     expected = {"none-sift"} | {f"{m}-{a}" for m in methods for a in aligners}
-    assert expected <= set(scores) and len(expected) == 29
+    assert expected <= set(scores) and len(expected) == 1 + 7 * len(methods) and len(methods) == 2
     assert {f"{m}-fused" for m in methods} <= set(scores)
     pairs = pd.read_csv(root / "rectified" / "pairs.csv")
     # capture times survive the CSV exactly (a 6-digit float format once rounded them to ~3 hours)

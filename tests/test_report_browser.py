@@ -8,16 +8,13 @@ import base64
 import pytest
 
 from browser import broken_links, check_report, render_check, require_chromium
-from tiny import run_stage
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
+def report(tiny_run):
+    """The shared tiny run's report (read only): the baseline and both methods' combinations, their figures."""
     require_chromium()
-    results = tmp_path_factory.mktemp("browser") / "results"
-    for name, extra in (("rectify", ()), ("align", ("+method=none", "+aligner=sift")), ("score", ()), ("report", ())):
-        run_stage(name, results, *extra)
-    return results / "synthetic" / "report.html"
+    return tiny_run / "synthetic" / "report.html"
 
 
 def test_report_renders_in_chromium(report):

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 import subprocess
 import sys
@@ -20,7 +19,7 @@ import pandas as pd
 import pytest
 
 from conftest import PROJECT_ROOT
-from tiny import last_line
+from tiny import last_line, run_stage_inprocess
 
 from landmarks.data.records import DataError
 from landmarks.data.rosbag import BagWarning, load_rosbag, write_bag
@@ -186,10 +185,17 @@ BAD = {
 }
 
 
-def rectify_bags(root: Path, results: Path, *extra: str) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "stages.rectify", "dataset=rosbag", f"dataset.loader.root={root}", "dataset.name=rosbag",
-           f"pipeline.results={results}", "rectify.width=32", "n_jobs=1", *extra]
+def rectify_bags(root: Path, results: Path, *extra: str, command_line: bool = True):
+    """The rectify stage on the bags under ``root``: through its command line, or (``command_line=False``) its
+    ``run`` in this process with the same one-line error policy (``tiny.run_stage_inprocess``)."""
+    args = ["dataset=rosbag", f"dataset.loader.root={root}", "dataset.name=rosbag", "rectify.width=32", "n_jobs=1"]
+    if not command_line:
+        return run_stage_inprocess("rectify", results, *extra, check=False, world=args)
+    cmd = [sys.executable, "-m", "stages.rectify", *args, f"pipeline.results={results}", *extra]
     return subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True)
+
+
+COMMAND_LINE_CASE = "truncated_ros1"  # the exit code and stderr of the real command line; the others in-process
 
 
 @pytest.mark.parametrize("case", sorted(BAD))
@@ -200,7 +206,7 @@ def test_bad_bag_is_one_line_naming_the_bag(tmp_path, case):
     _good_bag(root / "earlier.bag", images=[(T0 - 10**12 + m * 500_000_000, frame(10 * m)) for m in range(9)],
               odometry=odometry_line(T0 - 10**12, 41))  # a good traversal beside the bad one
     make(root)
-    proc = rectify_bags(root, tmp_path / "results")
+    proc = rectify_bags(root, tmp_path / "results", command_line=case == COMMAND_LINE_CASE)
     assert proc.returncode == 2, f"{case}: expected a clean failure\n{proc.stderr[-2000:]}"
     assert "Traceback" not in proc.stderr, proc.stderr[-2000:]
     line = last_line(proc.stderr)
@@ -209,7 +215,7 @@ def test_bad_bag_is_one_line_naming_the_bag(tmp_path, case):
 
 
 def test_rectify_stage_on_bags(tmp_path, bags):
-    proc = rectify_bags(bags["ros1_raw"], tmp_path / "results", "rectify.width=320")
+    proc = rectify_bags(bags["ros1_raw"], tmp_path / "results", "rectify.width=320", command_line=False)
     assert proc.returncode == 0, proc.stderr[-2000:]
     meta = json.loads((tmp_path / "results" / "rosbag" / "rectified" / "meta.json").read_text())
     assert meta["n_images"] == N_PLACES * N_TRAVERSALS and meta["has_ground_truth"] is True
@@ -218,14 +224,11 @@ def test_rectify_stage_on_bags(tmp_path, bags):
 
 # --- the pipeline on bags --------------------------------------------------------------------------------------
 
-def stage(name: str, root: Path, results: Path, *extra: str) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", f"stages.{name}", "dataset=rosbag", f"dataset.loader.root={root}", "dataset.name=rosbag",
-           "dataset.max_train_images=10", "rectify.width=320", "train.epochs=1", "train.warmup_iters=2",
-           "model.weights=null", "n_jobs=1", f"pipeline.results={results}", *extra]
-    proc = subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True,
-                          env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
-    return proc
+def stage(name: str, root: Path, results: Path, *extra: str):
+    """A stage's ``run`` in this process on the bags under ``root`` (the command line is rectify's, above)."""
+    world = ["dataset=rosbag", f"dataset.loader.root={root}", "dataset.name=rosbag", "dataset.max_train_images=10",
+             "rectify.width=320", "train.epochs=1", "train.warmup_iters=2", "model.weights=null", "n_jobs=1"]
+    return run_stage_inprocess(name, results, *extra, world=world)
 
 
 def run_study(root: Path, results: Path) -> dict[str, subprocess.CompletedProcess]:
