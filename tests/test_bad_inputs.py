@@ -269,27 +269,27 @@ def test_stray_leftovers_of_a_killed_run_do_not_block_rectify(tmp_path, earlier_
 
 def test_corrupt_meta_json_is_one_line(tmp_path, earlier_output):
     from landmarks.artifacts.rectified import Rectified
-    from stages.cli import StageError
+    from landmarks.artifacts.errors import ArtifactError
 
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
     meta = results / "base" / "rectified" / "meta.json"
     for damage in (meta.read_text()[:40], "", "[1, 2]"):
         meta.write_text(damage)
-        with pytest.raises(StageError) as exc:
+        with pytest.raises(ArtifactError) as exc:
             Rectified.open(meta.parent)
         assert str(meta) in str(exc.value) and "\n" not in str(exc.value)
 
 
 def test_truncated_pairs_csv_is_refused_before_any_alignment(tmp_path, earlier_output):
     from landmarks.artifacts.rectified import Rectified
-    from stages.cli import StageError
+    from landmarks.artifacts.errors import ArtifactError
 
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
     pairs = results / "base" / "rectified" / "pairs.csv"
     pairs.write_text(pairs.read_text().splitlines()[0] + "\n")
-    with pytest.raises(StageError, match="differ from what meta.json describes"):
+    with pytest.raises(ArtifactError, match="differ from what meta.json describes"):
         Rectified.open(pairs.parent)
 
 
@@ -300,7 +300,7 @@ def test_a_stale_alignment_is_not_scored_against_a_newer_rectify(tmp_path, earli
 
     from landmarks.artifacts.alignments import check_provenance
     from landmarks.artifacts.rectified import Rectified
-    from stages.cli import StageError
+    from landmarks.artifacts.errors import ArtifactError
 
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
@@ -314,10 +314,10 @@ def test_a_stale_alignment_is_not_scored_against_a_newer_rectify(tmp_path, earli
     assert rectify_in_process(root, results)[0] is None
     new = Rectified.open(results / "base" / "rectified")
     assert new.identity != old.identity
-    with pytest.raises(StageError) as exc:
+    with pytest.raises(ArtifactError) as exc:
         check_provenance({"none-sift": frame}, new)
     assert str(csv) in str(exc.value) and old.identity in str(exc.value) and new.identity in str(exc.value)
-    with pytest.raises(StageError, match="records no rectified identity"):
+    with pytest.raises(ArtifactError, match="records no rectified identity"):
         check_provenance({"none-sift": frame.drop(columns="rectified")}, new)
 
 
@@ -325,7 +325,7 @@ def test_stale_scores_are_not_reported_against_a_newer_rectify(tmp_path, earlier
     """scores.json records the rectified identity per combination; the report refuses scores of another rectify."""
     from landmarks.artifacts.alignments import check_scores_provenance
     from landmarks.artifacts.rectified import Rectified
-    from stages.cli import StageError
+    from landmarks.artifacts.errors import ArtifactError
 
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
@@ -334,23 +334,23 @@ def test_stale_scores_are_not_reported_against_a_newer_rectify(tmp_path, earlier
     check_scores_provenance(scores, old, "scores.json")  # the same artifact: fine
     assert rectify_in_process(CORPUS / "base", results, "rectify.width=64")[0] is None
     new = Rectified.open(results / "base" / "rectified")
-    with pytest.raises(StageError, match="python -m stages.score") as exc:
+    with pytest.raises(ArtifactError, match="python -m stages.score") as exc:
         check_scores_provenance(scores, new, "scores.json")
     assert "none-sift" in str(exc.value) and old.identity in str(exc.value)
-    with pytest.raises(StageError, match="records no rectified identity"):
+    with pytest.raises(ArtifactError, match="records no rectified identity"):
         check_scores_provenance({"none-sift": {"mean_error_px": 1.0}}, new, "scores.json")
 
 
 def test_a_reader_notices_a_swap_under_it(tmp_path, earlier_output):
     from landmarks.artifacts.rectified import Rectified
-    from stages.cli import StageError
+    from landmarks.artifacts.errors import ArtifactError
 
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
     rect = Rectified.open(results / "base" / "rectified")
     rect.check_unchanged()
     assert rectify_in_process(CORPUS / "base", results, "rectify.width=64")[0] is None
-    with pytest.raises(StageError, match="changed while this stage read it"):
+    with pytest.raises(ArtifactError, match="changed while this stage read it"):
         rect.check_unchanged()
 
 

@@ -22,7 +22,7 @@ from landmarks.artifacts.atomic import (
     output_lock,
     write_bytes_atomic,
 )
-from stages.cli import StageError
+from landmarks.artifacts.errors import ArtifactError
 
 CORPUS = PROJECT_ROOT / "tests" / "corpus"
 ROUNDS = 40  # rounds of two concurrent atomic_dir writers (each round: two fresh processes); the fast lane runs 5
@@ -105,7 +105,7 @@ def test_a_second_writer_waits_or_fails_in_one_line(tmp_path):
             try:
                 with output_lock(target, wait_s=0.3):
                     queue.put("got it")
-            except StageError as exc:
+            except ArtifactError as exc:
                 queue.put(f"error: {exc}")
 
         p = ctx.Process(target=try_lock)

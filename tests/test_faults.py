@@ -31,7 +31,6 @@ import pandas as pd
 import pytest
 import torch
 import yaml
-
 from conftest import PROJECT_ROOT
 from tiny import TIMING_COLUMNS, TINY
 
@@ -136,8 +135,15 @@ def temporaries(project: Path, stage: str) -> list[Path]:
     return list(out.parent.glob(f".{out.name}.*.tmp")) if out.parent.is_dir() else []
 
 
-def reached(point: str, project: Path, stage: str, text: str) -> bool:
-    """Whether a run of ``stage`` has reached kill point ``point``; ``text`` is what `dvc repro` printed so far."""
+def checkpoints() -> dict[str, int]:
+    """The training checkpoints there are now (name -> modification time)."""
+    found = CHECKPOINTS.glob("fold0-*.pt") if CHECKPOINTS.is_dir() else []
+    return {p.name: p.stat().st_mtime_ns for p in found if not p.name.startswith(".")}
+
+
+def reached(point: str, project: Path, stage: str, text: str, old_checkpoints: dict[str, int]) -> bool:
+    """Whether a run of ``stage`` has reached kill point ``point``; ``text`` is what `dvc repro` printed so far,
+    ``old_checkpoints`` the checkpoints there were before it started (``checkpoints()``)."""
     published = (project / OUTPUTS[stage]).exists()
     if point == "training":
         return bool(FIRST_EPOCH.search(text))
@@ -146,8 +152,11 @@ def reached(point: str, project: Path, stage: str, text: str) -> bool:
     if point == "writing":  # a file inside the output's temporary folder (or the temporary file itself)
         # the model's temporary lives for milliseconds: a poll that misses it kills at publication instead
         return any(_has_content(t) for t in temporaries(project, stage)) or (stage == "train" and published)
-    if point == "checkpointed":
-        return CHECKPOINTS.is_dir() and any(not p.name.startswith(".") for p in CHECKPOINTS.glob("fold0-*.pt"))
+    if point == "checkpointed":  # a checkpoint this run wrote
+        try:
+            return any(old_checkpoints.get(name) != mtime for name, mtime in checkpoints().items())
+        except OSError:  # removed meanwhile
+            return False
     if point == "published":
         return published
     raise ValueError(point)
@@ -176,9 +185,10 @@ def start_repro(project: Path, stage: str) -> tuple[subprocess.Popen, list[str]]
 
 def kill_at(project: Path, stage: str, point: str) -> bool:
     """Kill `dvc repro -s stage` (all of its processes) the moment it reaches ``point``; False if it finished first."""
+    old = checkpoints()
     proc, chunks = start_repro(project, stage)
     while proc.poll() is None:
-        if reached(point, project, stage, "".join(chunks)):
+        if reached(point, project, stage, "".join(chunks), old):
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
             return True
@@ -230,7 +240,7 @@ def test_sigkill_then_repro_gives_the_uninterrupted_outputs(reference, stage):
     project, expected, _ = reference
     for point in KILL_POINTS[stage]:
         got = kill_then_repro(project, expected, stage, f"{stage} killed when {point}",
-                              lambda: kill_at(project, stage, point))
+                              lambda point=point: kill_at(project, stage, point))
         assert got["killed"], f"{stage} finished before it was {point}: the kill point is never reached"
         # a checkpoint is what a resume starts from: training resumes exactly when one was left behind
         assert got["resumed"] == (point == "checkpointed"), f"{stage} killed when {point}: resumed {got['resumed']}"
@@ -247,7 +257,7 @@ def test_sigkill_at_random_moments(reference, stage):
     for kill in range(SOAK_KILLS):
         delay = rng.uniform(0.1, 0.95) * durations[stage]
         got = kill_then_repro(project, expected, stage, f"{stage} kill {kill} after {delay:.1f} s",
-                              lambda: kill_after(project, stage, delay))
+                              lambda delay=delay: kill_after(project, stage, delay))
         resumed += got["resumed"]
         lock_restored += got["lock_restored"]
     print(f"SOAK {stage}: {SOAK_KILLS} kills, training resumed {resumed} times, dvc.lock restored {lock_restored} times")

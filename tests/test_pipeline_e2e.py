@@ -11,7 +11,6 @@ import shutil
 
 import pandas as pd
 import pytest
-
 from conftest import PROJECT_ROOT
 from tiny import TIMING_COLUMNS, TINY_METHODS, TINY_RUN, run_stage_inprocess
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import base64
 
 import pytest
-
 from browser import broken_links, check_report, render_check, require_chromium
 
 

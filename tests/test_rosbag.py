@@ -17,7 +17,6 @@ import cv2
 import numpy as np
 import pandas as pd
 import pytest
-
 from conftest import PROJECT_ROOT
 from tiny import last_line, run_stage_inprocess
 
