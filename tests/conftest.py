@@ -34,23 +34,33 @@ def stromovka_root() -> Path:
     return require_shared("stromovka")
 
 
-TINY_RUN_STAGES = ("rectify", "generate_masks", "train", "collect_metrics", "infer", "align", "score", "report")
-
-
 @pytest.fixture(scope="session")
-def tiny_run(tmp_path_factory) -> Path:
-    """The whole pipeline once, in this process, on the tiny world with two mask methods (``tiny.TINY_METHODS``):
-    rectify, masks, training, metrics, inference, every aligner for both methods plus the baseline, scores, report.
-    Read-only: a test that changes it works on a copy (``shutil.copytree(tiny_run, tmp_path / "results")``)."""
-    from tiny import TINY_RUN, run_stage_inprocess
+def tiny(tmp_path_factory) -> Path:
+    """Tiny-world results through inference for one mask method, optflow (rectify, masks, model, detections), built
+    in this process once per session. Read-only: a test that changes it works on a copy
+    (``shutil.copytree(tiny, tmp_path / "results")``)."""
+    from tiny import run_stage_inprocess
 
-    results = tmp_path_factory.mktemp("tiny_run") / "results"
-    for name in TINY_RUN_STAGES:
-        run_stage_inprocess(name, results, world=TINY_RUN)
+    results = tmp_path_factory.mktemp("tiny") / "results"
+    for name in ("rectify", "generate_masks", "train", "infer"):
+        run_stage_inprocess(name, results, *([] if name == "rectify" else ["+method=optflow"]))
     return results
 
 
 @pytest.fixture(scope="session")
-def tiny(tiny_run) -> Path:
-    """The tiny run, for tests that need results through inference (optflow's masks, model and detections)."""
-    return tiny_run
+def tiny_run(tiny, tmp_path_factory) -> Path:
+    """The whole pipeline on the tiny world with two mask methods (``tiny.TINY_METHODS``), in this process, once
+    per session: ``tiny`` (optflow) extended by the second method's masks, model and detections, the metrics, every
+    aligner for both methods plus the baseline, the scores and the report. Read-only, as ``tiny``."""
+    import shutil
+
+    from tiny import TINY_METHODS, TINY_RUN, run_stage_inprocess
+
+    results = tmp_path_factory.mktemp("tiny_run") / "results"
+    shutil.copytree(tiny, results)
+    for method in TINY_METHODS[1:]:
+        for name in ("generate_masks", "train", "infer"):
+            run_stage_inprocess(name, results, f"+method={method}", world=TINY_RUN)
+    for name in ("collect_metrics", "align", "score", "report"):
+        run_stage_inprocess(name, results, world=TINY_RUN)
+    return results

@@ -3,7 +3,7 @@ file, or is a documented, handled case; and nothing already computed is lost (is
 
 Dataset cases go through the rectify stage's real command line, with a complete earlier rectified output already in
 place: a failing run must leave it byte for byte as it was. Artifact cases (a corrupt checkpoint, model, mask or
-detections file) go through the stage that reads the artifact, on a copy of the shared tiny run, in-process (the
+detections file) go through the stage that reads the artifact, on a copy of the shared tiny world (conftest's ``tiny``), in-process (the
 same ``run`` and one-line policy); one of them, and four dataset cases, through the real command line (exit code 2,
 the line last on stderr, no traceback).
 """
@@ -409,7 +409,7 @@ def test_detections_from_another_rectify_are_refused(tiny, tmp_path):
     shutil.copytree(tiny, results)
     folder = results / "synthetic" / "seeds" / "0" / "detections" / "optflow"
     (folder / "provenance.json").write_text(json.dumps({"rectified": "feedfacefeedface"}))
-    (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").unlink()  # the tiny run's
+    (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").unlink(missing_ok=True)
     proc = run_stage_inprocess("align", results, "+method=optflow", "+aligner=position", check=False)
     one_line_error(proc, str(folder), "feedfacefeedface")
     assert not (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").exists()
@@ -466,7 +466,7 @@ def test_detections_that_do_not_match_the_images(tiny, tmp_path):
     dropped = sorted(doc)[0]
     del doc[dropped]
     path.write_text(json.dumps(doc))
-    (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").unlink()  # the tiny run's
+    (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").unlink(missing_ok=True)
     proc = run_stage_inprocess("align", results, "+method=optflow", "+aligner=position", check=False)
     one_line_error(proc, str(path), "no detections")
     assert not (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").exists()

@@ -1,5 +1,6 @@
 """report.html renders in a real headless Chromium (Debian's chromium; .ci/run installs it): every image loads,
-the failure viewer's included, and no link is broken. Skips with a reason where no browser is installed."""
+the failure viewer's included, and no link is broken. Skips with a reason where no browser is installed. Slow (the
+whole tiny run, then a browser per check); CI runs it."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ def report(tiny_run):
     return tiny_run / "synthetic" / "report.html"
 
 
+@pytest.mark.slow
 def test_report_renders_in_chromium(report):
     html = report.read_text()
     assert "Failure viewer" in html and html.count("data:image/png;base64,") >= 4
@@ -23,6 +25,7 @@ def test_report_renders_in_chromium(report):
     assert result["n"] == html.count("<img ")
 
 
+@pytest.mark.slow
 def test_the_check_catches_a_broken_image_and_a_broken_link(report, tmp_path):
     broken = tmp_path / "broken.html"
     bad_png = base64.b64encode(b"\x89PNG\r\n\x1a\nnot really").decode()
