@@ -210,7 +210,9 @@ def kill_then_repro(project: Path, expected: dict, stage: str, label: str, kill)
     # a run of the stage that has never finished: DVC has no record of it and no cached output to restore
     forget(project, stage)
     committed_lock = (project / "dvc.lock").read_bytes()  # what git holds in a real project
+    old_checkpoints = checkpoints()
     killed = kill()
+    left_checkpoint = any(old_checkpoints.get(n) != t for n, t in checkpoints().items())
     out = project / OUTPUTS[stage]
     if out.exists():  # never half-written: what is there is the complete, correct artifact
         assert same_output(snapshot(out), expected[stage]), f"{label}: partial {out.name} left behind"
@@ -231,7 +233,10 @@ def kill_then_repro(project: Path, expected: dict, stage: str, label: str, kill)
     for tmp in (p for p in (project / R).rglob("*") if p.name.endswith(".tmp")):
         assert tmp.name.startswith("."), f"{label}: visible temporary {tmp}"
         assert not any((project / o) in tmp.parents for o in OUTPUTS.values()), f"{label}: {tmp} in an output"
-    return {"killed": killed, "resumed": "resuming after epoch" in again.stdout, "lock_restored": lock_restored}
+    resumed = "resuming after epoch" in again.stdout
+    # a checkpoint is what a resume starts from: training resumes exactly when the kill left one behind
+    assert resumed == left_checkpoint, f"{label}: resumed {resumed}, a checkpoint left behind {left_checkpoint}"
+    return {"killed": killed, "resumed": resumed, "lock_restored": lock_restored}
 
 
 @pytest.mark.slow
@@ -242,9 +247,9 @@ def test_sigkill_then_repro_gives_the_uninterrupted_outputs(reference, stage):
         got = kill_then_repro(project, expected, stage, f"{stage} killed when {point}",
                               lambda point=point: kill_at(project, stage, point))
         assert got["killed"], f"{stage} finished before it was {point}: the kill point is never reached"
-        # a checkpoint is what a resume starts from: training resumes exactly when one was left behind
-        assert got["resumed"] == (point == "checkpointed"), f"{stage} killed when {point}: resumed {got['resumed']}"
-        print(f"{stage} killed when {point}: dvc.lock restored {got['lock_restored']}")
+        if point in ("training", "checkpointed"):  # before the first checkpoint: from the start; after: resumed
+            assert got["resumed"] == (point == "checkpointed"), f"{stage} killed when {point}: resumed {got['resumed']}"
+        print(f"{stage} killed when {point}: resumed {got['resumed']}, dvc.lock restored {got['lock_restored']}")
 
 
 @pytest.mark.skipif(not SOAK_KILLS, reason="the long randomized version: benchmarks/fault_soak.py")
