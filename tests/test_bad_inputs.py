@@ -472,6 +472,7 @@ def test_detections_that_do_not_match_the_images(tiny, tmp_path):
     assert not (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").exists()
 
 
+@pytest.mark.slow  # trains the tiny detector again
 def test_corrupt_checkpoint_is_reported_and_training_starts_over(tiny, tmp_path):
     """A checkpoint is a cache of training time: a damaged one is reported in one line and ignored, and the model
     is the same as without it."""
