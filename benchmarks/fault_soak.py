@@ -1,6 +1,8 @@
-"""Fault soak: `dvc repro` killed with SIGKILL at random moments of mask generation, training and alignment, many
-times per stage, each time run again and checked against an uninterrupted run (the long version of
-tests/test_faults.py, which kills at fixed points; the checks are the same code).
+"""Fault soak: `dvc repro` killed with SIGKILL at random moments, many times per stage, and checked each time.
+
+The long version of tests/test_faults.py (which kills at fixed points; the checks are the same code): mask
+generation, training and alignment are killed at random moments of their uninterrupted duration, `dvc repro` runs
+again, and every output must equal an uninterrupted run's.
 
     PYTHONPATH=src:. python benchmarks/fault_soak.py [--kills 10] [--stage masks --stage train --stage align]
 
