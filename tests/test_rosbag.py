@@ -7,10 +7,8 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import subprocess
 import sys
-import warnings
 from pathlib import Path
 
 import cv2
