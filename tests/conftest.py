@@ -24,6 +24,22 @@ def require_shared(name: str) -> Path:
     return path
 
 
+# Tests of other modules that take seconds each on 2 cores (training, ONNX Runtime sessions, level simulations):
+# in CI, not in the fast lane (`-m "not slow"`, README). Marked here by node id until their modules mark them.
+SLOW_ELSEWHERE = (
+    "tests/test_detect_train.py::test_learns_a_planted_rectangle",
+    "tests/test_detect_train.py::test_resume_gives_the_same_weights_as_an_uninterrupted_run",
+    "tests/test_realtime.py::test_onnx_runtime_",
+    "tests/test_evaluate_inference.py::test_calibrated_test_holds_its_level_on_estimates_independent_of_the_ground_truth",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.nodeid.startswith(SLOW_ELSEWHERE):
+            item.add_marker(pytest.mark.slow)
+
+
 @pytest.fixture(scope="session")
 def planetarium_root() -> Path:
     return require_shared("planetarium")
@@ -36,10 +52,31 @@ def stromovka_root() -> Path:
 
 @pytest.fixture(scope="session")
 def tiny(tmp_path_factory) -> Path:
-    """Tiny-world results through infer for the optflow method (treat as read-only: copy before changing)."""
-    from tiny import run_stage
+    """Tiny-world results through inference for one mask method, optflow (rectify, masks, model, detections), built
+    in this process once per session. Read-only: a test that changes it works on a copy
+    (``shutil.copytree(tiny, tmp_path / "results")``)."""
+    from tiny import run_stage_inprocess
 
     results = tmp_path_factory.mktemp("tiny") / "results"
     for name in ("rectify", "generate_masks", "train", "infer"):
-        run_stage(name, results, *([] if name == "rectify" else ["+method=optflow"]))
+        run_stage_inprocess(name, results, *([] if name == "rectify" else ["+method=optflow"]))
+    return results
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tiny, tmp_path_factory) -> Path:
+    """The whole pipeline on the tiny world with two mask methods (``tiny.TINY_METHODS``), in this process, once
+    per session: ``tiny`` (optflow) extended by the second method's masks, model and detections, the metrics, every
+    aligner for both methods plus the baseline, the scores and the report. Read-only, as ``tiny``."""
+    import shutil
+
+    from tiny import TINY_METHODS, TINY_RUN, run_stage_inprocess
+
+    results = tmp_path_factory.mktemp("tiny_run") / "results"
+    shutil.copytree(tiny, results)
+    for method in TINY_METHODS[1:]:
+        for name in ("generate_masks", "train", "infer"):
+            run_stage_inprocess(name, results, f"+method={method}", world=TINY_RUN)
+    for name in ("collect_metrics", "align", "score", "report"):
+        run_stage_inprocess(name, results, world=TINY_RUN)
     return results

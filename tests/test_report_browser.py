@@ -1,25 +1,23 @@
 """report.html renders in a real headless Chromium (Debian's chromium; .ci/run installs it): every image loads,
-the failure viewer's included, and no link is broken. Skips with a reason where no browser is installed."""
+the failure viewer's included, and no link is broken. Skips with a reason where no browser is installed. Slow (the
+whole tiny run, then a browser per check); CI runs it."""
 
 from __future__ import annotations
 
 import base64
 
 import pytest
-
 from browser import broken_links, check_report, render_check, require_chromium
-from tiny import run_stage
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
+def report(tiny_run):
+    """The shared tiny run's report (read only): the baseline and both methods' combinations, their figures."""
     require_chromium()
-    results = tmp_path_factory.mktemp("browser") / "results"
-    for name, extra in (("rectify", ()), ("align", ("+method=none", "+aligner=sift")), ("score", ()), ("report", ())):
-        run_stage(name, results, *extra)
-    return results / "synthetic" / "report.html"
+    return tiny_run / "synthetic" / "report.html"
 
 
+@pytest.mark.slow
 def test_report_renders_in_chromium(report):
     html = report.read_text()
     assert "Failure viewer" in html and html.count("data:image/png;base64,") >= 4
@@ -27,6 +25,7 @@ def test_report_renders_in_chromium(report):
     assert result["n"] == html.count("<img ")
 
 
+@pytest.mark.slow
 def test_the_check_catches_a_broken_image_and_a_broken_link(report, tmp_path):
     broken = tmp_path / "broken.html"
     bad_png = base64.b64encode(b"\x89PNG\r\n\x1a\nnot really").decode()
