@@ -6,7 +6,6 @@ compressed into a string), with ``counts`` decoded from bytes to str so it goes 
 
 from __future__ import annotations
 
-import warnings
 
 import numpy as np
 
