@@ -24,22 +24,6 @@ def require_shared(name: str) -> Path:
     return path
 
 
-# Tests of other modules that take seconds each on 2 cores (training, ONNX Runtime sessions, level simulations):
-# in CI, not in the fast lane (`-m "not slow"`, README). Marked here by node id until their modules mark them.
-SLOW_ELSEWHERE = (
-    "tests/test_detect_train.py::test_learns_a_planted_rectangle",
-    "tests/test_detect_train.py::test_resume_gives_the_same_weights_as_an_uninterrupted_run",
-    "tests/test_realtime.py::test_onnx_runtime_",
-    "tests/test_evaluate_inference.py::test_calibrated_test_holds_its_level_on_estimates_independent_of_the_ground_truth",
-)
-
-
-def pytest_collection_modifyitems(config, items):
-    for item in items:
-        if item.nodeid.startswith(SLOW_ELSEWHERE):
-            item.add_marker(pytest.mark.slow)
-
-
 @pytest.fixture(scope="session")
 def planetarium_root() -> Path:
     return require_shared("planetarium")

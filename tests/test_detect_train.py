@@ -41,6 +41,7 @@ def box_of(mask):
     return torch.tensor([[xs.min(), ys.min(), xs.max() + 1, ys.max() + 1]], dtype=torch.float32)
 
 
+@pytest.mark.slow  # seconds each on 2 cores: CI, not the fast lane
 def test_learns_a_planted_rectangle():
     rng = np.random.default_rng(0)
     train = [planted(rng) for _ in range(24)]
@@ -65,6 +66,7 @@ def test_learns_a_planted_rectangle():
 
 
 # bfloat16 is exact-deterministic too, emulated where the CPU lacks it (only slower)
+@pytest.mark.slow  # seconds each on 2 cores: CI, not the fast lane
 @pytest.mark.parametrize("precision, channels_last", [("float32", False), ("bfloat16", True)])
 def test_resume_gives_the_same_weights_as_an_uninterrupted_run(precision, channels_last):
     rng = np.random.default_rng(1)

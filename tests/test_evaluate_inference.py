@@ -47,6 +47,7 @@ def _null_case(name: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndar
     return rng.normal(0, float(name), (DRAWS, N)), gt
 
 
+@pytest.mark.slow  # seconds each on 2 cores: CI, not the fast lane
 @pytest.mark.parametrize("case, seed", [("25", 25), ("40", 40), ("100", 100), ("uniform", 7), ("clustered", 11)])
 def test_calibrated_test_holds_its_level_on_estimates_independent_of_the_ground_truth(case, seed):
     rng = np.random.default_rng(seed)

@@ -62,6 +62,7 @@ needs_onnx = pytest.mark.skipif(not onnx_export.available(), reason="optional ex
 ONNX_CHOICES = [("model",), ("backbone", "rpn_head", "mask_head"), ("backbone", "rpn_head", "box_head", "mask_head")]
 
 
+@pytest.mark.slow  # seconds each on 2 cores: CI, not the fast lane
 @needs_onnx
 @pytest.mark.parametrize("parts", ONNX_CHOICES)
 def test_onnx_runtime_gives_the_pipeline_detections(parts):
@@ -78,6 +79,7 @@ def test_onnx_runtime_gives_the_pipeline_detections(parts):
     assert all(type(m).__module__ != "landmarks.realtime.onnx_export" for m in model.modules())  # model untouched
 
 
+@pytest.mark.slow  # seconds each on 2 cores: CI, not the fast lane
 @needs_onnx
 @pytest.mark.parametrize("parts", ONNX_CHOICES)
 def test_onnx_runtime_without_any_detection(parts):
