@@ -1,6 +1,7 @@
 """SIFT against the night map, hour by hour: how hard the synthetic world's appearance change is (issue 17).
 
-    PYTHONPATH=src:. python benchmarks/sift_by_hour.py [--seed 0] [--places 60] [--workers 2] [--csv out.csv]
+    PYTHONPATH=src:. python benchmarks/sift_by_hour.py [--seed 0] [--places 60] [--every 1] [--workers 2]
+        [--aligners sift sift_study] [--csv out.csv]
 
 Renders the default synthetic dataset (conf/dataset/synthetic.yaml's loader, ``--seed`` / ``--places`` overriding),
 brings each image to the evaluation resolution as the pipeline does (working width from conf/rectify.yaml, then
@@ -9,7 +10,9 @@ that place with two aligners instantiated from their conf files: the project's d
 and the study's setting (conf/aligner/sift_study.yaml). Prints, per query traversal (its local hour and light
 condition: day / twilight / night by sun elevation), the mean and median absolute error (px at 320 wide) and the
 failure rate (error > 70 px; an undecided aligner's fallback shift 0 is scored like any estimate), then the same
-over same-condition and cross-condition pairs. Rendering and alignment run in ``--workers`` joblib processes,
+over same-condition and cross-condition pairs. ``--places`` changes the world (a closed route of that many metres);
+``--every K`` keeps the world and aligns only every K-th of its places (quick tuning runs on the default world).
+Rendering and alignment run in ``--workers`` joblib processes,
 each on its share of the places.
 """
 
@@ -34,12 +37,12 @@ ROOT = Path(__file__).resolve().parents[1]
 FAIL_PX = 70.0  # at 320 wide, as the study
 
 
-def load_conf() -> tuple[dict, dict, dict]:
+def load_conf(names=("sift", "sift_study")) -> tuple[dict, dict, dict]:
     """(dataset loader kwargs, rectify conf, {aligner name: impl conf}) from conf/."""
     rectify = OmegaConf.load(ROOT / "conf/rectify.yaml")
     loader = OmegaConf.to_container(OmegaConf.load(ROOT / "conf/dataset/synthetic.yaml").loader, resolve=True)
     aligners = {}
-    for name in ("sift", "sift_study"):
+    for name in names:
         c = OmegaConf.merge({"rectify": rectify}, OmegaConf.load(ROOT / f"conf/aligner/{name}.yaml"))
         aligners[name] = OmegaConf.to_container(c.impl, resolve=True)
     return loader, OmegaConf.to_container(rectify), aligners
@@ -77,18 +80,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=None, help="world seed (default: the conf's)")
     parser.add_argument("--places", type=int, default=None, help="number of places (default: the conf's)")
+    parser.add_argument("--every", type=int, default=1, help="align every K-th place of the world only")
+    parser.add_argument("--aligners", nargs="+", default=["sift", "sift_study"], help="conf/aligner names")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--csv", type=Path, default=None, help="write the per-pair errors here")
     args = parser.parse_args()
     os.environ.setdefault("MALLOC_TRIM_THRESHOLD_", str(256 << 20))
-    loader, rectify, aligner_conf = load_conf()
+    loader, rectify, aligner_conf = load_conf(args.aligners)
     if args.seed is not None:
         loader["seed"] = args.seed
     if args.places is not None:
         loader["n_places"] = args.places
 
     t0 = time.perf_counter()
-    places = list(range(loader["n_places"]))
+    places = list(range(0, loader["n_places"], max(1, args.every)))
     chunks = [c.tolist() for c in np.array_split(places, args.workers * 4) if len(c)]
     parts = Parallel(n_jobs=args.workers)(delayed(run_places)(loader, rectify, aligner_conf, c) for c in chunks)
     df = pd.DataFrame([r for part in parts for r in part])
@@ -108,7 +113,7 @@ def main() -> None:
         df.to_csv(args.csv, index=False)
 
     names = list(aligner_conf)
-    print(f"world seed {loader['seed']}, {loader['n_places']} places x {loader['n_traversals']} traversals, "
+    print(f"world seed {loader['seed']}, {len(places)} of {loader['n_places']} places x {loader['n_traversals']} traversals, "
           f"map traversal {loader['map_traversal']} ({hours[loader['map_traversal']]:05.2f} h, {map_cond}); "
           f"errors in px at 320 wide, failure > {FAIL_PX:.0f} px; {seconds:.0f} s")
     head = f"{'trav':>4} {'hour':>5} {'cond':>8} {'dayl':>4} |" + "|".join(

@@ -10,6 +10,7 @@ from landmarks.data.records import DataError, Dataset
 from landmarks.data.synthetic import (DYNAMIC, GROUND, SKY, SKYLINE, START_TIME, Camera, Pose, gt_shift_px,
                                       is_dynamic, is_static, make_route, make_world, pairs_from_ids, render,
                                       synthetic_dataset, wrap_angle)
+from landmarks.data.synthetic.lighting import MAX_WETNESS
 from landmarks.data.synthetic.renderer import noise_seed_for
 from landmarks.data.synthetic.shapes import LAMP, POLE, WALL
 
@@ -322,7 +323,7 @@ def test_a_rainy_day_is_wet_darker_and_flatter(world):
     contrast; the auto exposure makes up for the darker ground and the missing sun, so it is not darker in the
     image), and the image as a whole has lower contrast (haze, no sun)."""
     dry, wet = NOON, NOON + 3 * 86400
-    assert world.lighting_at(dry).wetness == 0.0 and world.lighting_at(wet).wetness > 0.9
+    assert world.lighting_at(dry).wetness == 0.0 and world.lighting_at(wet).wetness > 0.9 * MAX_WETNESS
     pose = taught_pose(world, 35.0)
     a, lab = render(world, pose, dry, SMALL)
     b, _ = render(world, pose, wet, SMALL)
@@ -334,3 +335,60 @@ def test_a_rainy_day_is_wet_darker_and_flatter(world):
         return np.abs(g - cv2.GaussianBlur(g, (0, 0), 1.5))[ground].mean()
 
     assert texture(gb) < 0.8 * texture(ga)
+
+
+def test_periodic_objects_come_and_go_on_the_clock_deterministically_per_seed(world):
+    """Staff cars stand in their slots for the work shift (08:00-16:00), the service van at its bay on its 6 h
+    round (00, 06, 12, 18 h), wheelie bins at the kerb overnight (19:00-07:00); each day's times vary a little,
+    never past these hours. The same seed gives the same objects at the same times; they are labelled dynamic
+    and periodic, never static."""
+    from landmarks.data.synthetic import PERIODIC, is_periodic
+    from landmarks.data.synthetic.dynamic import SLOT_BAY, SLOT_STAFF, periodic_present
+
+    kinds = world.slots.kinds()
+    staff, bay = set(np.flatnonzero(kinds == SLOT_STAFF)), set(np.flatnonzero(kinds == SLOT_BAY))
+    assert staff and bay and len(world.slots.bins)
+    day0 = START_TIME - 4 * 3600  # local midnight before the first traversal (solar time = UTC)
+    for day in range(3):
+        at = lambda hour: periodic_present(world.seed, world.slots, day0 + (24 * day + hour) * 3600.0)  # noqa: E731
+        for hour in (10.0, 12.0, 14.0):
+            assert set(at(hour)["staff"]) == staff and not len(at(hour)["bins"])
+        for hour in (0.0, 2.0, 4.0, 21.0, 23.0):
+            assert not len(at(hour)["staff"]) and len(at(hour)["bins"]) == len(world.slots.bins)
+        for hour in (0.0, 6.0, 12.0, 18.0):
+            assert set(at(hour)["bay"]) == bay
+        for hour in (3.0, 9.0, 15.0, 21.0):
+            assert not len(at(hour)["bay"])
+    noon, night = day0 + 12 * 3600.0, day0 + 26 * 3600.0
+    labels_noon = world.shapes_at(noon).walls.label
+    labels_night = world.shapes_at(night).walls.label
+    assert is_periodic(labels_noon).any() and is_dynamic(labels_noon[labels_noon >= PERIODIC]).all()
+    assert not is_static(np.concatenate([labels_noon, labels_night])[
+        is_periodic(np.concatenate([labels_noon, labels_night]))]).any()
+    again = make_world(seed=3, length_m=70.0)
+    for t in (noon, night, noon + 86400 + 1800):
+        a, b = periodic_present(3, world.slots, t), periodic_present(3, again.slots, t)
+        assert all(np.array_equal(a[k], b[k]) for k in a)
+    assert np.array_equal(again.slots.kinds(), kinds) and np.array_equal(again.slots.bins, world.slots.bins)
+    other = make_world(seed=4, length_m=70.0)
+    assert not (np.array_equal(other.slots.kinds(), kinds) and other.slots.bins.shape == world.slots.bins.shape
+                and np.allclose(other.slots.bins, world.slots.bins))
+
+
+def test_a_periodic_object_is_in_the_image_when_it_is_out_and_gone_when_it_is_in(world):
+    """Look at the service van's bay and at a staff slot from the road at 12:00 (a round, the shift) and at 16:45
+    (the staff gone, the van not yet back, the bins not yet out): periodic labels in view, then none."""
+    from landmarks.data.synthetic import is_periodic
+    from landmarks.data.synthetic.dynamic import SLOT_BAY, SLOT_STAFF
+
+    day0 = START_TIME - 4 * 3600
+    for kind, on_h, off_h in ((SLOT_BAY, 12.0, 16.75), (SLOT_STAFF, 12.0, 16.75)):
+        i = int(np.flatnonzero(world.slots.kinds() == kind)[0])
+        x, y, heading = world.slots.parking[i]
+        s = float(world.route.nearest(np.array([[x, y]]))[1][0])
+        pose = taught_pose(world, s)
+        facing = float(np.arctan2(y - pose.y, x - pose.x))  # look at the slot
+        pose = Pose(pose.x, pose.y, facing)
+        _, on = render(world, pose, day0 + on_h * 3600, SMALL)
+        _, off = render(world, pose, day0 + off_h * 3600, SMALL)
+        assert is_periodic(on).mean() > 0.01 and not is_periodic(off).any()

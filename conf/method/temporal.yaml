@@ -17,8 +17,12 @@ impl:
   shortest_period: 3600
   order: 2
   period_min: 12600         # 3.5 h
-  period_max: 86400         # 24 h. The study caps at 12 h (43200), which keeps only noise in the synthetic world,
-                            # whose one periodic process is the day-night cycle (docs/tuning/README.md)
+  period_max: 43200         # 12 h: the study's band (longest selected period in [3.5 h, 12 h]: not the day-night
+                            # cycle). The synthetic world's service van (a 6 h round) lies inside it; its shift cars,
+                            # bins and the day-night cycle (24 h) outside. The 24 h band, for one stage:
+                            #   +method=temporal method.impl.period_max=86400
+                            # for every stage of the pipeline: +dataset.method_overrides.temporal.period_max=86400
+                            # (README, "The synthetic world's night"; benchmarks/mask_quality.py measures both)
   square: 40
   keep_top: 1.0
   radius: 6                 # close the gaps between neighbouring squares (tuned on synthetic, docs/tuning)

@@ -16,8 +16,9 @@ Frames and conventions
 Label images (int32, same size as the image; ``render`` returns them with the RGB):
     0 sky, 1 ground, 2 the distant skyline, 3..999 static structure instances (each building, lamp post, sign
     pole or tree its own id; windows belong to their building), >= 1000 dynamic objects: 1000 + object id
-    (parked cars, then pedestrians; an id is stable per parking slot / walker). ``is_static`` (2..999) and
-    ``is_dynamic`` (>= 1000) select them.
+    (parked cars, then pedestrians; an id is stable per parking slot / walker); >= 100000 periodic objects (staff
+    cars, service vans, wheelie bins on the clock; dynamic too). ``is_static`` (2..999), ``is_dynamic`` (>= 1000)
+    and ``is_periodic`` (>= 100000) select them.
 
 Determinism: the same seed gives the same world; the same (world, pose, time, noise seed) gives byte-identical
 pixels. Dataset images are seeded from (seed, image_id).
@@ -26,7 +27,7 @@ pixels. Dataset images are seeded from (seed, image_id).
 from landmarks.data.synthetic.camera import Camera, Pose, wrap_angle
 from landmarks.data.synthetic.dataset import (START_TIME, SyntheticRenderer, gt_shift_px, pairs_from_ids,
                                              synthetic_dataset)
-from landmarks.data.synthetic.labels import DYNAMIC, GROUND, SKY, SKYLINE, is_dynamic, is_static
+from landmarks.data.synthetic.labels import DYNAMIC, GROUND, PERIODIC, SKY, SKYLINE, is_dynamic, is_periodic, is_static
 from landmarks.data.synthetic.lighting import Lighting, lighting_at
 from landmarks.data.synthetic.renderer import render
 from landmarks.data.synthetic.route import Route, make_route
@@ -34,6 +35,7 @@ from landmarks.data.synthetic.world import World, make_world
 
 __all__ = [
     "Camera", "Pose", "wrap_angle", "START_TIME", "SyntheticRenderer", "gt_shift_px", "pairs_from_ids",
-    "synthetic_dataset", "DYNAMIC", "GROUND", "SKY", "SKYLINE", "is_dynamic", "is_static", "Lighting",
+    "synthetic_dataset", "DYNAMIC", "GROUND", "PERIODIC", "SKY", "SKYLINE", "is_dynamic", "is_periodic",
+    "is_static", "Lighting",
     "lighting_at", "render", "Route", "make_route", "World", "make_world",
 ]

@@ -30,6 +30,8 @@ DAY_LEVEL = 0.6
 MAX_EXPOSURE_TIME = 4.0  # x the day's exposure time (longer: motion blur)
 MAX_ISO_GAIN = 8.0  # x the base sensor gain (higher: more noise)
 RAIN_CLOUD = 0.6  # days more overcast than this are rainy
+MAX_WETNESS = 0.5  # the wettest day: damp ground and a hazier air, never a flood (keeps the weather draw mild)
+NIGHT_AMBIENT = 0.0007  # the sky's light on a moonless night (linear, before the camera's gain)
 
 # Fraction of windows lit at night by local hour: busy evenings, a few night owls, an early-morning rise.
 _LIT_HOURS = np.array([0.0, 3.0, 5.0, 7.0, 9.0, 17.0, 20.0, 23.0, 24.0])
@@ -92,7 +94,7 @@ def lighting_at(time: float, seed: int = 0, utc_offset_h: float = 0.0, latitude_
 
     sun_strength = float(smoothstep(-0.02, 0.2, sin_elev)) * (1.0 - 0.75 * cloud)
     sun_colour = _mix(np.array([1.0, 0.96, 0.88]), np.array([1.0, 0.62, 0.35]), twilight)
-    ambient = (0.001 + 0.42 * daylight) * _mix(np.array([0.75, 0.85, 1.0]), np.ones(3), 0.5 + 0.5 * cloud)
+    ambient = (NIGHT_AMBIENT + 0.42 * daylight) * _mix(np.array([0.75, 0.85, 1.0]), np.ones(3), 0.5 + 0.5 * cloud)
 
     lamp_level = 1.0 - float(smoothstep(-0.06, 0.06, sin_elev))
     lit = float(np.interp(hour, _LIT_HOURS, _LIT_FRACTION))
@@ -101,7 +103,7 @@ def lighting_at(time: float, seed: int = 0, utc_offset_h: float = 0.0, latitude_
     level = float(np.mean(ambient)) + 0.3 * float(np.mean(sun_rgb))
     gain = float(np.clip(DAY_LEVEL / level, 1.0, MAX_EXPOSURE_TIME * MAX_ISO_GAIN))
     exposure_time = min(gain, MAX_EXPOSURE_TIME)
-    wet = float(smoothstep(RAIN_CLOUD, RAIN_CLOUD + 0.15, cloud))
+    wet = MAX_WETNESS * float(smoothstep(RAIN_CLOUD, RAIN_CLOUD + 0.15, cloud))
     return Lighting(
         hour=hour, sun_dir=sun, daylight=daylight, sun_rgb=sun_rgb, ambient_rgb=ambient,
         zenith_rgb=zenith, horizon_rgb=horizon, cloudiness=cloud, lit_fraction=lit, lamp_level=lamp_level,

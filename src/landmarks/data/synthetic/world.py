@@ -1,7 +1,7 @@
 """The procedural world: a route, static structures along it, dynamic-object slots, a skyline and textures.
 
 ``make_world`` builds everything that does not change with time once; ``World.shapes_at(time)`` adds what does
-(cars, people). Rendering is in ``render``.
+(cars, people, and the periodic objects: staff cars, the service van, wheelie bins; see ``dynamic``). Rendering is in ``render``.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from landmarks.data.synthetic.dynamic import DynamicSlots, dynamic_shapes, layout_dynamic
+from landmarks.data.synthetic.dynamic import DynamicSlots, dynamic_shapes, layout_dynamic, layout_periodic
 from landmarks.data.synthetic.layout import GroundGrid, layout_static
 from landmarks.data.synthetic.lighting import Lighting, lighting_at
 from landmarks.data.synthetic.route import Route, make_route
@@ -89,7 +89,7 @@ class World:
         """Static plus dynamic shapes at UNIX ``time``; ``daylight`` (from ``lighting_at``) sets how many walk."""
         if daylight is None:
             daylight = self.lighting_at(time).daylight
-        dynamic = dynamic_shapes(self.seed, self.route, self.slots, time, daylight)
+        dynamic = dynamic_shapes(self.seed, self.route, self.slots, time, daylight, self.utc_offset_h)
         return Shapes.concat([self.static, dynamic])
 
 
@@ -105,6 +105,7 @@ def make_world(seed: int = 0, route: Route | None = None, length_m: float = 100.
     ground = GroundGrid.around(route)
     static, lamps = layout_static(route, ground, rng)
     slots = layout_dynamic(route, ground, rng)
+    slots = layout_periodic(slots, route, ground, np.random.default_rng([seed, 0x9E71]))  # its own stream
     ground.occupied = np.zeros((0, 0), bool)  # only needed while placing; don't carry it around
     return World(seed=seed, route=route, static=static, lamps=lamps, slots=slots, skyline=_skyline(rng),
                  ground=ground, tile=noise_tile(rng), cells=lattice_table(rng), utc_offset_h=utc_offset_h,
