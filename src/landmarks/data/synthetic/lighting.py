@@ -31,7 +31,7 @@ MAX_EXPOSURE_TIME = 4.0  # x the day's exposure time (longer: motion blur)
 MAX_ISO_GAIN = 8.0  # x the base sensor gain (higher: more noise)
 RAIN_CLOUD = 0.6  # days more overcast than this are rainy
 MAX_WETNESS = 0.5  # the wettest day: damp ground and a hazier air, never a flood (keeps the weather draw mild)
-NIGHT_AMBIENT = 0.0007  # the sky's light on a moonless night (linear, before the camera's gain)
+NIGHT_AMBIENT = 0.0004  # the sky's light on a moonless night (linear, before the camera's gain)
 
 # Fraction of windows lit at night by local hour: busy evenings, a few night owls, an early-morning rise.
 _LIT_HOURS = np.array([0.0, 3.0, 5.0, 7.0, 9.0, 17.0, 20.0, 23.0, 24.0])
