@@ -66,3 +66,26 @@ def test_image_conditions_prefers_the_loaders_labels_then_the_rule():
     partial = Dataset("x", records, pairs, 10, 10, lambda i: None, meta={"conditions": {"a": "wet"}})
     with pytest.raises(ValueError):
         image_conditions(partial)
+
+
+def test_synthetic_labels_at_known_hours_including_twilight_and_the_default_schedule_has_none():
+    """The world's sun at 50 N on 30 April: 04:30 and 19:30 (sun about -3 deg) are twilight, 03:00 night, 06:00 day. The
+    default schedule (conf/dataset/synthetic.yaml: every 2 h from Saturday 04:00) has no twilight traversal: its
+    04:00 and 20:00 traversals lie just below -6 deg (night), its 06:00 and 18:00 ones at about +11 deg (day)."""
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    for start_h, label in ((-1.0, "night"), (0.5, "twilight"), (2.0, "day"), (15.5, "twilight")):
+        ds = synthetic_dataset(n_places=1, n_traversals=1, start_time=START_TIME + start_h * 3600)
+        assert ds.meta["conditions"][ds.records[0].image_id] == label, start_h
+    loader = OmegaConf.to_container(
+        OmegaConf.load(Path(__file__).resolve().parents[1] / "conf/dataset/synthetic.yaml").loader, resolve=True)
+    ds = synthetic_dataset(**{**{k: v for k, v in loader.items() if k != "_target_"}, "n_places": 1})
+    world = ds.meta["world"]
+    for r in ds.records:
+        hour = round(r.time / 3600 % 24)
+        elev = sun_elevation_deg(r.time, world.latitude_deg, world.utc_offset_h)
+        assert ds.meta["conditions"][r.image_id] == ("day" if 6 <= hour <= 18 else "night")
+        if hour in (4, 20):
+            assert -7.0 < elev < -6.0
