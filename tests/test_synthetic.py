@@ -350,7 +350,9 @@ def test_periodic_objects_come_and_go_on_the_clock_deterministically_per_seed(wo
     assert staff and bay and len(world.slots.bins)
     day0 = START_TIME - 4 * 3600  # local midnight before the first traversal (solar time = UTC)
     for day in range(3):
-        at = lambda hour: periodic_present(world.seed, world.slots, day0 + (24 * day + hour) * 3600.0)  # noqa: E731
+        def at(hour, day=day):
+            return periodic_present(world.seed, world.slots, day0 + (24 * day + hour) * 3600.0)
+
         for hour in (10.0, 12.0, 14.0):
             assert set(at(hour)["staff"]) == staff and not len(at(hour)["bins"])
         for hour in (0.0, 2.0, 4.0, 21.0, 23.0):
@@ -384,7 +386,7 @@ def test_a_periodic_object_is_in_the_image_when_it_is_out_and_gone_when_it_is_in
     day0 = START_TIME - 4 * 3600
     for kind, on_h, off_h in ((SLOT_BAY, 12.0, 16.75), (SLOT_STAFF, 12.0, 16.75)):
         i = int(np.flatnonzero(world.slots.kinds() == kind)[0])
-        x, y, heading = world.slots.parking[i]
+        x, y, _ = world.slots.parking[i]
         s = float(world.route.nearest(np.array([[x, y]]))[1][0])
         pose = taught_pose(world, s)
         facing = float(np.arctan2(y - pose.y, x - pose.x))  # look at the slot
