@@ -318,7 +318,7 @@ methods:
       shortest_period: 3600
       order: 2
       period_min: 12600
-      period_max: 86400
+      period_max: 43200
       square: 40
       keep_top: 1.0
     name: temporal
