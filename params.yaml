@@ -40,6 +40,7 @@ pipeline:
     summary: summary.md
     method_metrics: method_metrics.json
     metrics: metrics.json
+    pooled: pooled
     fold: fold{index}
 rectify:
   width: 640

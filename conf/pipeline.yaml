@@ -33,4 +33,6 @@ layout:
   summary: summary.md     # across datasets, under <results>/
   method_metrics: method_metrics.json   # mask quality and detector mAP per method (DVC metrics)
   metrics: metrics.json   # inside a method's masks or models folder
+  # A detector pretrained on the other datasets, never on this one's (issue 19): <results>/pooled/<dataset>/seeds/<seed>/models/<method>
+  pooled: pooled
   fold: fold{index}       # per-fold file stem inside masks, models, detections, training (python str.format)

@@ -283,3 +283,22 @@ def test_changing_one_aligner_reruns_only_its_stages(project_copy):
         for a in aligners if a in changed_aligners
         for d in cfg["datasets"] for m in cfg["methods"] for seed in cfg["seeds"]}
     assert rerun == expected
+
+
+def test_the_results_layout_keeps_datasets_seeds_and_pooled_detectors_apart(tmp_path):
+    """Every artifact of one dataset is under its own folder; what a seed changes is under seeds/<seed>/; the pooled
+    detector a dataset starts from is outside every dataset's folder and named after the dataset it leaves out."""
+    from omegaconf import OmegaConf
+
+    from landmarks.artifacts import Layout
+
+    names = OmegaConf.to_container(OmegaConf.load(PROJECT_ROOT / "conf" / "pipeline.yaml").layout)
+    a0 = Layout(tmp_path / "stromovka", names, 0, "none")
+    a1, b0 = a0.for_seed(1), Layout(tmp_path / "planetarium", names, 0, "none")
+    assert a0.model_of("optflow") != a1.model_of("optflow") and a0.model_of("optflow") != b0.model_of("optflow")
+    assert a0.alignment_csv("none", "sift") == a1.alignment_csv("none", "sift")  # the baseline has no seed
+    assert a0.alignment_csv("optflow", "conv") != a1.alignment_csv("optflow", "conv")
+    pooled = a0.pooled_model_of("optflow")
+    assert a0.root not in pooled.parents and b0.root not in pooled.parents
+    assert pooled != b0.pooled_model_of("optflow") != a1.pooled_model_of("optflow")
+    assert a0.fold(2) == "fold2"

@@ -47,6 +47,13 @@ class Layout:
     def seed_root(self) -> Path:
         return self.root / self.names["seeds"] / str(self.seed)
 
+    def pooled_model_of(self, method: str) -> Path:
+        """The start for this dataset's ``method`` detector: one trained on every other dataset's masks (leave this
+        dataset out), under ``<results>/pooled/<dataset>/seeds/<seed>/models/<method>``; never inside this
+        dataset's own folder, so no run on this dataset replaces it and it never sees this dataset's images."""
+        return (self.results_root / self.names["pooled"] / self.root.name / self.names["seeds"] / str(self.seed)
+                / self.names["models"] / method)
+
     def fold(self, index: int) -> str:
         """The per-fold file stem (``fold0``) inside masks, models, detections and training folders."""
         return self.names["fold"].format(index=int(index))
