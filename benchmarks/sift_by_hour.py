@@ -34,7 +34,7 @@ from landmarks.data.conditions import condition_of_elevation
 from landmarks.data.rectify import eval_scale, pyramid_down, rectify_image, working_size
 
 ROOT = Path(__file__).resolve().parents[1]
-FAIL_PX = 70.0  # at 320 wide, as the study
+FAIL_PX = float(OmegaConf.load(ROOT / "conf/score.yaml").failure_px)  # at the reference width (320), as the study
 
 
 def load_conf(names=("sift", "sift_study")) -> tuple[dict, dict, dict]:

@@ -55,7 +55,7 @@ import pandas as pd  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from tune_sift import FAIL_PX, conf_settings, load_planetarium, load_stromovka  # noqa: E402
 
-from landmarks.align.matching import euclidean_distances, match_in_band, match_positions  # noqa: E402
+from landmarks.align.matching import euclidean_distances, match_positions  # noqa: E402
 from landmarks.align.regions import gray  # noqa: E402
 from landmarks.align.sift import SiftAligner, SiftFeatures  # noqa: E402
 from landmarks.data.imageio import read_rgb  # noqa: E402

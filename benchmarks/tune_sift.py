@@ -42,7 +42,7 @@ def conf_settings(aligner: str) -> dict:
 
 WIDTH = 320
 SOURCE_WIDTH = 1024
-FAIL_PX = 70.0
+FAIL_PX = float(OmegaConf.load(CONF / "score.yaml").failure_px)  # the failure threshold at REFERENCE_WIDTH
 
 # name -> constructor keyword arguments of SiftAligner. PLAIN is OpenCV's SIFT at contrast threshold 0 (the study's
 # extraction); each line changes one thing against a neighbour, so the table reads as an ablation: matching rule,
