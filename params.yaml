@@ -40,6 +40,8 @@ pipeline:
     summary: summary.md
     method_metrics: method_metrics.json
     metrics: metrics.json
+    gallery: gallery.png
+    tables: tables
     pooled: pooled
     fold: fold{index}
 rectify:

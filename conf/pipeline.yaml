@@ -33,6 +33,8 @@ layout:
   summary: summary.md     # across datasets, under <results>/
   method_metrics: method_metrics.json   # mask quality and detector mAP per method (DVC metrics)
   metrics: metrics.json   # inside a method's masks or models folder
+  gallery: gallery.png    # inside a method's masks or detections folder
+  tables: tables          # inside a method's masks folder: per-fold tables (Temporal's FreMEn parameters)
   # A detector pretrained on the other datasets, never on this one's (issue 19): <results>/pooled/<dataset>/seeds/<seed>/models/<method>
   pooled: pooled
   fold: fold{index}       # per-fold file stem inside masks, models, detections, training (python str.format)

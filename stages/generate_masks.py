@@ -21,8 +21,6 @@ from landmarks.masks.coco import to_coco
 from landmarks.masks.generate import generate_masks
 from stages.cli import StageError, component, layout_of, selected_methods, stage_main
 
-# Inside a method's masks folder, beside pipeline.layout's fold files and metrics.json.
-TABLES_DIR, GALLERY_PNG = "tables", "gallery.png"
 
 
 def method_config(cfg: DictConfig, name: str) -> DictConfig:
@@ -47,10 +45,10 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
                                                    "skipped": sorted(fold.skipped), "rectified": rect.identity})
             write_json_atomic(out / f"{layout.fold(fold.index)}.json", doc)
             if fold.table is not None and len(fold.table):
-                write_csv_atomic(out / TABLES_DIR / f"{layout.fold(fold.index)}.csv", pd.DataFrame(fold.table))
+                write_csv_atomic(out / layout.names["tables"] / f"{layout.fold(fold.index)}.csv", pd.DataFrame(fold.table))
         write_json_atomic(out / layout.names["metrics"], result.metrics)
         write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
-        write_bytes_atomic(out / GALLERY_PNG, encode_png(result.gallery))
+        write_bytes_atomic(out / layout.names["gallery"], encode_png(result.gallery))
         rect.check_unchanged()  # a rectify meanwhile: publish nothing
     m = result.metrics
     quality = ", ".join(f"{k} {m[k]:.2f}" for k in ("precision", "recall", "dynamic_fraction") if m.get(k) is not None)

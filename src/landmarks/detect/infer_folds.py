@@ -21,7 +21,6 @@ from landmarks.detect.infer import detect
 from landmarks.detect.rle import detections_from_dict, detections_to_dict
 from landmarks.evaluate.gallery import label, overlay_masks, tile
 
-GALLERY_PNG = "gallery.png"
 GALLERY_PAIRS = 6
 
 
@@ -75,7 +74,7 @@ def detect_method(layout: Layout, rect: Rectified, method: str, detector: Detect
             write_json_atomic(out / f"{stem}.json", found)
             for p in fold_pairs[:: max(1, len(fold_pairs) // GALLERY_PAIRS)][: GALLERY_PAIRS // len(rect.folds) + 1]:
                 gallery_rows.append([overlay(rect, p.map_id, found, "map"), overlay(rect, p.query_id, found, "query")])
-        write_bytes_atomic(out / GALLERY_PNG, encode_png(tile(gallery_rows[:GALLERY_PAIRS])))
+        write_bytes_atomic(out / layout.names["gallery"], encode_png(tile(gallery_rows[:GALLERY_PAIRS])))
         write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
         rect.check_unchanged()  # a rectify meanwhile: publish nothing
     return InferenceSummary(counts, seconds)

@@ -13,8 +13,6 @@ from landmarks.artifacts.rectified import Rectified
 from landmarks.evaluate.mask_sections import MethodArtifacts
 from landmarks.evaluate.viewer_sections import DetectionsOf
 
-GALLERY_PNG = "gallery.png"  # the name generate_masks and infer give their galleries
-
 
 def _json_or_none(path: Path) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
@@ -36,8 +34,8 @@ def read_method_artifacts(layout: Layout, methods: list[str]) -> list[MethodArti
             method=method,
             masks=_json_or_none(masks / metrics),
             training=_json_or_none(layout.model_of(method) / metrics),
-            mask_gallery=_png_or_none(masks / GALLERY_PNG, layout.root),
-            detection_gallery=_png_or_none(layout.detections_of(method) / GALLERY_PNG, layout.root),
+            mask_gallery=_png_or_none(masks / layout.names["gallery"], layout.root),
+            detection_gallery=_png_or_none(layout.detections_of(method) / layout.names["gallery"], layout.root),
         ))
     return out
 
