@@ -63,12 +63,8 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
 
     @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
     def _hydra_entry(cfg: DictConfig) -> None:
-        try:
-            fn(cfg)
-        except (DataError, StageError, OSError, InstantiationException) as exc:
-            line = error_line(exc)
-            if line is None:
-                raise
+        line = handled_error(lambda: fn(cfg))
+        if line is not None:
             print(line, file=sys.stderr)
             sys.exit(2)
 
@@ -84,6 +80,19 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
         _hydra_entry()
 
     return entry
+
+
+def handled_error(call: Callable[[], None]) -> str | None:
+    """Run ``call``: None when it succeeds, the one line of a handled error (bad input, ``error_line``) when it
+    fails so; anything else (a bug) propagates with its traceback. The stages and the tests' in-process runs share it."""
+    try:
+        call()
+    except Exception as exc:
+        line = error_line(exc)
+        if line is None:
+            raise
+        return line
+    return None
 
 
 def error_line(exc: BaseException) -> str | None:

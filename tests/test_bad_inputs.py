@@ -94,7 +94,7 @@ def rectify_in_process(root: Path, results: Path, *extra: str) -> tuple[str | No
     from hydra import compose, initialize_config_dir
 
     from stages import rectify as stage
-    from stages.cli import CONFIG_DIR, error_line
+    from stages.cli import CONFIG_DIR, handled_error
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         try:
@@ -103,14 +103,8 @@ def rectify_in_process(root: Path, results: Path, *extra: str) -> tuple[str | No
             return f"error: {exc}".splitlines()[0], "", None
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
-        try:
-            stage.run(cfg)
-        except Exception as exc:
-            line = error_line(exc)
-            if line is None:
-                raise
-            return line, err.getvalue(), cfg
-    return None, err.getvalue(), cfg
+        line = handled_error(lambda: stage.run(cfg))
+    return line, err.getvalue(), cfg
 
 
 def tree(path: Path) -> dict[str, bytes]:

@@ -20,7 +20,7 @@ only compete among plausible candidates).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import cv2
 import numpy as np
@@ -176,16 +176,8 @@ class SiftAligner(TeachRepeat):
         check_matcher(self.matcher)
         if self.vertical not in VERTICAL_MODES:
             raise ValueError(f"vertical must be one of {VERTICAL_MODES}, got {self.vertical!r}")
-        params = SiftParams(
-            keypoints_per_kpx=self.keypoints_per_kpx,
-            contrast_threshold=self.contrast_threshold,
-            edge_threshold=self.edge_threshold,
-            sigma=self.sigma,
-            n_octave_layers=self.n_octave_layers,
-            upsample=self.upsample,
-            clahe_clip=self.clahe_clip,
-            root_sift=self.root_sift,
-        )
+        # The feature fields are SiftParams' own (flat in conf/aligner/sift.yaml); one object for extraction.
+        params = SiftParams(**{f.name: getattr(self, f.name) for f in fields(SiftParams)})
         object.__setattr__(self, "params", params)
 
     def features(self, img: np.ndarray, mask: np.ndarray | None = None) -> SiftFeatures:
