@@ -110,6 +110,10 @@ navigate:
   - name: night
     time: '2022-04-30T22:00:00Z'
     laps: 1
+  - name: dawn
+    time: '2022-05-01T04:30:00Z'
+    laps: 1
+    teach: '2022-04-30T22:00:00Z'
   repeat:
     dt_s: 0.05
     camera_hz: 0.5

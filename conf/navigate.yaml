@@ -1,6 +1,6 @@
 # @package navigate
 # Teach and repeat in simulation (landmarks.navigation.experiment): does a robot get home with these landmarks?
-# Teach once in the synthetic dataset's own world, then repeat under other conditions with odometry error, each
+# Teach in the synthetic dataset's own world, then repeat under other conditions with odometry error, each
 # combination correcting its heading from its own shift measurements (BearNav). Times are UTC (the world's
 # solar time is UTC + utc_offset_h, 0 by default).
 teach_time: "2022-04-30T10:00:00Z"
@@ -14,7 +14,9 @@ path:
 conditions:
   - {name: afternoon, time: "2022-04-30T14:00:00Z", laps: 3}     # 4 h after the teach: convergence over laps
   - {name: night, time: "2022-04-30T22:00:00Z", laps: 1}         # street lamps and lit windows only
-  # - {name: dawn, time: "2022-05-01T06:00:00Z", laps: 1}        # the next day: ~+70 s per landmark method
+  # A dawn repeat (sun at -2.3 deg: twilight) of a night teach (22:00, -20 deg): `teach` names the teach run a
+  # condition repeats (default: teach_time above); each distinct teach is driven once.
+  - {name: dawn, time: "2022-05-01T04:30:00Z", laps: 1, teach: "2022-04-30T22:00:00Z"}
 repeat:
   dt_s: 0.05                # control step (the pose integrates exact arcs, so this only quantises timing)
   camera_hz: 0.5            # most measurements per second (a view every 2 m at 1 m/s)

@@ -33,7 +33,7 @@ from landmarks.navigation import (
     teach,
 )
 from landmarks.navigation.combinations import combinations_to_drive, detector_methods, fixed_latencies, latencies
-from landmarks.navigation.experiment import Condition, build_sensors, driven_conditions, parse_time
+from landmarks.navigation.experiment import Condition, build_sensors, driven_conditions, parse_time, teach_groups
 from landmarks.navigation.teach_map import TeachMap
 
 PPR = 300.0  # px per rad of an imaginary camera, for the sensors that need no images
@@ -415,6 +415,15 @@ def test_conditions_and_times():
         driven_conditions([Condition("day", 0.0, 1), Condition("day", 1.0, 1)], closed=True)
 
 
+def test_conditions_are_grouped_by_the_teach_they_repeat():
+    day, night = 100.0, 200.0
+    conditions = [Condition("afternoon", 10.0, 3), Condition("dawn", 20.0, 1, teach_time=night),
+                  Condition("night", 30.0, 1), Condition("dawn2", 40.0, 1, teach_time=night)]
+    groups = teach_groups(conditions, day)
+    assert [(t, [c.name for c in group]) for t, group in groups] == [(day, ["afternoon", "night"]),
+                                                                     (night, ["dawn", "dawn2"])]
+
+
 @pytest.fixture(scope="module")
 def hydra_cfg():
     from hydra import compose, initialize_config_dir
@@ -455,22 +464,28 @@ def test_stage_writes_its_outputs_and_its_report(hydra_cfg, tmp_path):
     cfg = hydra_cfg([f"pipeline.results={tmp_path}", "dataset.loader.width=160", "dataset.loader.height=80",
                      "navigate.path.length_m=5", "navigate.combinations=[perfect,none,none-sift]",
                      "navigate.repeat.latency_s=0.1", "navigate.repeat.camera_hz=1.0",
-                     "navigate.conditions=[{name:day,time:'2022-04-30T14:00:00Z',laps:2}]"])
+                     ("navigate.conditions=[{name:day,time:'2022-04-30T14:00:00Z',laps:2},"
+                      "{name:dawn,time:'2022-05-01T04:30:00Z',teach:'2022-04-30T22:00:00Z'}]")])
 
     layout = layout_of(cfg)
     run_stage(cfg)
     out = layout.navigation
     assert out == tmp_path / "synthetic" / "navigation"
     summary = json.loads((out / "summary.json").read_text())
-    assert [r["run"] for r in summary["runs"]] == ["day/perfect", "day/none", "day/none-sift"]
+    assert [r["run"] for r in summary["runs"]] == ["day/perfect", "day/none", "day/none-sift",
+                                                   "dawn/perfect", "dawn/none", "dawn/none-sift"]
     assert summary["runs"][0]["laps"] == 1 and summary["settings"]["closed"] is False  # an open path: one lap
+    teach_times = {r["condition"]: r["teach_time"] for r in summary["runs"]}
+    assert teach_times == {"day": parse_time(cfg.navigate.teach_time), "dawn": parse_time("2022-04-30T22:00:00Z")}
     import pandas as pd
 
     steps = pd.read_csv(out / "trajectories.csv")
     assert {"run", "t", "x", "y", "heading", "lateral_error", "shift_px"} <= set(steps.columns)
     assert (out / "trajectories.png").stat().st_size > 0 and (out / "convergence.png").stat().st_size > 0
     report = (out / "report.md").read_text().splitlines()
-    assert report[0].startswith("# Navigation") and any("day/none-sift" in line for line in report)
+    assert report[0].startswith("# Navigation") and any("dawn/none-sift" in line for line in report)
+    assert any("dawn (2022-05-01T04:30:00Z, 1 lap, repeating a teach at 2022-04-30T22:00:00Z)" in line
+               for line in report)
     assert "![navigation trajectories](trajectories.png)" in report
     header = next(line for line in report if line.startswith("- detector precision"))
     assert "commit:" in header and "config hash:" in header and "device:" in header

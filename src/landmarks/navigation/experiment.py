@@ -42,11 +42,13 @@ REFERENCES = ("perfect", "none")  # the upper bound (exact shifts) and odometry 
 
 @dataclass(frozen=True)
 class Condition:
-    """One repeat: its name, UNIX start time and laps (an open path is driven once)."""
+    """One repeat: its name, UNIX start time and laps (an open path is driven once); ``teach_time``: the UNIX time
+    of the teach run it repeats (None: the settings' ``teach_time``), e.g. a dawn repeat of a night teach."""
 
     name: str
     time: float
     laps: int
+    teach_time: float | None = None
 
 
 @dataclass(frozen=True)
@@ -152,12 +154,15 @@ def build_sensors(names: Sequence[str], aligners: Mapping[str, Callable], detect
 
 
 def teach_sensors(settings: NavigationSettings, world: World, camera: Camera, path: TaughtPath,
-                  sensors: Mapping[str, Sensor]) -> Teach:
-    """The teach run (map images only if some sensor needs them); every sensor taught and warmed up."""
+                  sensors: Mapping[str, Sensor], teach_time: float | None = None) -> Teach:
+    """The teach run at ``teach_time`` (None: the settings' own; map images only if some sensor needs them); every
+    sensor taught and warmed up."""
     s = settings
+    at = s.teach_time if teach_time is None else teach_time
     needs_images = any(sensor.needs_images for sensor in sensors.values())
-    render_fn = make_render(world, camera, s.pyramid_levels, s.direct_render, s.seed, "teach")
-    taught = teach(path, s.speed_mps, s.map_spacing_m, s.teach_time, render_fn if needs_images else None)
+    tag = "teach" if at == s.teach_time else f"teach@{at:.0f}"  # the default teach keeps its noise seeds
+    render_fn = make_render(world, camera, s.pyramid_levels, s.direct_render, s.seed, tag)
+    taught = teach(path, s.speed_mps, s.map_spacing_m, at, render_fn if needs_images else None)
     for sensor in sensors.values():
         sensor.teach(taught.maps)
         if sensor.needs_images:  # the first network call is slow: keep it out of every run's measured latency
@@ -186,10 +191,19 @@ def step_frame(run: str, combination: str, condition: str, traj: Trajectory, pat
     })
 
 
+def teach_groups(conditions: Sequence[Condition], default_teach: float) -> list[tuple[float, list[Condition]]]:
+    """The conditions grouped by the teach run they repeat, in order of first use: each teach is driven once."""
+    groups: dict[float, list[Condition]] = {}
+    for c in conditions:
+        groups.setdefault(default_teach if c.teach_time is None else c.teach_time, []).append(c)
+    return list(groups.items())
+
+
 def navigate(world: World, camera: Camera, settings: NavigationSettings, names: Sequence[str],
              aligners: Mapping[str, Callable], detectors: Mapping[str, Detector],
              latency: Mapping[str, float | None]) -> NavigationRun:
-    """Teach ``world``'s route with ``camera``, then drive every combination of ``names`` under every condition.
+    """Teach ``world``'s route with ``camera``, then drive every combination of ``names`` under every condition
+    (each repeating its own teach run: the settings' ``teach_time`` unless the condition names another).
 
     aligners: ``<method>-<aligner>`` -> aligner, for every name but the references; detectors: mask method ->
     detector, for the aligners that use detections; latency: name -> seconds, or None (each measurement's own)."""
@@ -198,25 +212,27 @@ def navigate(world: World, camera: Camera, settings: NavigationSettings, names: 
     conditions = driven_conditions(s.conditions, path.closed)
     small = eval_camera(camera, s.pyramid_levels)
     sensors = build_sensors(names, aligners, detectors, small.px_per_rad, s.perfect_depth_m)
-    taught = teach_sensors(s, world, camera, path, sensors)
-    runs, frames, tracks, per_lap = [], [], {}, {}
+    runs, frames, tracks, per_lap, n_maps = [], [], {}, {}, 0
     total_m = sum(c.laps * path.length for c in conditions) * len(sensors)
     with tqdm(total=total_m, unit="m", desc="navigate", leave=False) as bar:
-        for cond in conditions:
-            odometry = replace(s.odometry, seed=zlib.crc32(f"{s.seed}/{cond.name}/odometry".encode()))
-            render_fn = make_render(world, camera, s.pyramid_levels, s.direct_render, s.seed, cond.name)
-            for name, sensor in sensors.items():
-                bar.set_postfix_str(f"{cond.name} {name}")
-                run_settings = replace(s.repeat, laps=cond.laps, latency_s=latency[name])
-                traj = repeat(taught, sensor, odometry, run_settings, cond.time, small.px_per_rad,
-                              render_fn if sensor.needs_images else None, progress=bar.update)
-                bar.update(max(0.0, cond.laps * path.length - traj.s_odo[-1]))  # a lost run's remaining metres
-                metrics = run_metrics(traj, path, s.corridor_m).to_dict()
-                run_name = f"{cond.name}/{name}"
-                runs.append({"run": run_name, "combination": name, "condition": cond.name, "laps": cond.laps,
-                             "start_time": cond.time, "metrics": metrics})
-                frames.append(step_frame(run_name, name, cond.name, traj, path))
-                tracks.setdefault(cond.name, {})[name] = (traj.x, traj.y)
-                if cond.laps > 1:
-                    per_lap.setdefault(cond.name, {})[name] = metrics["lateral_rms_per_lap"]
-    return NavigationRun(path, small, len(taught.maps), runs, pd.concat(frames, ignore_index=True), tracks, per_lap)
+        for teach_time, group in teach_groups(conditions, s.teach_time):
+            taught = teach_sensors(s, world, camera, path, sensors, teach_time)
+            n_maps = len(taught.maps)
+            for cond in group:
+                odometry = replace(s.odometry, seed=zlib.crc32(f"{s.seed}/{cond.name}/odometry".encode()))
+                render_fn = make_render(world, camera, s.pyramid_levels, s.direct_render, s.seed, cond.name)
+                for name, sensor in sensors.items():
+                    bar.set_postfix_str(f"{cond.name} {name}")
+                    run_settings = replace(s.repeat, laps=cond.laps, latency_s=latency[name])
+                    traj = repeat(taught, sensor, odometry, run_settings, cond.time, small.px_per_rad,
+                                  render_fn if sensor.needs_images else None, progress=bar.update)
+                    bar.update(max(0.0, cond.laps * path.length - traj.s_odo[-1]))  # a lost run's remaining metres
+                    metrics = run_metrics(traj, path, s.corridor_m).to_dict()
+                    run_name = f"{cond.name}/{name}"
+                    runs.append({"run": run_name, "combination": name, "condition": cond.name, "laps": cond.laps,
+                                 "start_time": cond.time, "teach_time": taught.start_time, "metrics": metrics})
+                    frames.append(step_frame(run_name, name, cond.name, traj, path))
+                    tracks.setdefault(cond.name, {})[name] = (traj.x, traj.y)
+                    if cond.laps > 1:
+                        per_lap.setdefault(cond.name, {})[name] = metrics["lateral_rms_per_lap"]
+    return NavigationRun(path, small, n_maps, runs, pd.concat(frames, ignore_index=True), tracks, per_lap)

@@ -71,8 +71,10 @@ def report_lines(summary: dict, table: str) -> list[str]:
     """Markdown lines of the report: the settings, the table of runs and the figures (relative links)."""
     s = summary["settings"]
     odo, rep = s["odometry"], s["repeat"]
-    conditions = ", ".join(f"{c['name']} ({c['time']}, {c.get('laps', 1)} lap{'s' if c.get('laps', 1) > 1 else ''})"
-                           for c in s["conditions"])
+    conditions = ", ".join(
+        f"{c['name']} ({c['time']}, {c.get('laps', 1)} lap{'s' if c.get('laps', 1) > 1 else ''}"
+        + (f", repeating a teach at {c['teach']}" if c.get("teach") is not None else "") + ")"
+        for c in s["conditions"])
     per = summary.get("latencies", {})
     if rep["latency_s"] in (None, "measured"):
         latency = "measured per frame"
