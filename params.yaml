@@ -17,6 +17,7 @@ pipeline:
   - colour_hist
   extra_aligners:
   - fused
+  - steered
   baseline:
     method: none
     aligner: sift
@@ -498,6 +499,53 @@ aligners:
       upsample: 1.0
       clahe_clip: 0.0
       root_sift: false
+  steered:
+    fine:
+      name: sift
+      label: SIFT
+      impl:
+        _target_: landmarks.align.sift.SiftAligner
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+        keypoints_per_kpx: 0.0
+        contrast_threshold: 0.0
+        edge_threshold: 10.0
+        sigma: 1.6
+        n_octave_layers: 5
+        upsample: 1.0
+        clahe_clip: 0.0
+        root_sift: true
+    name: steered
+    label: ST
+    impl:
+      _target_: landmarks.align.steered.SteeredAligner
+      fine:
+        _target_: landmarks.align.sift.SiftAligner
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+        keypoints_per_kpx: 0.0
+        contrast_threshold: 0.0
+        edge_threshold: 10.0
+        sigma: 1.6
+        n_octave_layers: 5
+        upsample: 1.0
+        clahe_clip: 0.0
+        root_sift: true
+      landmark_weight: 4.0
+      background_weight: 0.5
+      min_shared: 2
   template:
     name: template
     label: T

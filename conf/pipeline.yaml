@@ -6,7 +6,7 @@ datasets: [synthetic]
 methods: [autodidact32, autodidact64, optflow, temporal]
 aligners: [template, conv, conv_colour, sift_masked, position, mean_colour, colour_hist]
 # Beyond the study: scored like the others, listed apart so the 29 of the study's tables stay the same.
-extra_aligners: [fused]
+extra_aligners: [fused, steered]
 baseline:
   method: none
   aligner: sift

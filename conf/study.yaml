@@ -24,6 +24,7 @@ defaults:
   - aligner@aligners.sift: sift
   - aligner@aligners.sift_masked: sift_masked
   - aligner@aligners.sift_study: sift_study
+  - aligner@aligners.steered: steered
   - aligner@aligners.template: template
   # The run's one dataset is config.yaml's default: here every dataset has its key, and an interpolation into
   # `dataset.` (which would read the default's values under another dataset's key) fails instead.

@@ -96,6 +96,7 @@ LANDMARK_ALIGNERS = {
     "colour_hist": partial(ColourHistAligner, **REF),
     "colour_hist_chi2": partial(ColourHistAligner, distance="chi2", **REF),
     "fused_position": lambda: FusedAligner(PositionAligner(**REF), fine=sift(), **REF),
+    "steered": partial(component, "aligner", "steered"),
 }
 ALL_ALIGNERS = {"sift": sift, "sift_study": partial(component, "aligner", "sift_study"), **LANDMARK_ALIGNERS}
 
@@ -120,8 +121,8 @@ def test_pixel_parameters_scale_with_width(name):
     assert result.ok and result.shift_px == pytest.approx(2 * K, abs=2.0)
 
 
-# Fused falls back to SIFT without detections instead (tested below).
-@pytest.mark.parametrize("name", [n for n in LANDMARK_ALIGNERS if not n.startswith("fused")])
+# Fused and steered fall back to SIFT without detections instead (tested below and in test_align_steered).
+@pytest.mark.parametrize("name", [n for n in LANDMARK_ALIGNERS if not n.startswith(("fused", "steered"))])
 def test_no_detections_is_undecided(name):
     aligner = LANDMARK_ALIGNERS[name]()
     map_img, query_img, map_det, query_det = make_pair()

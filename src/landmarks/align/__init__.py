@@ -12,6 +12,7 @@ One module per aligner, each a class configured by keyword arguments and called 
     mean_colour.MeanColourAligner    C   mean RGB descriptor matching
     colour_hist.ColourHistAligner    CH  grayscale histogram descriptor matching
     fused.FusedAligner                   a landmark aligner's coarse shift refined by SIFT votes in a window
+    steered.SteeredAligner               SIFT votes weighted by the landmarks (matches between corresponding detections)
 
 Shared pieces: ``voting`` (histogram voting), ``matching`` (nearest neighbour / cross-check / ratio rules),
 ``regions`` (union masks, centroids, pixel scaling, ``DetectionAligner``: the base of the detection aligners).

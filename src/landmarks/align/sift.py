@@ -1,9 +1,10 @@
 """The SIFT baseline (BearNav-style): SIFT keypoints, descriptor matching, a vertical limit, histogram voting.
 
-The pieces are public functions so that the masked variant (``sift_masked``) and the fused aligner (``fused``)
-run exactly the same extraction, matching and voting:
+The pieces are public functions so that the masked variant (``sift_masked``), the fused aligner (``fused``) and
+the landmark-steered one (``steered``) run exactly the same extraction, matching and voting:
 
     sift_features(img, mask)               -> SiftFeatures (keypoint positions, descriptors)
+    match_feature_pairs(map_f, query_f, ...) -> (query_idx, map_idx) of the accepted matches
     match_features(map_f, query_f, ...)    -> dx of the accepted matches, x(query) - x(map)
     histogram_vote(dx, ...)                -> shift, votes                     (landmarks.align.voting)
 
@@ -114,6 +115,32 @@ def sift_features(img: np.ndarray, mask: np.ndarray | None, params: SiftParams) 
     return SiftFeatures(xy, desc)
 
 
+def match_feature_pairs(
+    map_f: SiftFeatures,
+    query_f: SiftFeatures,
+    matcher: str,
+    ratio: float,
+    max_dy: float | None,
+    vertical: str,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The accepted matches between two feature sets, as ``(query_idx, map_idx)`` int arrays of equal length.
+
+    matcher/ratio: the matching rule (``landmarks.align.matching``), on Euclidean descriptor distances.
+    max_dy: vertical limit in pixels of these images (None: no limit), applied as ``vertical`` says.
+    """
+    check_matcher(matcher)
+    if vertical not in VERTICAL_MODES:
+        raise ValueError(f"vertical must be one of {VERTICAL_MODES}, got {vertical!r}")
+    if len(map_f) == 0 or len(query_f) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    guided = vertical == "guided"
+    qi, mi = match_in_band(map_f.xy, map_f.desc, query_f.xy, query_f.desc, matcher, ratio, max_dy if guided else None)
+    if max_dy is not None and not guided:
+        ok = np.abs(query_f.xy[qi, 1] - map_f.xy[mi, 1]) <= max_dy
+        qi, mi = qi[ok], mi[ok]
+    return qi, mi
+
+
 def match_features(
     map_f: SiftFeatures,
     query_f: SiftFeatures,
@@ -122,22 +149,9 @@ def match_features(
     max_dy: float | None,
     vertical: str,
 ) -> np.ndarray:
-    """Horizontal differences ``x(query) - x(map)`` of the accepted matches between two feature sets.
-
-    matcher/ratio: the matching rule (``landmarks.align.matching``), on Euclidean descriptor distances.
-    max_dy: vertical limit in pixels of these images (None: no limit), applied as ``vertical`` says.
-    Returns a (K,) float64 array, empty when there is nothing to match.
-    """
-    check_matcher(matcher)
-    if vertical not in VERTICAL_MODES:
-        raise ValueError(f"vertical must be one of {VERTICAL_MODES}, got {vertical!r}")
-    if len(map_f) == 0 or len(query_f) == 0:
-        return np.zeros(0)
-    guided = vertical == "guided"
-    qi, mi = match_in_band(map_f.xy, map_f.desc, query_f.xy, query_f.desc, matcher, ratio, max_dy if guided else None)
-    if max_dy is not None and not guided:
-        ok = np.abs(query_f.xy[qi, 1] - map_f.xy[mi, 1]) <= max_dy
-        qi, mi = qi[ok], mi[ok]
+    """Horizontal differences ``x(query) - x(map)`` of the accepted matches (``match_feature_pairs``): a (K,)
+    float64 array, empty when there is nothing to match."""
+    qi, mi = match_feature_pairs(map_f, query_f, matcher, ratio, max_dy, vertical)
     return query_f.xy[qi, 0].astype(np.float64) - map_f.xy[mi, 0]
 
 
@@ -184,15 +198,22 @@ class SiftAligner(TeachRepeat):
         """This aligner's keypoints of ``img`` (only inside ``mask`` where given)."""
         return sift_features(img, mask, self.params)
 
+    def match_pairs(self, map_f: SiftFeatures, query_f: SiftFeatures, width: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(query_idx, map_idx)`` of this aligner's accepted matches between two feature sets of images ``width``
+        pixels wide."""
+        max_dy = None if self.max_dy_px is None else self.max_dy_px * scale(width, self.reference_width)
+        return match_feature_pairs(map_f, query_f, self.matcher, self.ratio, max_dy, self.vertical)
+
     def match(self, map_f: SiftFeatures, query_f: SiftFeatures, width: int) -> np.ndarray:
         """dx of this aligner's accepted matches between two feature sets of images ``width`` pixels wide."""
-        max_dy = None if self.max_dy_px is None else self.max_dy_px * scale(width, self.reference_width)
-        return match_features(map_f, query_f, self.matcher, self.ratio, max_dy, self.vertical)
+        qi, mi = self.match_pairs(map_f, query_f, width)
+        return query_f.xy[qi, 0].astype(np.float64) - map_f.xy[mi, 0]
 
-    def vote(self, dx: np.ndarray, width: int) -> Alignment:
-        """Histogram voting over dx with this aligner's window; undecided below ``min_votes``."""
+    def vote(self, dx: np.ndarray, width: int, weights: np.ndarray | None = None) -> Alignment:
+        """Histogram voting over dx (each vote weighted where ``weights`` are given) with this aligner's window;
+        undecided below ``min_votes`` matches in the winning window."""
         s = scale(width, self.reference_width)
-        shift, votes = histogram_vote(dx, self.bin_px * s, self.window_px * s)
+        shift, votes = histogram_vote(dx, self.bin_px * s, self.window_px * s, weights)
         if votes == 0 or votes < self.min_votes:
             return Alignment.undecided()
         return Alignment(shift, votes, True)

@@ -11,12 +11,15 @@ from __future__ import annotations
 import numpy as np
 
 
-def histogram_vote(dx: np.ndarray, bin_width: float = 1.0, window: float = 5.0) -> tuple[float, int]:
+def histogram_vote(dx: np.ndarray, bin_width: float = 1.0, window: float = 5.0,
+                   weights: np.ndarray | None = None) -> tuple[float, int]:
     """The shift supported by the most horizontal differences, and the number of votes supporting it.
 
     dx: (N,) horizontal differences of matches, in pixels.
     bin_width: histogram bin width in pixels (> 0).
     window: width of the sliding window in pixels; it is rounded to a whole number of bins (at least one).
+    weights: (N,) non-negative weight of each vote (None: one each). The window of the largest total weight
+        wins and the shift is the weighted mean inside it; ``votes`` still counts the matches inside.
 
     Bins are ``[k * bin_width, (k + 1) * bin_width)`` for integer k. The window of ``round(window / bin_width)``
     consecutive bins holding the most votes wins (ties: the leftmost window, so the result is deterministic);
@@ -26,18 +29,24 @@ def histogram_vote(dx: np.ndarray, bin_width: float = 1.0, window: float = 5.0) 
     if bin_width <= 0:
         raise ValueError(f"bin_width must be positive, got {bin_width}")
     dx = np.asarray(dx, dtype=np.float64).reshape(-1)
-    dx = dx[np.isfinite(dx)]
+    w = None if weights is None else np.asarray(weights, dtype=np.float64).reshape(-1)
+    if w is not None and (w.shape != dx.shape or (w < 0).any()):
+        raise ValueError(f"weights must be {len(dx)} non-negative numbers, got shape {w.shape}")
+    finite = np.isfinite(dx) if w is None else np.isfinite(dx) & (w > 0)
+    dx = dx[finite]
+    w = None if w is None else w[finite]
     if len(dx) == 0:
         return 0.0, 0
     n_window = max(1, int(round(window / bin_width)))
     bins = np.floor(dx / bin_width).astype(np.int64)
     first = bins.min()
-    counts = np.bincount(bins - first)
+    counts = np.bincount(bins - first, weights=w)
     # Sum over every run of n_window consecutive bins ("full" so that windows hanging over either end, which
     # hold fewer bins, are still candidates: a window never beats the full one that contains it).
-    sums = np.convolve(counts, np.ones(n_window, np.int64), mode="full")
+    sums = np.convolve(counts, np.ones(n_window, counts.dtype), mode="full")
     best = int(np.argmax(sums))  # the window covers bins [best - n_window + 1, best] relative to `first`
     # Select by bin index, not by comparing dx with float edges, so membership agrees exactly with the counts.
     rel = bins - first
     inside = (rel >= best - n_window + 1) & (rel <= best)
-    return float(dx[inside].mean()), int(inside.sum())
+    shift = dx[inside].mean() if w is None else np.average(dx[inside], weights=w[inside])
+    return float(shift), int(inside.sum())
