@@ -88,7 +88,7 @@ def test_exposure_down_darkens_and_up_brightens():
 def test_noise_raises_the_variance_of_a_flat_image_more_where_it_is_brighter():
     noisy = dataclasses.replace(OFF, noise_p=1.0, shot_noise=(0.05, 0.05), read_noise=(0.0, 0.0))
     masks = np.zeros((0, 64, 64), bool)
-    grey = lambda v: np.full((64, 64, 3), v, np.uint8)  # noqa: E731
+    grey = lambda v: np.full((64, 64, 3), v, np.uint8)
     flat, _ = run(noisy, 0, grey(128), masks)
     assert flat.std() > 5.0 and grey(128).std() == 0
     dim, _ = run(noisy, 0, grey(32), masks)
@@ -102,7 +102,7 @@ def test_noise_raises_the_variance_of_a_flat_image_more_where_it_is_brighter():
 def test_colour_temperature_moves_red_against_blue_in_the_stated_direction():
     image = np.full((16, 16, 3), 100, np.uint8)
     masks = np.zeros((0, 16, 16), bool)
-    ratio = lambda im: im[..., 0].mean() / im[..., 2].mean()  # noqa: E731
+    ratio = lambda im: im[..., 0].mean() / im[..., 2].mean()
     warm, _ = run(dataclasses.replace(OFF, temperature_p=1.0, temperature=(0.2, 0.2)), 0, image, masks)
     cool, _ = run(dataclasses.replace(OFF, temperature_p=1.0, temperature=(-0.2, -0.2)), 0, image, masks)
     assert ratio(warm) == pytest.approx(np.exp(0.4), rel=0.02) and ratio(cool) == pytest.approx(np.exp(-0.4), rel=0.02)
@@ -114,7 +114,7 @@ def test_gamma_above_one_darkens_the_mid_tones_and_blur_smooths():
     dark, _ = run(dataclasses.replace(OFF, gamma_p=1.0, gamma=(1.5, 1.5)), 0, image, masks)
     assert dark.mean() < image.mean()
     blurred, _ = run(dataclasses.replace(OFF, blur_p=1.0, blur_sigma=(1.5, 1.5)), 0, image, masks)
-    dx = lambda im: np.abs(np.diff(im.astype(float), axis=1)).mean()  # noqa: E731
+    dx = lambda im: np.abs(np.diff(im.astype(float), axis=1)).mean()
     assert dx(blurred) < 0.5 * dx(image)
     # Motion blur is horizontal: rows of constant colour (horizontal stripes) come through untouched, vertical
     # stripes are smeared.
