@@ -64,6 +64,39 @@ train:
   batch_size: 2
   lr: 0.005
   warmup_iters: 50
+  lr_schedule: step
+  early_stop_patience: 0
+  early_stop_metric: segm_map
+  augment:
+    enabled: false
+    exposure_p: 0.8
+    exposure_gain:
+    - 0.125
+    - 2.0
+    gamma_p: 0.5
+    gamma:
+    - 0.67
+    - 1.5
+    temperature_p: 0.5
+    temperature:
+    - -0.3
+    - 0.3
+    blur_p: 0.3
+    blur_sigma:
+    - 0.3
+    - 1.5
+    motion_blur_p: 0.2
+    motion_blur_length:
+    - 3
+    - 9
+    noise_p: 0.5
+    shot_noise:
+    - 0.0
+    - 0.05
+    read_noise:
+    - 0.0
+    - 0.03
+    flip_p: 0.5
   val_fraction: 0.1
   skip_empty: false
   device: auto

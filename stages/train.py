@@ -32,9 +32,11 @@ def run(cfg: DictConfig) -> None:
             raise StageError(str(exc)) from None
         for fold, r in results.items():
             f = r["final"]
+            per = ", ".join(f"{c} {m['segm_map']:.3f} ({m['n_val']})" for c, m in r["final_by_condition"].items())
             print(f"{name} {fold}: {r['n_train']} train / {r['n_val']} val images, {r['seconds_per_epoch']:.1f} "
-                  f"s/epoch, bbox mAP {f.get('bbox_map', float('nan')):.3f}, "
-                  f"segm mAP {f.get('segm_map', float('nan')):.3f}")
+                  f"s/epoch, epoch {r['model_epoch']} of {r['stopped_epoch']}, "
+                  f"bbox mAP {f.get('bbox_map', float('nan')):.3f}, segm mAP {f.get('segm_map', float('nan')):.3f}"
+                  + (f"; segm mAP by condition (val images): {per}" if per else ""))
 
 
 main = stage_main(run)

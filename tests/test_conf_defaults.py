@@ -96,6 +96,7 @@ def test_a_disagreeing_default_is_caught():
 
 def _settings_table():
     from landmarks.align.colour_hist import gray_histograms, histogram_distances
+    from landmarks.detect.augment import PhotometricAugmentation
     from landmarks.detect.detector import live_detector
     from landmarks.detect.infer import detect, predict
     from landmarks.detect.infer_folds import InferenceSettings
@@ -137,6 +138,7 @@ def _settings_table():
         # predict's min_score=None is "unfiltered" (fit's validation scores every detection), not a filter value
         ("infer", [predict], {"min_score": None}),
         ("train", [TrainingSettings, fit], {}),
+        ("train.augment", [PhotometricAugmentation], {"enabled": None}),  # enabled: None or an augmentation
         ("aligner.impl", [gray_histograms, histogram_distances], {}),
     ]
 

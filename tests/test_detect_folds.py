@@ -33,12 +33,14 @@ SMALL = dict(min_size=16, max_size=64, anchor_sizes=(4, 8, 16, 32, 64), rpn_pre_
 
 
 def tiny_world(tmp_path, levels: int) -> tuple[Layout, Rectified]:
-    """Six working-resolution images (one place each, two traversals), one fold, and optflow masks for them."""
+    """Six working-resolution images (three places, two traversals: day and night), one fold, and optflow masks
+    for them."""
     rng = np.random.default_rng(0)
     layout = Layout(tmp_path / "synthetic", NAMES, 0, "none")
     root = layout.rectified
     (root / "images").mkdir(parents=True)
-    records = [{"image_id": f"p{p}_t{t}", "place": p, "traversal": t, "time": float(t)} for p in range(3) for t in (0, 1)]
+    records = [{"image_id": f"p{p}_t{t}", "place": p, "traversal": t, "time": float(t), "condition": ("day", "night")[t]}
+               for p in range(3) for t in (0, 1)]
     masks = {}
     for r in records:
         img = rng.integers(0, 80, (WORKING[1], WORKING[0], 3), dtype=np.uint8)
@@ -62,7 +64,8 @@ def tiny_world(tmp_path, levels: int) -> tuple[Layout, Rectified]:
 
 def settings(tmp_path, **train) -> TrainingSettings:
     train = {"epochs": 1, "batch_size": 2, "lr": 0.005, "warmup_iters": 2, "val_fraction": 0.34, "skip_empty": False,
-             "device": "cpu", "threads": 1, "precision": "float32", "channels_last": False, **train}
+             "device": "cpu", "threads": 1, "precision": "float32", "channels_last": False, "lr_schedule": "step",
+             "early_stop_patience": 0, "early_stop_metric": "segm_map", "augment": {"enabled": False}, **train}
     return TrainingSettings.of(train, {"name": "small"}, 0, tmp_path / "ckpt")
 
 
@@ -79,6 +82,11 @@ def test_with_two_pyramid_levels_training_and_detection_run_at_the_evaluation_si
 
     results = train_method(layout, rect, "optflow", SPEC, settings(tmp_path))
     assert results["fold0"]["n_images"] == 6 and results["fold0"]["epochs"] == 1
+    # The validation mAP per condition of the validation images, which the day/night labels split.
+    by = results["fold0"]["final_by_condition"]
+    assert set(by) <= {"day", "night"} and sum(m["n_val"] for m in by.values()) == results["fold0"]["n_val"] == 2
+    assert all(set(m) == {"bbox_map", "bbox_map_50", "segm_map", "segm_map_50", "n_val"} for m in by.values())
+    assert results["fold0"]["best_epoch"] == results["fold0"]["model_epoch"] == results["fold0"]["stopped_epoch"] == 1
     models = layout.model_of("optflow")
     assert json.loads((models / "metrics.json").read_text()) == json.loads(json.dumps(results))
     assert (layout.training_of("optflow") / "fold0").is_dir()  # the DVCLive curves
@@ -90,6 +98,13 @@ def test_with_two_pyramid_levels_training_and_detection_run_at_the_evaluation_si
     assert sorted(found) == sorted(r.image_id for r in rect.records)
     assert {detections_from_dict(v).image_shape for v in found.values()} == {eval_shape[:2]}
     assert (layout.detections_of("optflow") / "gallery.png").is_file()
+
+
+def test_image_conditions_come_from_records_csv_or_are_none(tmp_path):
+    _, rect = tiny_world(tmp_path, levels=1)
+    assert rect.conditions == {f"p{p}_t{t}": ("day", "night")[t] for p in range(3) for t in (0, 1)}
+    pd.read_csv(rect.root / "records.csv").drop(columns="condition").to_csv(rect.root / "records.csv", index=False)
+    assert Rectified(rect.root).conditions is None
 
 
 def test_training_key_names_what_the_training_depends_on(tmp_path):

@@ -167,6 +167,16 @@ class Rectified:
         return {r.image_id: r for r in self.records}
 
     @cached_property
+    def conditions(self) -> dict[str, str] | None:
+        """{image_id: condition label} (day / twilight / night, or a season: ``landmarks.data.conditions``), None
+        when rectify labelled no image (records.csv without a condition column); unlabelled images are absent."""
+        df = pd.read_csv(self.root / RECORDS_CSV, dtype={"image_id": str, "condition": str})
+        if "condition" not in df:
+            return None
+        df = df.dropna(subset=["condition"])
+        return dict(zip(df["image_id"], df["condition"]))
+
+    @cached_property
     def pairs(self) -> list[Pair]:
         df = pd.read_csv(self.root / PAIRS_CSV, dtype={"map_id": str, "query_id": str})
         return [Pair(int(r.pair_id), r.map_id, r.query_id, float(r.gt_px)) for r in df.itertuples()]

@@ -54,3 +54,21 @@ def mean_average_precision(
         metric.update([_to_torch(pred, True)], [_to_torch(target, False)])
     result = metric.compute()
     return {name: float(result[name]) for name in METRIC_NAMES}
+
+
+def mean_average_precision_by(
+    predictions: Sequence[Detections], targets: Sequence[Detections | np.ndarray], labels: Sequence[str]
+) -> dict[str, dict]:
+    """``mean_average_precision`` of each label's images (e.g. the light condition or season of each image).
+
+    labels: one per image. Returns ``{label: {**metrics, "n_val": images with that label}}`` in order of first
+    appearance; a label no image carries is absent.
+    """
+    if not len(predictions) == len(targets) == len(labels):
+        raise ValueError(f"{len(predictions)} predictions, {len(targets)} targets and {len(labels)} labels")
+    out = {}
+    for label in dict.fromkeys(str(x) for x in labels):
+        idx = [i for i, x in enumerate(labels) if str(x) == label]
+        out[label] = {**mean_average_precision([predictions[i] for i in idx], [targets[i] for i in idx]),
+                      "n_val": len(idx)}
+    return out

@@ -1,14 +1,17 @@
 """Training the detector: a plain loop in the style of torchvision's detection reference scripts.
 
 Each epoch: shuffle, train with SGD (momentum, weight decay) under a per-iteration learning-rate schedule
-(linear warm-up, then steps), evaluate box and mask mAP on the validation samples, and hand a snapshot of the
-whole training state to ``on_epoch`` so the caller can write a checkpoint. Passing that snapshot back as
+(linear warm-up, then steps or a cosine decay), optionally on photometrically augmented samples (``augment``),
+evaluate box and mask mAP on the validation samples (never augmented), and hand a snapshot of the whole training
+state to ``on_epoch`` so the caller can write a checkpoint. With ``early_stop_patience`` training stops once the
+validation metric has not improved for that many epochs, and the best epoch's weights are the result. Passing that snapshot back as
 ``resume_state`` continues exactly where it stopped: on the CPU, 2 epochs + 1 resumed epoch give bitwise the
 same weights as 3 epochs in one go.
 
 Determinism: the caller seeds model initialisation (``torch.manual_seed`` before ``build_model``); ``fit``
 seeds the global torch generator (which torchvision's RPN and RoI samplers draw from) with ``seed``, shuffles
-with a generator seeded from (seed, epoch), loads data in the main process, and turns on
+with a generator seeded from (seed, epoch), draws each training sample's augmentation from a generator seeded from
+(seed, epoch, sample index), loads data in the main process, and turns on
 ``torch.use_deterministic_algorithms`` for its duration (warn-only, restored afterwards). Bitwise repeatability
 holds on the CPU for a fixed number of threads; on a GPU it is best effort.
 
@@ -20,6 +23,7 @@ image H x W x 3 uint8, masks (N, H, W) bool. Images without masks are kept as ne
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from contextlib import contextmanager
@@ -30,12 +34,14 @@ from torch.utils.data import DataLoader, Dataset
 from torchvision.models.detection import MaskRCNN
 from tqdm.auto import tqdm
 
+from landmarks.detect.augment import PhotometricAugmentation, augment
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import predict, to_tensor
-from landmarks.detect.metrics import mean_average_precision
+from landmarks.detect.metrics import METRIC_NAMES, mean_average_precision
 from landmarks.detect.precision import mixed_precision, resolve_precision
 
 Sample = tuple[np.ndarray, np.ndarray]
+LR_SCHEDULES = ("step", "cosine")
 
 
 def split_train_val(n: int, fraction: float = 0.1, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -71,15 +77,32 @@ def make_target(image: np.ndarray, masks: np.ndarray) -> dict[str, torch.Tensor]
     }
 
 
+def augmentation_rng(seed: int, epoch: int, index: int) -> np.random.Generator:
+    """The generator of sample ``index``'s augmentation in ``epoch`` (from 0): a function of the three only, so a
+    resumed run, or one that visits the samples in another order, augments every sample the same way."""
+    return np.random.default_rng(np.random.SeedSequence([seed, epoch, index]))
+
+
 class _Samples(Dataset):
-    def __init__(self, samples: Sequence[Sample]):
-        self.samples = samples
+    """Training samples as torchvision tensors and targets; augmented (``augment``) when ``augmentation`` is set,
+    each sample with ``augmentation_rng(seed, epoch, index)``. Set ``epoch`` before each epoch."""
+
+    def __init__(self, samples: Sequence[Sample], augmentation: PhotometricAugmentation | None = None,
+                 seed: int = 0):
+        self.samples, self.augmentation, self.seed, self.epoch = samples, augmentation, seed, 0
 
     def __len__(self) -> int:
         return len(self.samples)
 
-    def __getitem__(self, i: int):
+    def sample(self, i: int) -> Sample:
+        """Sample ``i`` as this epoch trains on it (augmented or not), as arrays."""
         image, masks = self.samples[i]
+        if self.augmentation is not None:
+            image, masks = augment(image, masks, self.augmentation, augmentation_rng(self.seed, self.epoch, i))
+        return image, masks
+
+    def __getitem__(self, i: int):
+        image, masks = self.sample(i)
         return to_tensor(image), make_target(image, masks)
 
 
@@ -116,6 +139,11 @@ def _cpu_copy(obj):
     return obj
 
 
+def _plain(settings: dict) -> dict:
+    """Ranges as lists: the config compares equal to itself after a trip through a checkpoint."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()}
+
+
 def _lr_factor(warmup_iters: int, milestones: list[int], gamma: float) -> Callable[[int], float]:
     """Per-iteration LR multiplier: linear warm-up from 1/1000 over ``warmup_iters``, then x gamma at each
     milestone (in iterations), as torchvision's reference (warm-up in the first epoch, MultiStepLR)."""
@@ -125,6 +153,34 @@ def _lr_factor(warmup_iters: int, milestones: list[int], gamma: float) -> Callab
         return warm * gamma ** bisect.bisect_right(milestones, it)
 
     return factor
+
+
+def _cosine_factor(warmup_iters: int, total_iters: int) -> Callable[[int], float]:
+    """Per-iteration LR multiplier: the same linear warm-up as ``_lr_factor``, then a cosine decay from 1 at
+    ``warmup_iters`` to 0 at ``total_iters`` (all epochs' iterations), 0 after."""
+
+    def factor(it: int) -> float:
+        if it < warmup_iters:
+            return 1e-3 + (1 - 1e-3) * it / warmup_iters
+        span = total_iters - warmup_iters
+        if span <= 0:
+            return 1.0  # all of training is warm-up
+        return 0.5 * (1.0 + math.cos(math.pi * min(it - warmup_iters, span) / span))
+
+    return factor
+
+
+def early_stop(values: Sequence[float], patience: int) -> tuple[int | None, bool]:
+    """The stopping rule on a validation metric's history (higher is better), one value per epoch so far.
+
+    Returns (best, stop): ``best`` the index of the best value (the first of equal ones: a later epoch must beat
+    it to count as an improvement; None for an empty history) and ``stop`` whether the last ``patience`` epochs
+    all failed to improve on it. ``patience`` 0 never stops.
+    """
+    if not len(values):
+        return None, False
+    best = int(np.argmax(np.asarray(values, dtype=float)))
+    return best, patience > 0 and len(values) - 1 - best >= patience
 
 
 def fit(
@@ -140,6 +196,10 @@ def fit(
     lr_steps: Sequence[int] = (),
     lr_gamma: float = 0.1,
     warmup_iters: int,
+    lr_schedule: str,
+    early_stop_patience: int,
+    early_stop_metric: str,
+    augmentation: PhotometricAugmentation | None = None,
     seed: int = 0,
     device: str | torch.device = "auto",
     resume_state: dict | None = None,
@@ -152,9 +212,19 @@ def fit(
 ) -> dict:
     """Train ``model`` in place for ``epochs`` epochs in all (resumed ones included); return the final state.
 
-    epochs, batch_size, lr, warmup_iters, precision, channels_last: no defaults, they are conf/train.yaml's.
-    lr: the learning rate after warm-up (torchvision's reference is 0.02 for 16 images per batch). lr_steps: epochs after which the rate is multiplied by lr_gamma.
+    epochs, batch_size, lr, warmup_iters, lr_schedule, early_stop_patience, early_stop_metric, precision,
+    channels_last: no defaults, they are conf/train.yaml's.
+    lr: the learning rate after warm-up (torchvision's reference is 0.02 for 16 images per batch).
     warmup_iters: iterations of linear warm-up at the start of training.
+    lr_schedule: after warm-up, ``"step"`` multiplies the rate by lr_gamma after each epoch in lr_steps
+        (torchvision's MultiStepLR; none: constant), ``"cosine"`` decays it to 0 over all ``epochs``' iterations
+        (so, unlike under "step", a resumed run must keep ``epochs``).
+    early_stop_patience: 0 trains all ``epochs``; k > 0 stops once the validation ``early_stop_metric`` (one of
+        ``metrics.METRIC_NAMES``, e.g. "segm_map") has not improved for k epochs (``early_stop``), and then, or
+        at the last epoch, loads the best epoch's weights into ``model`` and returns them. Without validation
+        samples there is nothing to stop on: early stopping is off and the last epoch's weights are returned.
+    augmentation: photometric augmentation of the training samples (``augment``; None: none), sample i of epoch
+        e drawn with ``augmentation_rng(seed, e, i)``. Validation samples are never augmented.
     device: ``"auto"`` uses the GPU when there is one; the model is moved there.
     precision: ``"float32"``, ``"bfloat16"`` (mixed precision for the dense layers' forward passes, training
         and validation, ``precision.mixed_precision``; the weights, gradients and optimiser stay float32) or ``"auto"`` (bfloat16 where the device
@@ -170,8 +240,14 @@ def fit(
          "config": the training settings}
 
         metrics: "loss" and its parts (means over the epoch), "lr" at the epoch's end, and with validation
-        samples the ``metrics.METRIC_NAMES`` (box and mask mAP, mAP@0.5). The state is a copy, safe to keep or
-        to ``torch.save`` (write it to a temporary file and rename it for an atomic checkpoint).
+        samples the ``metrics.METRIC_NAMES`` (box and mask mAP, mAP@0.5). With early stopping on, the state also
+        holds "best": {"epoch", "model"}, the best epoch so far and its weights. The state is a copy, safe to keep
+        or to ``torch.save`` (write it to a temporary file and rename it for an atomic checkpoint).
+
+    The returned state is the last one, except that its "model" and "metrics" are the returned weights' (the best
+    epoch's under early stopping), and it adds "best_epoch" (the epoch, from 1, of the best validation
+    ``early_stop_metric``; None without validation samples), "stopped_epoch" (the last epoch trained) and
+    "model_epoch" (the epoch whose weights "model" holds).
     """
     device = resolve_device(device)
     precision = resolve_precision(precision, device)
@@ -179,10 +255,19 @@ def fit(
         train_samples = [s for s in train_samples if len(s[1]) > 0]
     if len(train_samples) == 0:
         raise ValueError("no training samples")
+    if lr_schedule not in LR_SCHEDULES:
+        raise ValueError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {lr_schedule!r}")
+    if early_stop_patience < 0:
+        raise ValueError(f"early_stop_patience must be >= 0, got {early_stop_patience}")
+    if early_stop_metric not in METRIC_NAMES:
+        raise ValueError(f"early_stop_metric must be one of {', '.join(METRIC_NAMES)}, got {early_stop_metric!r}")
+    stopping = early_stop_patience > 0 and len(val_samples) > 0
     config = dict(epochs=epochs, batch_size=batch_size, lr=lr, momentum=momentum, weight_decay=weight_decay,
                   lr_steps=list(lr_steps), lr_gamma=lr_gamma, warmup_iters=warmup_iters, seed=seed,
                   skip_empty=skip_empty, n_train=len(train_samples), n_val=len(val_samples), precision=precision,
-                  channels_last=channels_last)
+                  channels_last=channels_last, lr_schedule=lr_schedule, early_stop_patience=early_stop_patience,
+                  early_stop_metric=early_stop_metric,
+                  augmentation=None if augmentation is None else _plain(dataclasses.asdict(augmentation)))
     iters_per_epoch = math.ceil(len(train_samples) / batch_size)
 
     model.to(device)
@@ -190,22 +275,28 @@ def fit(
         model.to(memory_format=torch.channels_last)
     params = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.SGD(params, lr=lr, momentum=momentum, weight_decay=weight_decay)
-    milestones = sorted(step * iters_per_epoch for step in lr_steps)
-    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, _lr_factor(warmup_iters, milestones, lr_gamma))
+    if lr_schedule == "cosine":
+        factor = _cosine_factor(warmup_iters, epochs * iters_per_epoch)
+    else:
+        factor = _lr_factor(warmup_iters, sorted(step * iters_per_epoch for step in lr_steps), lr_gamma)
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
 
-    start_epoch, history = 0, []
+    start_epoch, history, best = 0, [], None
     if resume_state is None:
         torch.manual_seed(seed)
     else:
-        # Resuming under other settings would silently give a run that neither config describes.
+        # Resuming under other settings would silently give a run that neither config describes; more epochs are
+        # fine, except under a cosine schedule, whose decay spans all of them.
         saved = resume_state["config"]
-        changed = sorted(k for k in set(saved) | set(config) if k != "epochs" and saved.get(k) != config.get(k))
+        free = {"epochs"} if lr_schedule == "step" else set()
+        changed = sorted(k for k in set(saved) | set(config) if k not in free and saved.get(k) != config.get(k))
         if changed:
             raise ValueError(f"resume_state was trained with other settings: {', '.join(changed)}")
         model.load_state_dict(resume_state["model"])
         optimizer.load_state_dict(resume_state["optimizer"])
         scheduler.load_state_dict(resume_state["scheduler"])
         start_epoch, history = resume_state["epoch"], list(resume_state["history"])
+        best = resume_state.get("best")
         torch.set_rng_state(resume_state["rng"]["torch"])
         if torch.cuda.is_available() and resume_state["rng"]["cuda"]:
             torch.cuda.set_rng_state_all(resume_state["rng"]["cuda"])
@@ -223,12 +314,19 @@ def fit(
             "metrics": metrics,
             "history": list(history),
             "config": dict(config),
+            **({"best": best} if stopping else {}),
         }
 
+    def stop_now() -> bool:
+        return stopping and early_stop([h[early_stop_metric] for h in history], early_stop_patience)[1]
+
     state = None
-    dataset = _Samples(train_samples)
+    dataset = _Samples(train_samples, augmentation, seed)
     with _deterministic():
         for epoch in range(start_epoch, epochs):
+            if stop_now():  # checked first, so a run resumed after its stop trains no further
+                break
+            dataset.epoch = epoch
             # Shuffling depends on (seed, epoch) only, so a resumed run sees the same order.
             epoch_seed = int(np.random.SeedSequence([seed, epoch]).generate_state(1)[0])
             generator = torch.Generator().manual_seed(epoch_seed)
@@ -260,7 +358,22 @@ def fit(
                                      precision=precision)
                 metrics.update(mean_average_precision(detections, [masks for _, masks in val_samples]))
             history.append(metrics)
+            if stopping and early_stop([h[early_stop_metric] for h in history], 0)[0] == len(history) - 1:
+                best = {"epoch": epoch + 1, "model": _cpu_copy(model.state_dict())}
             state = snapshot(epoch + 1, metrics)
             if on_epoch is not None:
                 on_epoch(epoch + 1, state)
-    return state if state is not None else snapshot(start_epoch, history[-1] if history else {})
+    if state is None:
+        state = snapshot(start_epoch, history[-1] if history else {})
+    return _final(model, state, history, early_stop_metric if len(val_samples) else None, best)
+
+
+def _final(model: MaskRCNN, state: dict, history: list[dict], metric: str | None, best: dict | None) -> dict:
+    """The returned state (see ``fit``): the best epoch's weights, loaded into ``model`` too, when ``best``."""
+    best_index = early_stop([h[metric] for h in history], 0)[0] if metric is not None else None
+    out = dict(state, best_epoch=None if best_index is None else best_index + 1, stopped_epoch=state["epoch"],
+               model_epoch=state["epoch"])
+    if best is not None:
+        model.load_state_dict(best["model"])
+        out.update(model=best["model"], metrics=history[best["epoch"] - 1], model_epoch=best["epoch"])
+    return out

@@ -1,10 +1,11 @@
 """Training a mask method's detectors: one Mask R-CNN per fold, on that fold's generated masks.
 
 ``train_method`` writes ``<models>/<method>/<fold>.pt`` (weights), ``metrics.json`` (per fold: images, epochs,
-seconds per epoch, the last epoch's validation box/mask mAP) and the provenance, and logs every epoch with DVCLive
-under ``<training>/<method>/<fold>/``. The training samples go ``rect.meta["pyramid_levels"]`` steps down the
-pyramid, the very size ``Rectified.eval_image`` gives the detector at inference. Interrupted training resumes from
-its last epoch (``checkpoint``).
+seconds per epoch, the saved model's validation box/mask mAP, overall and per condition label of the validation
+images, and the best epoch) and the provenance, and logs every epoch (losses, learning rate, validation mAP: the
+curves) with DVCLive under ``<training>/<method>/<fold>/``. The training samples go ``rect.meta["pyramid_levels"]``
+steps down the pyramid, the very size ``Rectified.eval_image`` gives the detector at inference. Interrupted
+training resumes from its last epoch (``checkpoint``).
 """
 
 from __future__ import annotations
@@ -20,8 +21,11 @@ from landmarks.artifacts.errors import require
 from landmarks.artifacts.layout import Layout
 from landmarks.artifacts.rectified import PROVENANCE_JSON, Rectified
 from landmarks.data.records import DataError
+from landmarks.detect.augment import PhotometricAugmentation
 from landmarks.detect.checkpoint import checkpoint_path, load_checkpoint, save_torch, training_key
 from landmarks.detect.detector import DetectorSpec, build_detector
+from landmarks.detect.infer import predict
+from landmarks.detect.metrics import mean_average_precision_by
 from landmarks.detect.preprocess import preprocess_sample
 from landmarks.detect.train import fit, split_train_val
 from landmarks.masks.coco import from_coco
@@ -34,12 +38,17 @@ class TrainingFailed(ValueError):
 @dataclass(frozen=True)
 class TrainingSettings:
     """``fit``'s settings (see ``landmarks.detect.train``), where checkpoints go, and ``depends_on``: the model and
-    training settings and seed as configured (JSON values), hashed into the checkpoints' names."""
+    training settings and seed as configured (JSON values), hashed into the checkpoints' names. ``augmentation``
+    comes from the ``augment`` block (None when it is not enabled)."""
 
     epochs: int
     batch_size: int
     lr: float
     warmup_iters: int
+    lr_schedule: str
+    early_stop_patience: int
+    early_stop_metric: str
+    augmentation: PhotometricAugmentation | None
     val_fraction: float
     skip_empty: bool
     device: str
@@ -52,11 +61,13 @@ class TrainingSettings:
     @classmethod
     def of(cls, train: Mapping, model: Mapping, seed: int, checkpoints: Path) -> TrainingSettings:
         """From the ``train`` and ``model`` settings as plain mappings (extra keys, e.g. threads, are ignored)."""
-        picked = {f.name: train[f.name] for f in fields(cls) if f.name not in ("seed", "checkpoints", "depends_on")}
+        built = ("seed", "checkpoints", "depends_on", "augmentation")
+        picked = {f.name: train[f.name] for f in fields(cls) if f.name not in built}
         # Where checkpoints go does not change what is trained: kept out of their names.
         depends_on = {"model": dict(model), "train": {k: v for k, v in train.items() if k != "checkpoints"},
                       "seed": seed}
-        return cls(**picked, seed=int(seed), checkpoints=Path(checkpoints), depends_on=depends_on)
+        return cls(**picked, augmentation=PhotometricAugmentation.of(train["augment"]), seed=int(seed),
+                   checkpoints=Path(checkpoints), depends_on=depends_on)
 
 
 def load_masks(path: Path, rect: Rectified) -> dict:
@@ -109,12 +120,20 @@ def train_method(layout: Layout, rect: Rectified, method: str, detector: Detecto
 def train_fold(layout: Layout, rect: Rectified, method: str, fold: int, detector: DetectorSpec,
                settings: TrainingSettings, out: Path) -> tuple[dict, Path]:
     """Train fold ``fold``'s detector (resuming from its checkpoint), save its weights under ``out``; returns its
-    metrics and the checkpoint path."""
+    metrics and the checkpoint path.
+
+    The metrics' "final" are the saved model's validation metrics (its epoch is "model_epoch"; the best epoch's
+    under early stopping), "final_by_condition" the same per condition label of the validation images
+    (``{label: {...metrics, "n_val"}}``, a label without validation images absent; empty when the images carry no
+    labels or there is no validation image), "best_epoch" the epoch of the best validation ``early_stop_metric``
+    and "stopped_epoch" the last epoch trained."""
     from dvclive import Live  # heavy, and only training logs with it
 
     stem = layout.fold(fold)
     masks_file = layout.masks_of(method) / f"{stem}.json"
-    samples = training_samples(rect, load_masks(masks_file, rect))
+    masks = load_masks(masks_file, rect)
+    ids = sorted(masks)  # training_samples' order
+    samples = training_samples(rect, masks)
     train_idx, val_idx = split_train_val(len(samples), settings.val_fraction, settings.seed)
     model = build_detector(detector)
     ckpt = checkpoint_path(settings.checkpoints, rect.meta["dataset"], method, stem,
@@ -139,20 +158,39 @@ def train_fold(layout: Layout, rect: Rectified, method: str, fold: int, detector
     try:
         state = fit(model, [samples[i] for i in train_idx], [samples[i] for i in val_idx],
                     epochs=settings.epochs, batch_size=settings.batch_size, lr=settings.lr,
-                    warmup_iters=settings.warmup_iters, seed=settings.seed, device=settings.device,
+                    warmup_iters=settings.warmup_iters, lr_schedule=settings.lr_schedule,
+                    early_stop_patience=settings.early_stop_patience, early_stop_metric=settings.early_stop_metric,
+                    augmentation=settings.augmentation, seed=settings.seed, device=settings.device,
                     resume_state=resume, on_epoch=on_epoch, skip_empty=settings.skip_empty,
                     precision=settings.precision, channels_last=settings.channels_last)
     except (FloatingPointError, ValueError) as exc:  # a diverged run, or a bad train.* value; epochs done are kept
         raise TrainingFailed(f"{masks_file}: training {method} fold {fold} failed: {exc}") from None
     live.end()
     save_torch(out / f"{stem}.pt", state["model"])
-    final = state["history"][-1] if state["history"] else {}
+    final = state["metrics"]
     metrics = {"n_images": len(samples), "n_train": len(train_idx), "n_val": len(val_idx),
                "n_masks": int(sum(len(s[1]) for s in samples)), "epochs": int(state["epoch"]),
                "precision": state["config"]["precision"],
                "seconds_per_epoch": float(sum(epoch_seconds) / max(len(epoch_seconds), 1)),
-               "final": {k: float(v) for k, v in final.items() if isinstance(v, (int, float))}}
+               "best_epoch": state["best_epoch"], "stopped_epoch": state["stopped_epoch"],
+               "model_epoch": state["model_epoch"],
+               "final": {k: float(v) for k, v in final.items() if isinstance(v, (int, float))},
+               "final_by_condition": by_condition(model, [samples[i] for i in val_idx],
+                                                  [ids[i] for i in val_idx], rect.conditions,
+                                                  state["config"]["precision"])}
     return metrics, ckpt
+
+
+def by_condition(model, val_samples: list[tuple], val_ids: list[str], conditions: dict[str, str] | None,
+                 precision: str) -> dict:
+    """Validation mAP of ``model`` (the saved weights) per condition label of the validation images (see
+    ``metrics.mean_average_precision_by``); images without a label are left out, and with no labels at all, or no
+    validation image, the result is empty."""
+    labelled = [(s, conditions[i]) for s, i in zip(val_samples, val_ids) if conditions and i in conditions]
+    if not labelled:
+        return {}
+    detections = predict(model, [image for (image, _), _ in labelled], precision=precision)
+    return mean_average_precision_by(detections, [m for (_, m), _ in labelled], [c for _, c in labelled])
 
 
 def log_epoch(live, metrics: dict) -> None:
