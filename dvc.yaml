@@ -113,7 +113,41 @@ stages:
     outs:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.masks}/${item.method}
 
+  # The pooled start of a dataset's detectors (issue 19, conf/train.yaml `start`): one detector trained on the masks
+  # of every train.pooled_sources dataset but this one. Its real inputs, the sources' masks, cannot be static deps
+  # here: the source list is a variable (a dependency list cannot come from a list variable), and a fresh machine
+  # has only the synthetic set, so a dep on a real set's masks would make the default run fail. So the stage runs
+  # every time (always_changed: a cheap check) and decides itself: with start=imagenet it writes only a marker; with
+  # start=pooled it retrains only when the digest of the sources' mask files and the settings changed. Its folder
+  # persists (DVC must not delete the previous model before the check), and its hash changes only when it
+  # retrains, so the train stage that depends on it stays cached otherwise.
+  pretrain:
+    matrix:
+      dataset: ${pipeline.datasets}
+      method: ${pipeline.methods}
+      seed: ${pipeline.seeds}
+    cmd: python -m stages.pretrain dataset=${item.dataset} +method=${item.method} seed=${item.seed}
+    always_changed: true
+    deps:
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${weights_file}
+      - src/landmarks/__init__.py
+      - src/landmarks/artifacts
+      - src/landmarks/data
+      - src/landmarks/detect
+      - src/landmarks/masks
+      - stages/__init__.py
+      - stages/cli.py
+      - stages/pretrain.py
+    params:
+      - train
+      - model
+    outs:
+      - ${pipeline.results}/${pipeline.layout.pooled}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.models}/${item.method}:
+          persist: true
+
   # Training seeds (pipeline.yaml `seeds`) multiply train -> infer -> align; the masks and the world stay fixed.
+  # With train.start=pooled each fold starts from the pretrain stage's model (its folder is a dep, a marker otherwise).
   train:
     matrix:
       dataset: ${pipeline.datasets}
@@ -124,6 +158,7 @@ stages:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.masks}/${item.method}
       - ${weights_file}
+      - ${pipeline.results}/${pipeline.layout.pooled}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.models}/${item.method}
       - src/landmarks/__init__.py
       - src/landmarks/artifacts
       - src/landmarks/data

@@ -98,6 +98,11 @@ train:
     - 0.03
     flip_p: 0.5
   val_fraction: 0.1
+  start: imagenet
+  pooled_sources:
+  - synthetic
+  - planetarium
+  - stromovka
   skip_empty: false
   device: auto
   threads: 2

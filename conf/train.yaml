@@ -39,6 +39,15 @@ augment:
   read_noise: [0.0, 0.03]  # std, intensity in [0, 1]
   flip_p: 0.5
 val_fraction: 0.1
+# Where each detector starts (issue 19): "imagenet", the model's pretrained weights (model.weights), or "pooled", the
+# pooled model of the dataset (stage pretrain: one detector trained on the masks of every pooled_sources dataset but
+# this one, under <results>/pooled/<dataset>/seeds/<seed>/models/<method>/pooled.pt), then fine-tuned on the
+# dataset's own masks as usual. The default run starts from imagenet (stage pretrain then writes only a marker).
+# The comparison (docs/detector.md):
+#   dvc exp run -S 'conf/pipeline.yaml:datasets=[synthetic,planetarium,stromovka]' -S 'conf/train.yaml:start=pooled'
+start: imagenet
+# The candidate sources of a pooled model; the target dataset is always left out.
+pooled_sources: [synthetic, planetarium, stromovka]
 skip_empty: false
 # "auto" trains on a GPU when there is one; the same config runs on the CPU.
 device: auto

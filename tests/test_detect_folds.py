@@ -65,7 +65,8 @@ def tiny_world(tmp_path, levels: int) -> tuple[Layout, Rectified]:
 def settings(tmp_path, **train) -> TrainingSettings:
     train = {"epochs": 1, "batch_size": 2, "lr": 0.005, "warmup_iters": 2, "val_fraction": 0.34, "skip_empty": False,
              "device": "cpu", "threads": 1, "precision": "float32", "channels_last": False, "lr_schedule": "step",
-             "early_stop_patience": 0, "early_stop_metric": "segm_map", "augment": {"enabled": False}, **train}
+             "early_stop_patience": 0, "early_stop_metric": "segm_map", "augment": {"enabled": False},
+             "start": "imagenet", **train}
     return TrainingSettings.of(train, {"name": "small"}, 0, tmp_path / "ckpt")
 
 

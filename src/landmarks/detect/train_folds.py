@@ -28,7 +28,11 @@ from landmarks.detect.infer import predict
 from landmarks.detect.metrics import mean_average_precision_by
 from landmarks.detect.preprocess import preprocess_sample
 from landmarks.detect.train import fit, split_train_val
+from landmarks.detect.weights import WeightsError, load_state_dict
 from landmarks.masks.coco import from_coco
+
+START_CHOICES = ("imagenet", "pooled")  # train.start: the configured pretrained weights, or the pooled model
+POOLED_WEIGHTS = "pooled.pt"  # inside Layout.pooled_model_of(method)
 
 
 class TrainingFailed(ValueError):
@@ -39,7 +43,8 @@ class TrainingFailed(ValueError):
 class TrainingSettings:
     """``fit``'s settings (see ``landmarks.detect.train``), where checkpoints go, and ``depends_on``: the model and
     training settings and seed as configured (JSON values), hashed into the checkpoints' names. ``augmentation``
-    comes from the ``augment`` block (None when it is not enabled)."""
+    comes from the ``augment`` block (None when it is not enabled). ``start``: ``imagenet`` (the detector's
+    pretrained weights) or ``pooled`` (the pooled model of ``landmarks.detect.pooled``, then fine-tuned)."""
 
     epochs: int
     batch_size: int
@@ -54,6 +59,7 @@ class TrainingSettings:
     device: str
     precision: str
     channels_last: bool
+    start: str
     seed: int
     checkpoints: Path
     depends_on: dict
@@ -136,8 +142,14 @@ def train_fold(layout: Layout, rect: Rectified, method: str, fold: int, detector
     samples = training_samples(rect, masks)
     train_idx, val_idx = split_train_val(len(samples), settings.val_fraction, settings.seed)
     model = build_detector(detector)
+    depends_on = settings.depends_on
+    if settings.start not in START_CHOICES:
+        raise TrainingFailed(f"train.start={settings.start!r}: not one of {', '.join(START_CHOICES)}")
+    if settings.start == "pooled":
+        pooled_digest = start_from_pooled(model, layout, method)
+        depends_on = {**depends_on, "pooled": pooled_digest}  # another pooled model: another checkpoint
     ckpt = checkpoint_path(settings.checkpoints, rect.meta["dataset"], method, stem,
-                           training_key(settings.depends_on, masks_file, fold))
+                           training_key(depends_on, masks_file, fold))
     resume = load_checkpoint(ckpt)
     live = Live(dir=str(layout.training_of(method) / stem), save_dvc_exp=False, dvcyaml=None, report=None)
     for past in (resume or {}).get("history", []):  # replay a resumed run's epochs so the curves are whole
@@ -168,7 +180,7 @@ def train_fold(layout: Layout, rect: Rectified, method: str, fold: int, detector
     live.end()
     save_torch(out / f"{stem}.pt", state["model"])
     final = state["metrics"]
-    metrics = {"n_images": len(samples), "n_train": len(train_idx), "n_val": len(val_idx),
+    metrics = {"start": settings.start, "n_images": len(samples), "n_train": len(train_idx), "n_val": len(val_idx),
                "n_masks": int(sum(len(s[1]) for s in samples)), "epochs": int(state["epoch"]),
                "precision": state["config"]["precision"],
                "seconds_per_epoch": float(sum(epoch_seconds) / max(len(epoch_seconds), 1)),
@@ -179,6 +191,25 @@ def train_fold(layout: Layout, rect: Rectified, method: str, fold: int, detector
                                                   [ids[i] for i in val_idx], rect.conditions,
                                                   state["config"]["precision"])}
     return metrics, ckpt
+
+
+def start_from_pooled(model, layout: Layout, method: str) -> str:
+    """Load the dataset's pooled ``method`` model into ``model`` (``train.start: pooled``); returns the digest it
+    records. No pooled model there (missing, or the imagenet marker): ``TrainingFailed`` naming the file and the
+    command that makes it."""
+    folder = layout.pooled_model_of(method)
+    weights = folder / POOLED_WEIGHTS
+    command = (f"python -m stages.pretrain dataset={layout.root.name} +method={method} seed={layout.seed} "
+               "train.start=pooled")
+    if not weights.is_file():
+        raise TrainingFailed(f"{weights}: no pooled model to start from (train.start=pooled); run `{command}`")
+    try:
+        doc = json.loads((folder / layout.names["metrics"]).read_text())
+        model.load_state_dict(load_state_dict(weights))
+    except (OSError, ValueError, WeightsError, RuntimeError) as exc:
+        raise TrainingFailed(f"{weights}: unusable pooled model ({str(exc).splitlines()[0]}); run `{command}`") \
+            from None
+    return str(doc.get("digest")) if isinstance(doc, dict) else "unknown"
 
 
 def by_condition(model, val_samples: list[tuple], val_ids: list[str], conditions: dict[str, str] | None,
