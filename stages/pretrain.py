@@ -17,8 +17,14 @@ from omegaconf import DictConfig, OmegaConf
 from landmarks.artifacts.errors import require
 from landmarks.artifacts.rectified import Rectified
 from landmarks.data.records import DataError
-from landmarks.detect.pooled import (PooledSource, pooled_digest, pooled_sources, recorded_digest, train_pooled,
-                                     write_marker)
+from landmarks.detect.pooled import (
+    PooledSource,
+    pooled_digest,
+    pooled_sources,
+    recorded_digest,
+    train_pooled,
+    write_marker,
+)
 from landmarks.detect.train_folds import TrainingFailed, TrainingSettings
 from landmarks.detect.weights import WeightsError
 from stages.cli import StageError, detector_spec, layout_of, resolve_path, selected_methods, stage_main

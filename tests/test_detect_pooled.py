@@ -20,8 +20,15 @@ from landmarks.data.rectify import pyramid_size
 from landmarks.detect import train_folds
 from landmarks.detect.checkpoint import save_torch
 from landmarks.detect.detector import DetectorSpec, build_detector
-from landmarks.detect.pooled import (IMAGENET_MARKER, PooledSource, pooled_digest, pooled_samples, pooled_sources,
-                                     recorded_digest, train_pooled)
+from landmarks.detect.pooled import (
+    IMAGENET_MARKER,
+    PooledSource,
+    pooled_digest,
+    pooled_samples,
+    pooled_sources,
+    recorded_digest,
+    train_pooled,
+)
 from landmarks.detect.train_folds import POOLED_WEIGHTS, TrainingFailed, train_fold
 from landmarks.masks.coco import to_coco
 

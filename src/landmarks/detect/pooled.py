@@ -27,8 +27,7 @@ from landmarks.artifacts.rectified import Rectified
 from landmarks.detect.checkpoint import checkpoint_path, load_checkpoint, save_torch
 from landmarks.detect.detector import DetectorSpec, build_detector
 from landmarks.detect.train import fit, split_train_val
-from landmarks.detect.train_folds import (POOLED_WEIGHTS, TrainingFailed, TrainingSettings, load_masks,
-                                          training_samples)
+from landmarks.detect.train_folds import POOLED_WEIGHTS, TrainingFailed, TrainingSettings, load_masks, training_samples
 
 IMAGENET_MARKER = "imagenet start: no pooled model"
 
