@@ -178,3 +178,36 @@ def test_a_pooled_model_is_trained_recorded_and_fine_tuned_from(three, tmp_path)
     results = train_folds.train_method(target.layout, target.rect, "optflow", SPEC, settings(tmp_path, start="pooled",
                                                                                         val_fraction=0.5))
     assert {r["start"] for r in results.values()} == {"pooled"}
+
+
+def test_the_stage_retrains_only_when_the_digest_changes(tmp_path, monkeypatch):
+    """With start=pooled the stage trains when the pooled folder holds no model of the same inputs, else nothing;
+    the target (the tiny run's synthetic) is never a source. Training itself is replaced by a spy that writes a
+    model recording the digest, as train_pooled does."""
+    import stages.pretrain
+
+    for name, value in (("planetarium", 0), ("stromovka", 80)):
+        world(tmp_path, name, value)
+    calls = []
+
+    def spy(target, sources, method, detector, settings, folder, metrics_name):
+        calls.append((target, [s.name for s in sources]))
+        folder.mkdir(parents=True, exist_ok=True)
+        save_torch(folder / POOLED_WEIGHTS, {})
+        metrics = {"n_images": {}, "n_train": 0, "n_val": 0, "model_epoch": 0, "final": {},
+                   "digest": pooled_digest(sources, method, settings)}
+        (folder / metrics_name).write_text(json.dumps(metrics))
+        return metrics
+
+    monkeypatch.setattr(stages.pretrain, "train_pooled", spy)
+    pooled = ("+method=optflow", "train.start=pooled")
+    run_stage_inprocess("pretrain", tmp_path, *pooled)
+    assert calls == [("synthetic", ["planetarium", "stromovka"])]
+    assert "up to date" in run_stage_inprocess("pretrain", tmp_path, *pooled).stdout
+    assert len(calls) == 1
+    mask_file = tmp_path / "stromovka" / "masks" / "optflow" / "fold0.json"
+    mask_file.write_bytes(mask_file.read_bytes() + b"\n")
+    run_stage_inprocess("pretrain", tmp_path, *pooled)
+    assert len(calls) == 2
+    run_stage_inprocess("pretrain", tmp_path, *pooled, "train.epochs=2")  # other settings: another model
+    assert len(calls) == 3
