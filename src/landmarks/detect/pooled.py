@@ -114,13 +114,7 @@ def train_pooled(target: str, sources: Sequence[PooledSource], method: str, dete
     resume = load_checkpoint(ckpt)
     try:
         state = fit(model, [samples[i] for i in train_idx], [samples[i] for i in val_idx],
-                    epochs=settings.epochs, batch_size=settings.batch_size, lr=settings.lr,
-                    warmup_iters=settings.warmup_iters, lr_schedule=settings.lr_schedule,
-                    early_stop_patience=settings.early_stop_patience, early_stop_metric=settings.early_stop_metric,
-                    augmentation=settings.augmentation, seed=settings.seed, device=settings.device,
-                    resume_state=resume, on_epoch=lambda epoch, st: save_torch(ckpt, st),
-                    skip_empty=settings.skip_empty, precision=settings.precision,
-                    channels_last=settings.channels_last)
+                    resume_state=resume, on_epoch=lambda epoch, st: save_torch(ckpt, st), **settings.fit_kwargs())
     except (FloatingPointError, ValueError) as exc:
         raise TrainingFailed(f"pooled {method} model of {target} (sources {list(counts)}): training failed: {exc}") \
             from None

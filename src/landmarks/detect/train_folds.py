@@ -64,6 +64,12 @@ class TrainingSettings:
     checkpoints: Path
     depends_on: dict
 
+    def fit_kwargs(self) -> dict:
+        """The keyword arguments of ``fit`` these settings give (every training run passes them the same way)."""
+        names = ("epochs", "batch_size", "lr", "warmup_iters", "lr_schedule", "early_stop_patience",
+                 "early_stop_metric", "augmentation", "seed", "device", "skip_empty", "precision", "channels_last")
+        return {name: getattr(self, name) for name in names}
+
     @classmethod
     def of(cls, train: Mapping, model: Mapping, seed: int, checkpoints: Path) -> TrainingSettings:
         """From the ``train`` and ``model`` settings as plain mappings (extra keys, e.g. threads, are ignored)."""
@@ -169,12 +175,7 @@ def train_fold(layout: Layout, rect: Rectified, method: str, fold: int, detector
         print(f"{method} fold {fold}: resuming after epoch {resume['epoch']} from {ckpt}")
     try:
         state = fit(model, [samples[i] for i in train_idx], [samples[i] for i in val_idx],
-                    epochs=settings.epochs, batch_size=settings.batch_size, lr=settings.lr,
-                    warmup_iters=settings.warmup_iters, lr_schedule=settings.lr_schedule,
-                    early_stop_patience=settings.early_stop_patience, early_stop_metric=settings.early_stop_metric,
-                    augmentation=settings.augmentation, seed=settings.seed, device=settings.device,
-                    resume_state=resume, on_epoch=on_epoch, skip_empty=settings.skip_empty,
-                    precision=settings.precision, channels_last=settings.channels_last)
+                    resume_state=resume, on_epoch=on_epoch, **settings.fit_kwargs())
     except (FloatingPointError, ValueError) as exc:  # a diverged run, or a bad train.* value; epochs done are kept
         raise TrainingFailed(f"{masks_file}: training {method} fold {fold} failed: {exc}") from None
     live.end()
