@@ -1,14 +1,18 @@
 """Every combination against the SIFT baseline, per pair condition: what the report shows for its representatives,
-for any combination (extra aligners included).
+for any combination (extra aligners included), over one seed or several.
 
-    PYTHONPATH=src python benchmarks/versus_sift.py results/synthetic [--seed 0] [--combinations a-b c-d ...]
+    PYTHONPATH=src python benchmarks/versus_sift.py results/synthetic [--seeds 0 1 2] [--combinations a-b c-d ...]
 
 For each condition label of the pairs (``rectified/pairs.csv``: ``night-day``, ``summer-winter``, ...) and for all
 pairs: each combination's mean / median error and failure rate (error over the run's threshold, ``scores.json``'s
 ``threshold_px``), its mean difference from SIFT on the same pairs with a 95 % bootstrap interval resampling places, and the
 Wilcoxon signed-rank test on per-place mean errors (two-sided, Holm over the combinations shown), with the
 report's own statistics (``landmarks.evaluate.inference``). Places: a pair's place is its map image's place.
-Prints one markdown table per condition.
+
+With several seeds, a combination's errors are a (seeds x pairs) array (the baseline has no training seed: its one
+run counts for every seed). Mean, median and failures pool the seeds; ``sd`` is the standard deviation over seeds
+of the per-seed mean; the interval and the test treat a place's pairs of every seed as one unit (as the report
+does); ``better in`` counts the seeds whose mean is below SIFT's. Prints one markdown table per condition.
 """
 
 from __future__ import annotations
@@ -30,39 +34,57 @@ def alignment_files(results: Path, seed: int) -> dict[str, Path]:
     return {f.stem: f for f in files}
 
 
+def seed_errors(results: Path, seeds: list[int], names: list[str] | None) -> tuple[pd.Index, dict[str, np.ndarray]]:
+    """The baseline's pair ids and each combination's (seeds x pairs) errors in that order; a combination missing
+    from any seed is left out (and named on stderr)."""
+    per_seed = [alignment_files(results, s) for s in seeds]
+    wanted = names or sorted(set().union(*per_seed))
+    base = pd.read_csv(per_seed[0][BASELINE]).set_index("pair_id").sort_index()
+    errors = {}
+    for n in dict.fromkeys([BASELINE, *wanted]):
+        if not all(n in f for f in per_seed):
+            print(f"# {n}: no alignment for every seed of {seeds}, left out", flush=True)
+            continue
+        errors[n] = np.stack([pd.read_csv(f[n]).set_index("pair_id").loc[base.index, "error_px"].to_numpy()
+                              for f in per_seed])
+    return base.index, errors
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", type=Path, help="a dataset's results folder, e.g. results/synthetic")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--combinations", nargs="*", help="default: every combination with an alignment file")
     args = parser.parse_args()
-    pairs = pd.read_csv(args.results / "rectified/pairs.csv")
+    pairs = pd.read_csv(args.results / "rectified/pairs.csv").set_index("pair_id")
     records = pd.read_csv(args.results / "rectified/records.csv", dtype={"image_id": str})
     place_of = dict(zip(records.image_id, records.place))
-    files = alignment_files(args.results, args.seed)
-    names = [n for n in (args.combinations or files) if n != BASELINE]
-    tables = {n: pd.read_csv(files[n], dtype={"map_image": str}).set_index("pair_id").sort_index()
-              for n in [BASELINE, *names]}
-    base = tables[BASELINE]
-    conditions = pairs.set_index("pair_id").loc[base.index, "condition"].astype(str).to_numpy()
+    index, errors = seed_errors(args.results, args.seeds, args.combinations)
+    names = [n for n in errors if n != BASELINE]
+    conditions = pairs.loc[index, "condition"].astype(str).to_numpy()
+    all_places = pairs.loc[index, "map_id"].astype(str).map(place_of).to_numpy()
     threshold = float(pd.read_json(args.results / "scores.json").loc["threshold_px", BASELINE])  # at the run's width
     for cond in ["all", *sorted(set(conditions))]:
-        keep = np.ones(len(base), bool) if cond == "all" else conditions == cond
-        places = base.map_image.map(place_of).to_numpy()[keep]
-        errors = {n: t.loc[base.index, "error_px"].to_numpy()[keep] for n, t in tables.items()}
+        keep = np.ones(len(index), bool) if cond == "all" else conditions == cond
+        places = all_places[keep]
+        e = {n: v[:, keep] for n, v in errors.items()}
         weights = place_bootstrap_weights(len(np.unique(places)), n_resamples=4000, seed=0)
-        tests = wilcoxon_tests({n: place_means(e, places) for n, e in errors.items()}, BASELINE, alpha=0.05,
+        tests = wilcoxon_tests({n: place_means(v, places) for n, v in e.items()}, BASELINE, alpha=0.05,
                                alternative="two-sided", include=names)
-        b = errors[BASELINE]
-        print(f"\n### {cond}: {keep.sum()} pairs, {len(np.unique(places))} places; {BASELINE} {b.mean():.2f} px mean, "
-              f"{100 * np.mean(b > threshold):.1f} % failures\n")
-        print("| combination | mean px | median px | failures % | x SIFT | minus SIFT [95 % CI] px | p (Holm) |")
-        print("|---|---:|---:|---:|---:|---|---:|")
-        for n in sorted(names, key=lambda n: errors[n].mean()):
-            e, ci = errors[n], bootstrap_mean(errors[n] - b, places, weights, level=0.95)
-            print(f"| {n} | {e.mean():.2f} | {np.median(e):.2f} | {100 * np.mean(e > threshold):.1f} | "
-                  f"{e.mean() / b.mean():.2f} | {ci.estimate:+.2f} [{ci.low:+.2f}, {ci.high:+.2f}] | "
-                  f"{tests[n].p_adjusted:.2g} |")
+        b = e[BASELINE]
+        print(f"\n### {cond}: {keep.sum()} pairs, {len(np.unique(places))} places, seeds {args.seeds}; {BASELINE} "
+              f"{b.mean():.2f} px mean, {100 * np.mean(b > threshold):.1f} % failures\n")
+        print("| combination | mean px | sd over seeds | median px | failures % | x SIFT | minus SIFT [95 % CI] px | "
+              "p (Holm) | better in |")
+        print("|---|---:|---:|---:|---:|---:|---|---:|---:|")
+        for n in sorted(names, key=lambda n: e[n].mean()):
+            v, ci = e[n], bootstrap_mean(e[n] - b, places, weights, level=0.95)
+            seed_means = v.mean(axis=1)
+            sd = f"{seed_means.std(ddof=1):.2f}" if len(seed_means) > 1 else "-"
+            better = int(np.sum(seed_means < b.mean(axis=1)))
+            print(f"| {n} | {v.mean():.2f} | {sd} | {np.median(v):.2f} | {100 * np.mean(v > threshold):.1f} | "
+                  f"{v.mean() / b.mean():.2f} | {ci.estimate:+.2f} [{ci.low:+.2f}, {ci.high:+.2f}] | "
+                  f"{tests[n].p_adjusted:.2g} | {better}/{len(seed_means)} |")
 
 
 if __name__ == "__main__":
