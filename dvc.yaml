@@ -192,6 +192,8 @@ stages:
         - stages/__init__.py
         - stages/cli.py
         - stages/collect_metrics.py
+      params:
+        - pipeline.seeds
       metrics:
         - ${pipeline.results}/${item}/${pipeline.layout.method_metrics}:
             cache: false

@@ -5,6 +5,7 @@ each method's masks folder, detector training results from its models folder, so
 from __future__ import annotations
 
 import json
+import statistics
 from pathlib import Path
 
 from landmarks.artifacts.errors import ArtifactError, require
@@ -24,18 +25,44 @@ def read_metrics(path: Path) -> dict:
         raise ArtifactError(f"{path}: unreadable metrics ({exc})") from None
 
 
-def method_metrics(layout: Layout, methods: list[str]) -> dict:
-    """``{"masks": {method: {...}}, "detector": {method: {fold: {...}}}}`` of ``methods`` (the layout's seed)."""
-    out = {"masks": {}, "detector": {}}
+def fold_metrics(doc: dict) -> dict:
+    """A models folder's ``metrics.json`` reduced to what is compared: per fold the seconds per epoch, the final
+    validation mAP (``TRAIN_KEYS``) and, where training recorded it, the same per condition of the validation
+    images (``by_condition``)."""
+    out = {}
+    for fold, m in doc.items():
+        row = {"seconds_per_epoch": m["seconds_per_epoch"], **{k: m["final"][k] for k in TRAIN_KEYS if k in m["final"]}}
+        by_condition = {c: {k: v[k] for k in TRAIN_KEYS if k in v} for c, v in m.get("final_by_condition", {}).items()}
+        if by_condition:
+            row["by_condition"] = by_condition
+        out[fold] = row
+    return out
+
+
+def over_seeds(per_seed: dict[str, dict]) -> dict:
+    """Each ``TRAIN_KEYS`` metric averaged over a seed's folds, then mean (and sd, with two seeds or more) over the
+    seeds; ``per_seed``: seed label -> ``fold_metrics``."""
+    out = {}
+    for k in TRAIN_KEYS:
+        values = [statistics.fmean(f[k] for f in folds.values()) for folds in per_seed.values()
+                  if folds and all(k in f for f in folds.values())]
+        if values:
+            out[k] = {"mean": statistics.fmean(values), **({"sd": statistics.stdev(values)} if len(values) > 1 else {})}
+    return out
+
+
+def method_metrics(layout: Layout, methods: list[str], seeds: list[int] | None = None) -> dict:
+    """``{"masks": {method: {...}}, "detector": {method: {"seed<s>": {fold: {...}}}}, "detector_over_seeds":
+    {method: {metric: {"mean", "sd"}}}}`` of ``methods`` over the training ``seeds`` (default: the layout's)."""
+    seeds = [layout.seed] if seeds is None else [int(s) for s in seeds]
+    out = {"masks": {}, "detector": {}, "detector_over_seeds": {}}
     name = layout.names["metrics"]
     for method in methods:
         masks = read_metrics(layout.masks_of(method) / name)
         out["masks"][method] = {k: masks[k] for k in MASK_KEYS if masks.get(k) is not None}
         if "area_fraction" in masks:
             out["masks"][method]["area_fraction_median"] = masks["area_fraction"]["median"]
-        models = read_metrics(layout.model_of(method) / name)
-        out["detector"][method] = {
-            fold: {"seconds_per_epoch": m["seconds_per_epoch"], **{k: m["final"][k] for k in TRAIN_KEYS if k in m["final"]}}
-            for fold, m in models.items()
-        }
+        per_seed = {f"seed{s}": fold_metrics(read_metrics(layout.for_seed(s).model_of(method) / name)) for s in seeds}
+        out["detector"][method] = per_seed
+        out["detector_over_seeds"][method] = over_seeds(per_seed)
     return out
