@@ -2,7 +2,7 @@
 the images it never trained on (the other folds' masked images), pooled over the folds.
 
     PYTHONPATH=src:. python benchmarks/detector_crossval.py stromovka --method autodidact64 [--seeds 0 1 2] \
-        [--results results] [--label pooled-start] [overrides ...]
+        [--label pooled-start] [pipeline.results=/path/to/results ...]
 
 The training stage validates each fold on the 10 % of its own masked images it held out: on a small real set that is
 2-6 images, whose mAP means little. Masks (the method's own pseudo-labels) exist on every fold's training images,

@@ -36,7 +36,7 @@ def alignment_files(results: Path, seed: int) -> dict[str, Path]:
 
 def seed_errors(results: Path, seeds: list[int], names: list[str] | None) -> tuple[pd.Index, dict[str, np.ndarray]]:
     """The baseline's pair ids and each combination's (seeds x pairs) errors in that order; a combination missing
-    from any seed is left out (and named on stderr)."""
+    from any seed is left out (and named in a `#` line of the output)."""
     per_seed = [alignment_files(results, s) for s in seeds]
     wanted = names or sorted(set().union(*per_seed))
     base = pd.read_csv(per_seed[0][BASELINE]).set_index("pair_id").sort_index()
