@@ -1,11 +1,12 @@
 """Faults: `dvc repro` killed with SIGKILL during mask generation, training and alignment, then run again: it
 finishes, and its outputs are identical to an uninterrupted run's (issue 8).
 
-Each stage is killed at fixed points, each the moment something observable happens (``KILL_POINTS``): its progress
-bar appears (computing, nothing written), its output's temporary appears or fills (writing), training's first
-per-epoch checkpoint appears (the next run must resume), the output is published (DVC has not recorded it yet).
-`benchmarks/fault_soak.py` runs the long randomized version (random moments, many kills per stage) and prints
-what it found.
+Each stage is killed at fixed points, each the moment something observable happens (``KILL_POINTS``): training's
+progress bar appears in its first epoch (computing, nothing written: the next run starts afresh), its first
+per-epoch checkpoint appears (the next run must resume), an output's temporary fills (writing), the output is
+published (DVC has not recorded it yet). A kill while masks or alignments compute, before they write, is the
+training point's case without the checkpoints; CI leaves it out for time (this file took half of CI's time),
+and `benchmarks/fault_soak.py` (random moments, many kills per stage) covers it with the rest.
 
 A throw-away DVC project in a temporary folder drives the stages' real command lines on the tiny world. Between
 a kill and the next `dvc repro`, every output is either absent or complete (identical to the reference): the
@@ -36,12 +37,11 @@ from tiny import TIMING_COLUMNS, TINY
 
 # stage -> its kill points, in the order a run reaches them (see `reached`)
 KILL_POINTS = {
-    "masks": ["computing", "writing", "published"],
+    "masks": ["writing", "published"],
     "train": ["training", "checkpointed", "writing"],
-    "align": ["aligning", "published"],
+    "align": ["published"],
 }
 SOAK_KILLS = int(os.environ.get("LANDMARKS_FAULT_SOAK_KILLS", "0"))  # benchmarks/fault_soak.py sets it
-PROGRESS_BAR = re.compile(r"\d+/\d+ \[")  # tqdm's "n/total [elapsed": the stage is computing
 FIRST_EPOCH = re.compile(r"epoch 1/\d+\S*\s.*?\d+/\d+ \[")  # training's bar in its first epoch
 CHECKPOINTS = PROJECT_ROOT / ".checkpoints" / "synthetic" / "optflow"  # the train stage's per-epoch checkpoints
 R = "results/synthetic"
@@ -147,8 +147,6 @@ def reached(point: str, project: Path, stage: str, text: str, old_checkpoints: d
     published = (project / OUTPUTS[stage]).exists()
     if point == "training":
         return bool(FIRST_EPOCH.search(text))
-    if point in ("computing", "aligning"):  # the progress bar is up; for masks, the output's temporary too
-        return bool(PROGRESS_BAR.search(text)) and (point != "computing" or bool(temporaries(project, stage)))
     if point == "writing":  # a file inside the output's temporary folder (or the temporary file itself)
         # the model's temporary lives for milliseconds: a poll that misses it kills at publication instead
         return any(_has_content(t) for t in temporaries(project, stage)) or (stage == "train" and published)
@@ -227,7 +225,8 @@ def kill_then_repro(project: Path, expected: dict, stage: str, label: str, kill)
     assert again.returncode == 0, f"{label}: dvc repro failed\n{again.stdout[-2000:]}\n{again.stderr[-2000:]}"
     for name, path in OUTPUTS.items():
         assert same_output(snapshot(project / path), expected[name]), f"{label}: {name} output differs"
-    assert "up to date" in dvc(project, "status").stdout.lower() or not dvc(project, "status").stdout.strip()
+    status = dvc(project, "status").stdout
+    assert "up to date" in status.lower() or not status.strip(), f"{label}: dvc status after the repro\n{status}"
     # A killed writer's temporary is a hidden sibling (`.<name>.<random>.tmp`), never inside an output; the
     # stage's next run removes it (one that DVC restores from its run cache instead of running may keep it).
     for tmp in (p for p in (project / R).rglob("*") if p.name.endswith(".tmp")):
