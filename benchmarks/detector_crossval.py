@@ -19,6 +19,7 @@ mAP (``metrics.json``, mean over folds) for comparison. Overrides are Hydra over
 from __future__ import annotations
 
 import argparse
+import sys
 import json
 from pathlib import Path
 
@@ -88,10 +89,12 @@ def main() -> None:
     parser.add_argument("--method", required=True)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--label", default="", help="a name for this run in the table (e.g. the start)")
-    parser.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. pipeline.results=/path/results")
-    args = parser.parse_intermixed_args()
+    parser.epilog = "Hydra overrides (key=value, e.g. pipeline.results=/path/results) may come anywhere."
+    argv = sys.argv[1:]
+    overrides = [a for a in argv if "=" in a and not a.startswith("-")]  # apart: --seeds would swallow them
+    args = parser.parse_args([a for a in argv if a not in overrides])
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"dataset={args.dataset}", *args.overrides])
+        cfg = compose(config_name="config", overrides=[f"dataset={args.dataset}", *overrides])
     torch.set_num_threads(int(cfg.infer.threads))
     print(f"| {args.dataset} {args.method} {args.label} | seed | held-out images | detections / image | masks / image "
           f"| bbox mAP | segm mAP | segm mAP@50 | per condition: segm mAP (images) | own validation: images, segm mAP |")

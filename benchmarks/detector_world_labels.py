@@ -17,6 +17,7 @@ Prints one markdown table.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -105,10 +106,12 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--mask-images", type=int, default=200, help="training images for the masks row (0: none)")
     parser.add_argument("--min-area", type=float, default=0.001, help="smallest instance, fraction of the image")
-    parser.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. pipeline.results=/path/results")
-    args = parser.parse_intermixed_args()
+    parser.epilog = "Hydra overrides (key=value, e.g. pipeline.results=/path/results) may come anywhere."
+    argv = sys.argv[1:]
+    overrides = [a for a in argv if "=" in a and not a.startswith("-")]  # apart: --seeds would swallow them
+    args = parser.parse_args([a for a in argv if a not in overrides])
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["dataset=synthetic", *args.overrides])
+        cfg = compose(config_name="config", overrides=["dataset=synthetic", *overrides])
     layout = layout_of(cfg)
     rect = Rectified.open(layout.rectified)
     if not rect.has_labels():
