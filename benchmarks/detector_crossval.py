@@ -19,8 +19,8 @@ mAP (``metrics.json``, mean over folds) for comparison. Overrides are Hydra over
 from __future__ import annotations
 
 import argparse
-import sys
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
