@@ -145,5 +145,9 @@ def test_method_metrics_merges_masks_and_detector_figures(tmp_path):
     (layout.model_of("m") / "metrics.json").write_text("{not json")
     with pytest.raises(ArtifactError, match="models/m/metrics.json: unreadable metrics"):
         method_metrics(layout, ["m"])
-    with pytest.raises(ArtifactError, match="masks/other/metrics.json: missing; run `dvc repro`"):
+    with pytest.raises(ArtifactError, match=r"masks/other/metrics.json: missing; run `python -m stages.generate_masks "
+                                            r"\+method=other` first"):
         method_metrics(layout, ["other"])
+    with pytest.raises(ArtifactError, match=r"seeds/2/models/m/metrics.json: missing; run `python -m stages.train "
+                                            r"\+method=m seed=2` first"):
+        method_metrics(layout, ["m"], seeds=[1, 2])

@@ -16,9 +16,10 @@ MASK_KEYS = ("precision", "recall", "dynamic_fraction", "masks_per_image", "seco
 TRAIN_KEYS = ("bbox_map", "segm_map", "bbox_map_50", "segm_map_50")
 
 
-def read_metrics(path: Path) -> dict:
-    """A metrics.json; one line naming it when it is missing or unreadable."""
-    require(path, "dvc repro")
+def read_metrics(path: Path, produced_by: str) -> dict:
+    """A metrics.json; one line naming it (and ``produced_by``, the command that writes it) when it is missing or
+    unreadable."""
+    require(path, produced_by)
     try:
         return json.loads(path.read_text())
     except ValueError as exc:
@@ -58,11 +59,13 @@ def method_metrics(layout: Layout, methods: list[str], seeds: list[int] | None =
     out = {"masks": {}, "detector": {}, "detector_over_seeds": {}}
     name = layout.names["metrics"]
     for method in methods:
-        masks = read_metrics(layout.masks_of(method) / name)
+        masks = read_metrics(layout.masks_of(method) / name, f"python -m stages.generate_masks +method={method}")
         out["masks"][method] = {k: masks[k] for k in MASK_KEYS if masks.get(k) is not None}
         if "area_fraction" in masks:
             out["masks"][method]["area_fraction_median"] = masks["area_fraction"]["median"]
-        per_seed = {f"seed{s}": fold_metrics(read_metrics(layout.for_seed(s).model_of(method) / name)) for s in seeds}
+        per_seed = {f"seed{s}": fold_metrics(read_metrics(layout.for_seed(s).model_of(method) / name,
+                                                          f"python -m stages.train +method={method} seed={s}"))
+                    for s in seeds}
         out["detector"][method] = per_seed
         out["detector_over_seeds"][method] = over_seeds(per_seed)
     return out
