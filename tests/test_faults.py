@@ -55,7 +55,7 @@ DECLARED = {"masks": f"{R}/masks/optflow", "train": f"{S}/models/optflow", "alig
 
 
 def dvc(project: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
-    proc = subprocess.run(["dvc", *args], cwd=project, capture_output=True, text=True)
+    proc = subprocess.run(["dvc", *args], cwd=project, capture_output=True, text=True, check=False)
     if check:
         assert proc.returncode == 0, f"dvc {' '.join(args)}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
     return proc
