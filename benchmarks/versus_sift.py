@@ -1,7 +1,8 @@
 """Every combination against the SIFT baseline, per pair condition: what the report shows for its representatives,
 for any combination (extra aligners included), over one seed or several.
 
-    PYTHONPATH=src python benchmarks/versus_sift.py results/synthetic [--seeds 0 1 2] [--combinations a-b c-d ...]
+    PYTHONPATH=src python benchmarks/versus_sift.py results/synthetic [--seeds 0 1 2] [--combinations a-b c-d ...] \
+        [--figure cdf.png]
 
 For each condition label of the pairs (``rectified/pairs.csv``: ``night-day``, ``summer-winter``, ...) and for all
 pairs: each combination's mean / median error and failure rate (error over the run's threshold, ``scores.json``'s
@@ -12,7 +13,8 @@ report's own statistics (``landmarks.evaluate.inference``). Places: a pair's pla
 With several seeds, a combination's errors are a (seeds x pairs) array (the baseline has no training seed: its one
 run counts for every seed). Mean, median and failures pool the seeds; ``sd`` is the standard deviation over seeds
 of the per-seed mean; the interval and the test treat a place's pairs of every seed as one unit (as the report
-does); ``better in`` counts the seeds whose mean is below SIFT's. Prints one markdown table per condition.
+does); ``better in`` counts the seeds whose mean is below SIFT's. Prints one markdown table per condition;
+``--figure`` also draws the error CDFs of the combinations shown, a panel per condition (all seeds pooled).
 """
 
 from __future__ import annotations
@@ -22,7 +24,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
 
+from landmarks.evaluate.figures import figure_png, plot_cdf
 from landmarks.evaluate.inference import bootstrap_mean, place_bootstrap_weights, place_means, wilcoxon_tests
 
 BASELINE = "none-sift"
@@ -55,6 +59,7 @@ def main() -> None:
     parser.add_argument("results", type=Path, help="a dataset's results folder, e.g. results/synthetic")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--combinations", nargs="*", help="default: every combination with an alignment file")
+    parser.add_argument("--figure", type=Path, help="also write the error CDFs, a panel per condition, to this PNG")
     args = parser.parse_args()
     pairs = pd.read_csv(args.results / "rectified/pairs.csv").set_index("pair_id")
     records = pd.read_csv(args.results / "rectified/records.csv", dtype={"image_id": str})
@@ -64,7 +69,9 @@ def main() -> None:
     conditions = pairs.loc[index, "condition"].astype(str).to_numpy()
     all_places = pairs.loc[index, "map_id"].astype(str).map(place_of).to_numpy()
     threshold = float(pd.read_json(args.results / "scores.json").loc["threshold_px", BASELINE])  # at the run's width
-    for cond in ["all", *sorted(set(conditions))]:
+    panels = ["all", *sorted(set(conditions))]
+    fig = Figure(figsize=(5.0 * len(panels), 3.8), layout="constrained") if args.figure else None
+    for k, cond in enumerate(panels):
         keep = np.ones(len(index), bool) if cond == "all" else conditions == cond
         places = all_places[keep]
         e = {n: v[:, keep] for n, v in errors.items()}
@@ -85,6 +92,13 @@ def main() -> None:
             print(f"| {n} | {v.mean():.2f} | {sd} | {np.median(v):.2f} | {100 * np.mean(v > threshold):.1f} | "
                   f"{v.mean() / b.mean():.2f} | {ci.estimate:+.2f} [{ci.low:+.2f}, {ci.high:+.2f}] | "
                   f"{tests[n].p_adjusted:.2g} | {better}/{len(seed_means)} |")
+        if fig is not None:
+            plot_cdf({n: e[n].ravel() for n in [BASELINE, *sorted(names, key=lambda n: e[n].mean())]},
+                     ax=fig.add_subplot(1, len(panels), k + 1), threshold_px=threshold, max_t_px=threshold,
+                     title=f"{cond}: {keep.sum()} pairs, seeds {args.seeds}")
+    if fig is not None:
+        args.figure.write_bytes(figure_png(fig))
+        print(f"\nfigure -> {args.figure}")
 
 
 if __name__ == "__main__":
