@@ -26,7 +26,6 @@ from tqdm import tqdm
 
 from landmarks.artifacts.detections import load_detections
 from landmarks.artifacts.rectified import Rectified
-from landmarks.data.rectify import pyramid_size
 from landmarks.data.synthetic import is_dynamic, is_static
 from landmarks.detect.detections import Detections
 from landmarks.detect.preprocess import downsample_masks
@@ -41,9 +40,7 @@ class Truths:
     """Ground truth per image id at the evaluation size, computed once and shared by every method and seed."""
 
     def __init__(self, rect: Rectified, min_area: float, max_area: float):
-        w, h = rect.meta["working_size"]
-        w, h = pyramid_size(w, h, int(rect.meta.get("pyramid_levels", 0)))
-        self.rect, self.shape, self.min_area, self.max_area, self._cache = rect, (h, w), min_area, max_area, {}
+        self.rect, self.shape, self.min_area, self.max_area, self._cache = rect, rect.eval_shape, min_area, max_area, {}
 
     def of(self, image_id: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if image_id not in self._cache:
@@ -70,10 +67,9 @@ def detector_rows(cfg, method: str, seed: int, truths: Truths) -> dict:
     layout = layout_of(cfg, seed=seed)
     rect = truths.rect
     by_fold = load_detections(layout.detections_of(method), rect)
-    pairs = {p.pair_id: p for p in rect.pairs}
     detections, ids = [], []
     for fold in rect.folds:
-        for image_id in sorted({i for pid in fold.eval_pair_ids for i in (pairs[pid].map_id, pairs[pid].query_id)}):
+        for image_id in rect.fold_eval_image_ids(fold):
             detections.append(by_fold[fold.index][image_id][0])
             ids.append(image_id)
     return score(detections, ids, truths, rect.conditions or {})

@@ -35,7 +35,6 @@ from landmarks.align.pairs import align_pairs, alignment_line
 from landmarks.artifacts.atomic import atomic_dir, write_csv_atomic, write_json_atomic
 from landmarks.artifacts.detections import load_detections
 from landmarks.artifacts.rectified import IMAGES_DIR, PROVENANCE_JSON, Rectified
-from landmarks.data.rectify import pyramid_size
 from landmarks.data.synthetic import is_static
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer_folds import InferenceSettings, detect_method
@@ -49,15 +48,12 @@ CONFIG_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 
 def world_detections(rect: Rectified, min_area: float, max_area: float) -> dict:
     """fold -> image id -> (Detections of the static instances, 0 s) for every evaluation image."""
-    w, h = rect.meta["working_size"]
-    w, h = pyramid_size(w, h, int(rect.meta.get("pyramid_levels", 0)))
-    pairs = {p.pair_id: p for p in rect.pairs}
     cache, out = {}, {}
     for fold in rect.folds:
-        ids = sorted({i for pid in fold.eval_pair_ids for i in (pairs[pid].map_id, pairs[pid].query_id)})
+        ids = rect.fold_eval_image_ids(fold)
         for image_id in tqdm(ids, desc=f"world labels fold {fold.index}", leave=False):
             if image_id not in cache:
-                masks = static_instances(rect.labels(image_id), is_static, (h, w), min_area, max_area)
+                masks = static_instances(rect.labels(image_id), is_static, rect.eval_shape, min_area, max_area)
                 cache[image_id] = (Detections.from_masks(masks), 0.0)
         out[fold.index] = {i: cache[i] for i in ids}
     return out

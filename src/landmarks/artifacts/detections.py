@@ -8,7 +8,6 @@ from pathlib import Path
 from landmarks.artifacts.errors import require
 from landmarks.artifacts.rectified import Rectified, read_provenance
 from landmarks.data.records import DataError
-from landmarks.data.rectify import pyramid_size
 from landmarks.detect.detections import Detections
 from landmarks.detect.rle import detections_from_dict
 
@@ -31,15 +30,11 @@ def load_detections(folder: Path, rect: Rectified) -> dict[str, dict[str, tuple[
 
 def check_matches_images(path: Path, detections: dict, fold, rect: Rectified) -> None:
     """Detections must cover every evaluation image of the fold, at the evaluation size (DataError otherwise)."""
-    pairs = {p.pair_id: p for p in rect.pairs}
-    needed = {i for pid in fold.eval_pair_ids for i in (pairs[pid].map_id, pairs[pid].query_id)}
-    missing = sorted(needed - set(detections))
+    missing = sorted(set(rect.fold_eval_image_ids(fold)) - set(detections))
     if missing:
         raise DataError(f"{path}: no detections for {len(missing)} evaluation images (e.g. {missing[0]}); "
                         "re-run `python -m stages.infer`")
-    w, h = rect.meta["working_size"]
-    eval_w, eval_h = pyramid_size(w, h, int(rect.meta.get("pyramid_levels", 0)))
-    expected = (eval_h, eval_w)
+    expected = rect.eval_shape
     for image_id, (dets, _) in detections.items():
         if tuple(dets.image_shape) != expected:
             raise DataError(f"{path}: detections of {image_id} are for a {dets.image_shape[1]}x{dets.image_shape[0]} "

@@ -17,7 +17,7 @@ from landmarks.artifacts.atomic import write_bytes_atomic, write_csv_atomic, wri
 from landmarks.artifacts.errors import ArtifactError, require
 from landmarks.data.imageio import read_label_png, read_rgb
 from landmarks.data.records import ImageRecord, Pair
-from landmarks.data.rectify import pyramid_down
+from landmarks.data.rectify import pyramid_down, pyramid_size
 from landmarks.data.rectify_dataset import RectifyPlan, rectify_images
 from landmarks.data.split import Fold
 
@@ -194,6 +194,18 @@ class Rectified:
 
     def fold_of_pair(self) -> dict[int, int]:
         return {pid: f.index for f in self.folds for pid in f.eval_pair_ids}
+
+    def fold_eval_image_ids(self, fold: Fold) -> list[str]:
+        """The map and query images of ``fold``'s evaluation pairs, each once, sorted."""
+        pairs = {p.pair_id: p for p in self.pairs}
+        return sorted({i for pid in fold.eval_pair_ids for i in (pairs[pid].map_id, pairs[pid].query_id)})
+
+    @property
+    def eval_shape(self) -> tuple[int, int]:
+        """(height, width) of the evaluation images (``eval_image``): the working size, ``pyramid_levels`` down."""
+        w, h = self.meta["working_size"]
+        w, h = pyramid_size(w, h, int(self.meta.get("pyramid_levels", 0)))
+        return h, w
 
     def image_path(self, image_id: str) -> Path:
         return self.root / IMAGES_DIR / f"{image_id}.png"

@@ -61,7 +61,7 @@ def detect_method(layout: Layout, rect: Rectified, method: str, detector: Detect
             model = load_detector(detector, models / f"{stem}.pt")
             fold_pairs = [pairs[i] for i in fold.eval_pair_ids]
             found = {}
-            for image_id in sorted({i for p in fold_pairs for i in (p.map_id, p.query_id)}):
+            for image_id in rect.fold_eval_image_ids(fold):
                 image = rect.eval_image(image_id)
                 t0 = time.perf_counter()
                 (det,) = detect(model, [image], min_score=settings.min_score,
