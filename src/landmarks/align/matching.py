@@ -105,6 +105,22 @@ def match_positions(
     return query_xy[qi, 0].astype(np.float64) - map_xy[mi, 0]
 
 
+def scores_rows(desc: np.ndarray, order: np.ndarray, query: bool) -> np.ndarray:
+    """Descriptor rows taken in ``order`` and extended by two columns, so that one product of a query row and a map
+    row is ``q.m - |q|^2/2 - |m|^2/2 = -|q - m|^2 / 2``: query rows ``[q, -|q|^2/2, -1/2]``, map rows
+    ``[m, 1, |m|^2]``. The whole distance then comes out of the matrix product, with no pass over the block to add
+    the norms; the nearest item is the one of the largest score."""
+    n, dim = desc.shape
+    rows = np.empty((n, dim + 2), np.float32)
+    rows[:, :dim] = desc[order]
+    sq = np.einsum("ij,ij->i", rows[:, :dim], rows[:, :dim])
+    if query:
+        rows[:, dim], rows[:, dim + 1] = -0.5 * sq, -0.5
+    else:
+        rows[:, dim], rows[:, dim + 1] = 1.0, sq
+    return rows
+
+
 def match_in_band(
     map_xy: np.ndarray,
     map_desc: np.ndarray,
@@ -113,7 +129,7 @@ def match_in_band(
     matcher: str = "mutual",
     ratio: float = 0.8,
     max_dy: float | None = None,
-    block_rows: int = 128,
+    block_rows: int = 64,
     max_block: int = 1 << 21,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Matches of positioned descriptors, a query item competing only among map items within ``max_dy`` rows.
@@ -122,10 +138,11 @@ def match_in_band(
     vertical limit forbidden (``match_positions(..., dy_before_matching=True)``), computed without that matrix:
     map and query items are sorted by their row, query items are taken in blocks of at most ``block_rows``, and
     each block is compared only with the map items whose rows its band can reach. No block holds more than
-    ``max_block`` distances (about ``4 * max_block`` bytes; a single query row may exceed it only if one row
+    ``max_block`` scores (about ``4 * max_block`` bytes; a single query row may exceed it only if one row
     meets more map items), so memory stays bounded whatever the number of keypoints, and the work falls with the
-    band's share of the image height. Squared distances are compared (the same order as the
-    distances; the ratio test compares ``ratio**2``), so no square root is taken.
+    band's share of the image height. Each block is one matrix product of ``scores_rows`` (minus half the squared
+    distances, so no square root is taken and the ratio test compares ``ratio**2``); as rows and columns are
+    sorted, only the block's two fringes, the columns outside some of its rows' bands, are masked.
 
     map_xy (M, 2), query_xy (Q, 2): positions (x, y); map_desc (M, D), query_desc (Q, D): descriptors.
     max_dy: the vertical limit in pixels; None compares every pair.
@@ -141,22 +158,22 @@ def match_in_band(
     q_order = np.argsort(q_xy[:, 1], kind="stable")
     m_order = np.argsort(m_xy[:, 1], kind="stable")
     q_y, m_y = q_xy[q_order, 1], m_xy[m_order, 1]
-    q_d = np.asarray(query_desc, np.float32).reshape(n_q, -1)[q_order]
-    m_d = np.asarray(map_desc, np.float32).reshape(n_m, -1)[m_order]
-    q_sq, m_sq = (q_d * q_d).sum(1), (m_d * m_d).sum(1)
+    q_rows = scores_rows(np.asarray(query_desc, np.float32).reshape(n_q, -1), q_order, query=True)
+    m_rows = scores_rows(np.asarray(map_desc, np.float32).reshape(n_m, -1), m_order, query=False)
 
     best = np.full(n_q, -1, np.int64)  # in sorted map order
-    nearest = np.full(n_q, np.inf, np.float32)
-    second = np.full(n_q, np.inf, np.float32)
-    column_min = np.full(n_m, np.inf, np.float32)  # each map item's nearest query distance (mutual check)
+    nearest = np.full(n_q, -np.inf, np.float32)  # scores: -(squared distance) / 2
+    second = np.full(n_q, -np.inf, np.float32)
+    column_best = np.full(n_m, -np.inf, np.float32)  # each map item's best query score (mutual check)
     if max_dy is None:
         row_lo, row_hi = np.zeros(n_q, np.int64), np.full(n_q, n_m, np.int64)
     else:  # the map items each query row may meet; non-decreasing, as the rows are sorted
-        row_lo = np.searchsorted(m_y, q_y - max_dy, "left")
-        row_hi = np.searchsorted(m_y, q_y + max_dy, "right")
+        row_lo = np.searchsorted(m_y, q_y - np.float32(max_dy), "left")
+        row_hi = np.searchsorted(m_y, q_y + np.float32(max_dy), "right")
+    columns = np.arange(n_m)
     start = 0
     while start < n_q:
-        # The block's rows share one map range; it stops at block_rows rows or max_block distances.
+        # The block's rows share one map range; it stops at block_rows rows or max_block scores.
         stop = min(n_q, start + block_rows)
         width = row_hi[start:stop] - row_lo[start]
         fits = np.arange(1, stop - start + 1) * np.maximum(width, 1) <= max_block
@@ -164,25 +181,35 @@ def match_in_band(
         stop = start + max(1, n_fit)
         lo, hi = int(row_lo[start]), int(row_hi[stop - 1])
         if hi > lo:
-            block = squared_distances(q_d[start:stop], m_d[lo:hi], q_sq[start:stop], m_sq[lo:hi])
-            if max_dy is not None:
-                block[np.abs(q_y[start:stop, None] - m_y[None, lo:hi]) > max_dy] = np.inf
+            block = q_rows[start:stop] @ m_rows[lo:hi].T
+            # Columns before the last row's band starts, or from where the first row's band ends, are outside
+            # some rows' bands; every other column is inside all of them.
+            left = min(int(row_lo[stop - 1]), hi) - lo
+            if left > 0:
+                fringe = block[:, :left]
+                fringe[columns[None, :left] < (row_lo[start:stop] - lo)[:, None]] = -np.inf
+            right = max(int(row_hi[start]), lo) - lo
+            if right < hi - lo:
+                fringe = block[:, right:]
+                fringe[columns[None, : hi - lo - right] >= (row_hi[start:stop] - lo - right)[:, None]] = -np.inf
             r = np.arange(stop - start)
-            arg = np.argmin(block, axis=1)
+            arg = np.argmax(block, axis=1)
             near = block[r, arg]
             best[start:stop] = lo + arg
             nearest[start:stop] = near
             if matcher == "ratio" and hi - lo >= 2:
-                block[r, arg] = np.inf
-                second[start:stop] = block.min(axis=1)
+                block[r, arg] = -np.inf
+                second[start:stop] = block.max(axis=1)
                 block[r, arg] = near
             if matcher == "mutual":
-                np.minimum(column_min[lo:hi], block.min(axis=0), out=column_min[lo:hi])
+                np.maximum(column_best[lo:hi], block.max(axis=0), out=column_best[lo:hi])
         start = stop
 
     keep = np.isfinite(nearest)
+    # Back to squared distances (rounding can make the expansion slightly negative: clip at 0, as the dense rule).
+    nearest, second, column_best = (np.maximum(-2.0 * v, 0.0) for v in (nearest, second, column_best))
     if matcher == "mutual":
-        keep &= nearest <= column_min[np.maximum(best, 0)]
+        keep &= nearest <= column_best[np.maximum(best, 0)]
     elif matcher == "ratio":
         keep &= nearest < (ratio * ratio) * second
     q_idx, m_idx = q_order[keep], m_order[best[keep]]
