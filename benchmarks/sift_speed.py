@@ -8,17 +8,19 @@
    ``compute`` on the detected keypoints, which rebuilds the Gaussian pyramid, a few ms), matching (the dense
    matrix and the banded matcher) and voting, and the share of keypoints from OpenCV's 2x upsampled first octave.
 2. Levers: each row changes one thing against the old default (5 octave layers, no budget, the dense distance
-   matrix) or against its neighbour, so the table reads as an ablation. For every lever, each image's features are
-   extracted once (as a robot stores its map features at teach time) and every pair is matched and voted:
-   ``teach`` = query extraction + matching + voting (map features from teach time), ``call`` = both
-   extractions + matching + voting (``SiftAligner.__call__``); ``keypts`` and ``extract``: per query image. Accuracy: mean / median absolute error (px at 320
+   matrix) or against its neighbour, so the table reads as an ablation. Each map image's features are extracted
+   once (as a robot stores its map features at teach time); ``teach`` = ms per pair of a repeat loop (query
+   extraction, matching, voting), ``call`` = ms per pair of a loop of whole calls (both extractions, matching,
+   voting), each the smallest mean of ``--runs`` runs over the first ``--timed-pairs`` pairs of each real set;
+   ``keypts``: per query image. Accuracy: mean / median absolute error (px at 320
    wide) and failure rate (error > 70 px), per evaluation group:
    - planetarium places 1-3 and stromovka places 0-50: the pairs the default was tuned on (``tune``);
    - planetarium places 4-5, stromovka places 51-100: held out from the tuning (``held``);
    - the synthetic world (never tuned on), its queries against the 04:00 night map: daylight queries (12:00,
      14:00; cross-condition) and night queries (02:00, 04:00 of the next night; same condition). It reads the
      rectify stage's artifact (``python -m stages.rectify`` first); the group is skipped without it.
-Timings are wall-clock means over the pairs with ``--threads`` OpenCV and BLAS threads (the robot's 2 cores).
+Timings are wall-clock, with ``--threads`` OpenCV threads and BLAS threads (the robot's 2 cores; the banded matcher
+itself runs BLAS on one thread, ``landmarks.align.matching``), under the OpenCV version the table's header prints.
 """
 
 from __future__ import annotations
@@ -163,41 +165,54 @@ def dense_dx(aligner: SiftAligner, m: SiftFeatures, q: SiftFeatures, width: int)
     return match_positions(m.xy, q.xy, dist, aligner.matcher, aligner.ratio, max_dy, aligner.vertical == "guided")
 
 
-def extract(aligner: SiftAligner, images: dict, ids: set, matching: str) -> tuple[dict, list[float]]:
-    feats, seconds = {}, []
-    for image_id in sorted(ids):
-        t0 = time.perf_counter()
-        f = aligner.features(images[image_id])
-        seconds.append(time.perf_counter() - t0)
-        if matching == "float16":  # descriptors stored as float16 (half the memory), matched in float32
-            f = SiftFeatures(f.xy, f.desc.astype(np.float16))
-        feats[image_id] = f
-    return feats, seconds
+def extract(aligner: SiftAligner, image: np.ndarray, matching: str) -> SiftFeatures:
+    f = aligner.features(image)
+    if matching == "float16":  # descriptors stored as float16 (half the memory), matched in float32
+        f = SiftFeatures(f.xy, f.desc.astype(np.float16))
+    return f
 
 
-def run_lever(aligners: tuple[SiftAligner, SiftAligner], matching: str, group: Group) -> dict:
+def match_vote(aligner: SiftAligner, m: SiftFeatures, q: SiftFeatures, width: int, matching: str) -> float:
+    if matching == "float16":
+        m, q = SiftFeatures(m.xy, m.desc.astype(np.float32)), SiftFeatures(q.xy, q.desc.astype(np.float32))
+    if matching == "dense":
+        dx = dense_dx(aligner, m, q, width)
+    elif matching == "flann":
+        dx = flann_dx(aligner, m, q, width)
+    else:
+        dx = aligner.match(m, q, width)
+    return aligner.vote(dx, width).shift_px
+
+
+def run_lever(aligners: tuple[SiftAligner, SiftAligner], matching: str, group: Group, timed: int, runs: int) -> dict:
+    """Errors over every pair of ``group``; ms over its first ``timed`` pairs, the smallest mean of ``runs`` runs
+    (the machine's noise only adds). ``teach``: a repeat loop, query extraction, matching and voting in turn with
+    the map features from teach time; ``call``: a loop of whole calls (both extractions, matching, voting). Loops,
+    not separate sums of extraction and matching: that is how a robot runs them, and threads left spinning by one
+    step (BLAS) slow the next (OpenCV) only then."""
     aligner, query_aligner = aligners
-    map_feats, map_s = extract(aligner, group.images, {m for m, _, _ in group.pairs}, matching)
-    query_feats, query_s = extract(query_aligner, group.images, {q for _, q, _ in group.pairs}, matching)
-    est, gt, match_s = [], [], []
+    taught = {m: extract(aligner, group.images[m], matching) for m in {m for m, _, _ in group.pairs}}
+    keypoints, err = [], []
     for map_id, query_id, g in group.pairs:
-        m, q, width = map_feats[map_id], query_feats[query_id], group.images[query_id].shape[1]
-        if matching == "float16":
-            m, q = SiftFeatures(m.xy, m.desc.astype(np.float32)), SiftFeatures(q.xy, q.desc.astype(np.float32))
+        q = extract(query_aligner, group.images[query_id], matching)
+        keypoints.append(len(q))
+        err.append(abs(match_vote(aligner, taught[map_id], q, group.images[query_id].shape[1], matching) - g))
+    pairs = group.pairs[:timed]
+    teach_s, call_s = [], []
+    for _ in range(runs):
         t0 = time.perf_counter()
-        if matching == "dense":
-            dx = dense_dx(aligner, m, q, width)
-        elif matching == "flann":
-            dx = flann_dx(aligner, m, q, width)
-        else:
-            dx = aligner.match(m, q, width)
-        est.append(aligner.vote(dx, width).shift_px)
-        match_s.append(time.perf_counter() - t0)
-        gt.append(g)
-    query, map_side, match = float(np.mean(query_s)), float(np.mean(map_s)), float(np.mean(match_s))
-    return {"err": np.abs(np.array(est) - np.array(gt)), "extract_ms": 1e3 * query, "match_ms": 1e3 * match,
-            "teach_ms": 1e3 * (query + match), "call_ms": 1e3 * (map_side + query + match),
-            "keypoints": float(np.mean([len(f) for f in query_feats.values()]))}
+        for map_id, query_id, _ in pairs:
+            query = group.images[query_id]
+            match_vote(aligner, taught[map_id], extract(query_aligner, query, matching), query.shape[1], matching)
+        teach_s.append((time.perf_counter() - t0) / max(1, len(pairs)))
+        t0 = time.perf_counter()
+        for map_id, query_id, _ in pairs:
+            query = group.images[query_id]
+            m = extract(aligner, group.images[map_id], matching)
+            match_vote(aligner, m, extract(query_aligner, query, matching), query.shape[1], matching)
+        call_s.append((time.perf_counter() - t0) / max(1, len(pairs)))
+    return {"err": np.array(err), "teach_ms": 1e3 * min(teach_s), "call_ms": 1e3 * min(call_s),
+            "keypoints": float(np.mean(keypoints))}
 
 
 def profile(images: list[np.ndarray]) -> None:
@@ -246,6 +261,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2, help="OpenCV and BLAS threads")
     parser.add_argument("--profile-only", action="store_true")
     parser.add_argument("--json", type=Path, default=None, help="also write the table here")
+    parser.add_argument("--timed-pairs", type=int, default=50, help="pairs per real set in the timing loops")
+    parser.add_argument("--runs", type=int, default=3, help="timing runs (the smallest mean counts)")
     args = parser.parse_args()
     cv2.setNumThreads(args.threads)
     if not args.data.is_dir():
@@ -266,19 +283,20 @@ def main() -> None:
         print(f"{g.name}: {len(g.pairs)} pairs, " + ", ".join(f"{k} {int(v.sum())}" for k, v in g.subsets.items()))
 
     columns = [(g.name, s) for g in groups for s in g.subsets]
-    print(f"\n{'lever':22s} {'keypts':>6s} {'extract':>7s} {'match':>6s} {'teach':>6s} {'call':>6s}  "
+    print(f"\nOpenCV {cv2.__version__}, {args.threads} threads; ms over the first {args.timed_pairs} pairs of each real set")
+    print(f"{'lever':22s} {'keypts':>6s} {'teach':>6s} {'call':>6s}  "
           + "  ".join(f"{g[:5]}-{s:<14s}" for g, s in columns))
-    print(f"{'':22s} {'':6s} {'ms':>7s} {'ms':>6s} {'ms':>6s} {'ms':>6s}  "
+    print(f"{'':22s} {'':6s} {'ms':>6s} {'ms':>6s}  "
           + "  ".join(f"{'mean/med/fail%':20s}" for _ in columns))
     table = {}
     for lever in args.levers.split(","):
         kwargs, matching = LEVERS[lever]
         aligners = make_aligners(kwargs)
-        results = {g.name: run_lever(aligners, matching, g) for g in groups}
+        results = {g.name: run_lever(aligners, matching, g, args.timed_pairs if g.name != "synthetic" else 0,
+                                     args.runs) for g in groups}
         # Timings over the real sets' pairs (the robot's images, 320 x 120); accuracy per group.
         real = [results[g.name] for g in groups if g.name != "synthetic"]
-        timing = {k: float(np.mean([r[k] for r in real])) for k in ("keypoints", "extract_ms", "match_ms",
-                                                                    "teach_ms", "call_ms")}
+        timing = {k: float(np.mean([r[k] for r in real])) for k in ("keypoints", "teach_ms", "call_ms")}
         cells, row = [], dict(timing)
         for g, s in columns:
             err = results[g]["err"][next(x for x in groups if x.name == g).subsets[s]]
@@ -286,8 +304,8 @@ def main() -> None:
             cells.append(f"{mean:6.2f}/{med:5.2f}/{fail:5.1f}   ")
             row[f"{g}/{s}"] = {"mean_px": mean, "median_px": med, "failure_pct": fail}
         table[lever] = row
-        print(f"{lever:22s} {timing['keypoints']:6.0f} {timing['extract_ms']:7.1f} {timing['match_ms']:6.1f} "
-              f"{timing['teach_ms']:6.1f} {timing['call_ms']:6.1f}  " + "".join(cells), flush=True)
+        print(f"{lever:22s} {timing['keypoints']:6.0f} {timing['teach_ms']:6.1f} {timing['call_ms']:6.1f}  "
+              + "".join(cells), flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(table, indent=1))

@@ -12,7 +12,10 @@ its nearest map item and the match is kept according to the rule:
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 MATCHERS = ("nn", "mutual", "ratio")
 
@@ -105,6 +108,12 @@ def match_positions(
     return query_xy[qi, 0].astype(np.float64) - map_xy[mi, 0]
 
 
+@functools.cache
+def blas_libraries() -> ThreadpoolController:
+    """The process's BLAS libraries, found once (finding them takes about 0.5 ms; limiting them then 20 us)."""
+    return ThreadpoolController()
+
+
 def scores_rows(desc: np.ndarray, order: np.ndarray, query: bool) -> np.ndarray:
     """Descriptor rows taken in ``order`` and extended by two columns, so that one product of a query row and a map
     row is ``q.m - |q|^2/2 - |m|^2/2 = -|q - m|^2 / 2``: query rows ``[q, -|q|^2/2, -1/2]``, map rows
@@ -171,39 +180,42 @@ def match_in_band(
         row_lo = np.searchsorted(m_y, q_y - np.float32(max_dy), "left")
         row_hi = np.searchsorted(m_y, q_y + np.float32(max_dy), "right")
     columns = np.arange(n_m)
-    start = 0
-    while start < n_q:
-        # The block's rows share one map range; it stops at block_rows rows or max_block scores.
-        stop = min(n_q, start + block_rows)
-        width = row_hi[start:stop] - row_lo[start]
-        fits = np.arange(1, stop - start + 1) * np.maximum(width, 1) <= max_block
-        n_fit = stop - start if fits.all() else int(np.argmin(fits))  # argmin: the first row that does not fit
-        stop = start + max(1, n_fit)
-        lo, hi = int(row_lo[start]), int(row_hi[stop - 1])
-        if hi > lo:
-            block = q_rows[start:stop] @ m_rows[lo:hi].T
-            # Columns before the last row's band starts, or from where the first row's band ends, are outside
-            # some rows' bands; every other column is inside all of them.
-            left = min(int(row_lo[stop - 1]), hi) - lo
-            if left > 0:
-                fringe = block[:, :left]
-                fringe[columns[None, :left] < (row_lo[start:stop] - lo)[:, None]] = -np.inf
-            right = max(int(row_hi[start]), lo) - lo
-            if right < hi - lo:
-                fringe = block[:, right:]
-                fringe[columns[None, : hi - lo - right] >= (row_hi[start:stop] - lo - right)[:, None]] = -np.inf
-            r = np.arange(stop - start)
-            arg = np.argmax(block, axis=1)
-            near = block[r, arg]
-            best[start:stop] = lo + arg
-            nearest[start:stop] = near
-            if matcher == "ratio" and hi - lo >= 2:
-                block[r, arg] = -np.inf
-                second[start:stop] = block.max(axis=1)
-                block[r, arg] = near
-            if matcher == "mutual":
-                np.maximum(column_best[lo:hi], block.max(axis=0), out=column_best[lo:hi])
-        start = stop
+    # One BLAS thread: a block's product is small, and a second BLAS thread only spins on after it, taking the
+    # core from the next image's SIFT extraction (OpenCV's threads), which then runs up to 60 % slower.
+    with blas_libraries().limit(limits=1, user_api="blas"):
+        start = 0
+        while start < n_q:
+            # The block's rows share one map range; it stops at block_rows rows or max_block scores.
+            stop = min(n_q, start + block_rows)
+            width = row_hi[start:stop] - row_lo[start]
+            fits = np.arange(1, stop - start + 1) * np.maximum(width, 1) <= max_block
+            n_fit = stop - start if fits.all() else int(np.argmin(fits))  # argmin: the first row that does not fit
+            stop = start + max(1, n_fit)
+            lo, hi = int(row_lo[start]), int(row_hi[stop - 1])
+            if hi > lo:
+                block = q_rows[start:stop] @ m_rows[lo:hi].T
+                # Columns before the last row's band starts, or from where the first row's band ends, are outside
+                # some rows' bands; every other column is inside all of them.
+                left = min(int(row_lo[stop - 1]), hi) - lo
+                if left > 0:
+                    fringe = block[:, :left]
+                    fringe[columns[None, :left] < (row_lo[start:stop] - lo)[:, None]] = -np.inf
+                right = max(int(row_hi[start]), lo) - lo
+                if right < hi - lo:
+                    fringe = block[:, right:]
+                    fringe[columns[None, : hi - lo - right] >= (row_hi[start:stop] - lo - right)[:, None]] = -np.inf
+                r = np.arange(stop - start)
+                arg = np.argmax(block, axis=1)
+                near = block[r, arg]
+                best[start:stop] = lo + arg
+                nearest[start:stop] = near
+                if matcher == "ratio" and hi - lo >= 2:
+                    block[r, arg] = -np.inf
+                    second[start:stop] = block.max(axis=1)
+                    block[r, arg] = near
+                if matcher == "mutual":
+                    np.maximum(column_best[lo:hi], block.max(axis=0), out=column_best[lo:hi])
+            start = stop
 
     keep = np.isfinite(nearest)
     # Back to squared distances (rounding can make the expansion slightly negative: clip at 0, as the dense rule).

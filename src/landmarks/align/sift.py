@@ -107,7 +107,7 @@ def sift_features(img: np.ndarray, mask: np.ndarray | None, params: SiftParams) 
     keypoints, desc = sift.detectAndCompute(g, mask8)
     if desc is None or len(keypoints) == 0:
         return SiftFeatures(np.zeros((0, 2), np.float32), np.zeros((0, 128), np.float32))
-    xy = np.array([kp.pt for kp in keypoints], np.float32) / np.float32(params.upsample)
+    xy = cv2.KeyPoint_convert(keypoints).reshape(-1, 2) / np.float32(params.upsample)  # float32 (N, 2)
     desc = desc.astype(np.float32)
     if params.root_sift:
         desc /= np.maximum(desc.sum(axis=1, keepdims=True), 1e-7)
