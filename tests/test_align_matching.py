@@ -99,3 +99,30 @@ def test_teach_then_repeat_equals_a_whole_call(make):
         taught = teach(aligner, map_img, map_det)
         assert repeat(aligner, taught, query_img, query_det) == whole
         assert whole.ok and abs(whole.shift_px - k) < 3
+
+
+
+def test_band_products_run_on_one_blas_thread_and_the_threads_come_back(monkeypatch):
+    from threadpoolctl import threadpool_info
+
+    from landmarks.align import matching
+
+    def blas_threads():
+        return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+
+    seen = []
+
+    class Recording(np.ndarray):  # records the BLAS threads at each block's product
+        def __matmul__(self, other):
+            seen.append(blas_threads())
+            return np.asarray(self) @ np.asarray(other)
+
+    original = matching.scores_rows
+    monkeypatch.setattr(matching, "scores_rows", lambda *a, **k: original(*a, **k).view(Recording))
+    before = blas_threads()
+    rng = np.random.default_rng(1)
+    m_xy, m_d = random_items(rng, 300)
+    q_xy, q_d = random_items(rng, 300)
+    matching.match_in_band(m_xy, m_d, q_xy, q_d, "mutual", max_dy=30.0)
+    assert len(seen) >= 3 and all(n == 1 for threads in seen for n in threads)
+    assert blas_threads() == before
