@@ -181,7 +181,9 @@ def match_in_band(
         row_hi = np.searchsorted(m_y, q_y + np.float32(max_dy), "right")
     columns = np.arange(n_m)
     # One BLAS thread: a block's product is small, and a second BLAS thread only spins on after it, taking the
-    # core from the next image's SIFT extraction (OpenCV's threads), which then runs up to 60 % slower.
+    # core from the next image's SIFT extraction (OpenCV's threads), which then runs up to 60 % slower. The limit is
+    # the process's: matchers overlapping in several threads may restore each other's count early or late, which
+    # changes their speed, never their matches.
     with blas_libraries().limit(limits=1, user_api="blas"):
         start = 0
         while start < n_q:
