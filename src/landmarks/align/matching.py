@@ -110,7 +110,7 @@ def match_positions(
 
 @functools.cache
 def blas_libraries() -> ThreadpoolController:
-    """The process's BLAS libraries, found once (finding them takes about 0.5 ms; limiting them then 20 us)."""
+    """The process's BLAS libraries, found once: finding them is slow next to limiting them, which runs per match."""
     return ThreadpoolController()
 
 
@@ -149,9 +149,10 @@ def match_in_band(
     each block is compared only with the map items whose rows its band can reach. No block holds more than
     ``max_block`` scores (about ``4 * max_block`` bytes; a single query row may exceed it only if one row
     meets more map items), so memory stays bounded whatever the number of keypoints, and the work falls with the
-    band's share of the image height. Each block is one matrix product of ``scores_rows`` (minus half the squared
-    distances, so no square root is taken and the ratio test compares ``ratio**2``); as rows and columns are
-    sorted, only the block's two fringes, the columns outside some of its rows' bands, are masked.
+    band's share of the image height (a map item is within the limit when its row lies in ``[y - max_dy,
+    y + max_dy]``, both ends computed in float32). Each block is one matrix product of ``scores_rows`` (minus half
+    the squared distances, so no square root is taken and the ratio test compares ``ratio**2``); as rows and
+    columns are sorted, only the block's two fringes, the columns outside some of its rows' bands, are masked.
 
     map_xy (M, 2), query_xy (Q, 2): positions (x, y); map_desc (M, D), query_desc (Q, D): descriptors.
     max_dy: the vertical limit in pixels; None compares every pair.
@@ -181,9 +182,9 @@ def match_in_band(
         row_hi = np.searchsorted(m_y, q_y + np.float32(max_dy), "right")
     columns = np.arange(n_m)
     # One BLAS thread: a block's product is small, and a second BLAS thread only spins on after it, taking the
-    # core from the next image's SIFT extraction (OpenCV's threads), which then runs up to 60 % slower. The limit is
-    # the process's: matchers overlapping in several threads may restore each other's count early or late, which
-    # changes their speed, never their matches.
+    # core from the next image's SIFT extraction (OpenCV's threads), which then runs far slower (docs/sift_speed.md).
+    # The limit is the process's: matchers overlapping in several threads may restore each other's count early or
+    # late, which changes their speed, never their matches.
     with blas_libraries().limit(limits=1, user_api="blas"):
         start = 0
         while start < n_q:
