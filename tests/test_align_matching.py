@@ -6,7 +6,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from threadpoolctl import threadpool_info
 
+from landmarks.align import matching
 from landmarks.align.base import repeat, teach
 from landmarks.align.matching import MATCHERS, euclidean_distances, match_in_band, match_positions, select_matches
 from landmarks.align.sift import match_features, sift_features
@@ -101,12 +103,7 @@ def test_teach_then_repeat_equals_a_whole_call(make):
         assert whole.ok and abs(whole.shift_px - k) < 3
 
 
-
 def test_band_products_run_on_one_blas_thread_and_the_threads_come_back(monkeypatch):
-    from threadpoolctl import threadpool_info
-
-    from landmarks.align import matching
-
     def blas_threads():
         return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
 
