@@ -10,7 +10,8 @@ per frame (network, matching, total), pairs per second, the ratio to SIFT's seco
 run, and the alignment accuracy on the same pairs (mean absolute error, failure rate), so that a lever is kept
 only where accuracy holds. Results go to ``results/benchmarks.json`` (key ``realtime``), written atomically.
 Then, with ``--in-flight`` (a PROFILES index, default ``IN_FLIGHT_PROFILE``), the same frames with ``--workers`` frames in flight, each
-worker with its own single-threaded detector (``landmarks.realtime.align_in_flight``), and SIFT the same way:
+worker with its own single-threaded detector (``landmarks.realtime.align_in_flight``), and SIFT the same way
+(``repeat_in_flight``, one OpenCV thread per frame):
 throughput (pairs per second) and each frame's latency. Run it on an otherwise idle machine: the figures are
 wall-clock times.
 """
@@ -24,7 +25,6 @@ import os
 import statistics
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from pathlib import Path
 
@@ -39,7 +39,7 @@ from landmarks.artifacts.atomic import write_json_atomic
 from landmarks.artifacts.rectified import Rectified  # noqa: E402
 from landmarks.detect.detector import DetectorSpec, load_detector  # noqa: E402
 from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, onnx_export  # noqa: E402
-from landmarks.realtime.in_flight import align_in_flight  # noqa: E402
+from landmarks.realtime.in_flight import align_in_flight, repeat_in_flight  # noqa: E402
 from stages.cli import CONFIG_DIR, layout_of, resolve_path  # noqa: E402
 
 PROFILES = [  # the levers README's table reports; the first is the pipeline's own setting (precision: infer.precision)
@@ -164,7 +164,7 @@ def main() -> None:
                   f"{a['ratio_to_sift']:6.2f} {a['mean_error_px']:8.2f} {a['failure_rate']:6.3f}")
 
     if args.in_flight >= 0:
-        report["in_flight"] = in_flight(args, profiles[args.in_flight], model, infer, sift_frame, maps,
+        report["in_flight"] = in_flight(args, profiles[args.in_flight], model, infer, sift, map_features, maps,
                                         pairs, images, aligners, gts, threshold)
 
     out = Path(args.out) if args.out else layout.root.parent / "benchmarks.json"
@@ -173,9 +173,10 @@ def main() -> None:
     print(f"\n-> {out}")
 
 
-def in_flight(args, profile, model, infer, sift_frame, maps, pairs, images, aligners, gts, threshold) -> dict:
+def in_flight(args, profile, model, infer, sift, map_features, maps, pairs, images, aligners, gts, threshold) -> dict:
     """Throughput with ``args.workers`` frames in flight, each worker with its own single-threaded detector;
-    SIFT measured the same way (map features from teach time), for the ratio."""
+    SIFT measured the same way (map features from teach time, one OpenCV and BLAS thread per frame), for the
+    ratio."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     single = dataclasses.replace(profile, name=f"{profile.name}, 1 thread", threads=1)
@@ -186,12 +187,10 @@ def in_flight(args, profile, model, infer, sift_frame, maps, pairs, images, alig
     teach = TeachMap.record(maps, detectors[0])
     frames = [(p.map_id, images[p.query_id]) for p in pairs]
 
-    start = time.perf_counter()
-    with ThreadPoolExecutor(max_workers=args.workers) as pool:
-        sift_runs = list(pool.map(sift_frame, pairs))
-    sift_pps = len(pairs) / (time.perf_counter() - start)
+    sift_run = repeat_in_flight(sift, map_features, frames, args.workers)
+    sift_pps = sift_run.frames_per_s
     row = {"profile": single.name, "workers": args.workers,
-           "sift": {"pairs_per_s": sift_pps, "latency_s": statistics.mean(t for _, t in sift_runs)}, "aligners": {}}
+           "sift": {"pairs_per_s": sift_pps, "latency_s": sift_run.latency_s}, "aligners": {}}
     print(f"\n{args.workers} frames in flight ({single.name}); SIFT {sift_pps:.1f} pairs/s the same way")
     print(f"  {'aligner':<12} {'pairs/s':>7} {'/SIFT':>6} {'latency ms':>10} {'mean px':>8} {'fail':>6}")
     for name, aligner in aligners.items():

@@ -11,16 +11,20 @@
    matrix) or against its neighbour, so the table reads as an ablation. Each map image's features are extracted
    once (as a robot stores its map features at teach time); ``teach`` = ms per pair of a repeat loop (query
    extraction, matching, voting), ``call`` = ms per pair of a loop of whole calls (both extractions, matching,
-   voting), each the smallest mean of ``--runs`` runs over the first ``--timed-pairs`` pairs of each real set;
-   ``keypts``: per query image. Accuracy: mean / median absolute error (px at 320
-   wide) and failure rate (error > 70 px), per evaluation group:
+   voting), on ``--threads`` threads; ``flight``/``fcall``: the same loops with ``--workers`` frames in flight, one
+   OpenCV and BLAS thread each (``landmarks.realtime.repeat_in_flight``), wall-clock ms per pair (throughput), and
+   ``lat``: a frame's mean ms from its start to its shift in the ``flight`` loop (latency). Each timing is the
+   smallest mean of ``--runs`` runs over the first ``--timed-pairs`` pairs of each real set; ``keypts``: per query
+   image. Accuracy: mean / median absolute error (px at 320 wide) and failure rate (error > 70 px), per
+   evaluation group:
    - planetarium places 1-3 and stromovka places 0-50: the pairs the default was tuned on (``tune``);
    - planetarium places 4-5, stromovka places 51-100: held out from the tuning (``held``);
    - the synthetic world (never tuned on), its queries against the 04:00 night map: daylight queries (12:00,
      14:00; cross-condition) and night queries (02:00, 04:00 of the next night; same condition). It reads the
      rectify stage's artifact (``python -m stages.rectify`` first); the group is skipped without it.
-Timings are wall-clock, with ``--threads`` OpenCV threads and BLAS threads (the robot's 2 cores; the banded matcher
-itself runs BLAS on one thread, ``landmarks.align.matching``), under the OpenCV version the table's header prints.
+Timings are wall-clock, under the OpenCV version the table's header prints; the serial loops run ``--threads``
+OpenCV and BLAS threads (the robot's 2 cores; the banded matcher itself runs BLAS on one thread,
+``landmarks.align.matching``).
 """
 
 from __future__ import annotations
@@ -57,12 +61,14 @@ import pandas as pd  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from tune_sift import FAIL_PX, conf_settings, load_planetarium, load_stromovka  # noqa: E402
 
+from landmarks.align.base import Alignment, TeachRepeat  # noqa: E402
 from landmarks.align.matching import euclidean_distances, match_positions  # noqa: E402
 from landmarks.align.regions import gray  # noqa: E402
 from landmarks.align.sift import SiftAligner, SiftFeatures  # noqa: E402
 from landmarks.data.imageio import read_rgb  # noqa: E402
 from landmarks.data.rectify import pyramid_down  # noqa: E402
 from landmarks.data.synthetic.lighting import lighting_at  # noqa: E402
+from landmarks.realtime import repeat_in_flight  # noqa: E402
 
 OLD = dict(n_octave_layers=5, keypoints_per_kpx=0.0)  # the default before this benchmark
 # name -> (SiftAligner keyword arguments, matching: "dense" | "band" | "flann" | "float16")
@@ -130,14 +136,43 @@ def synthetic_group(rectified: Path, traversals: tuple[int, ...] = (4, 5, 11, 12
     return Group("synthetic", images, pairs, {"day-vs-night": day, "night-vs-night": ~day})
 
 
-def make_aligners(kwargs: dict) -> tuple[SiftAligner, SiftAligner]:
-    """(map-side aligner, query-side aligner): the same one unless ``query`` overrides the query's extraction."""
+@dataclass(frozen=True)
+class Lever(TeachRepeat):
+    """One lever as an aligner: map features extracted by ``aligner`` at teach time, query features by
+    ``query_aligner``, matched as ``matching`` says, voted by ``aligner``."""
+
+    aligner: SiftAligner
+    query_aligner: SiftAligner
+    matching: str
+    uses_detections = False
+
+    def teach(self, map_img: np.ndarray, map_det=None) -> SiftFeatures:
+        return extract(self.aligner, map_img, self.matching)
+
+    def repeat(self, taught: SiftFeatures, query_img: np.ndarray, query_det=None) -> Alignment:
+        return match_vote(self.aligner, taught, extract(self.query_aligner, query_img, self.matching),
+                          query_img.shape[1], self.matching)
+
+
+@dataclass(frozen=True)
+class WholeCalls:
+    """A lever that keeps only the map image at teach time: every frame pays both extractions (a whole call)."""
+
+    lever: Lever
+    uses_detections = False
+
+    def repeat(self, map_img: np.ndarray, query_img: np.ndarray, query_det=None) -> Alignment:
+        return self.lever(map_img, query_img)
+
+
+def make_lever(kwargs: dict, matching: str) -> Lever:
+    """The lever's aligners: the same one on both sides unless ``query`` overrides the query's extraction."""
     kwargs = dict(kwargs)
     query = kwargs.pop("query", None)
     # Every lever starts from conf/aligner/sift.yaml (the tuned baseline) or sift_study.yaml (the study's).
     base = conf_settings("sift_study" if kwargs.pop("study", False) else "sift")
     aligner = SiftAligner(**{**base, **kwargs})
-    return aligner, (SiftAligner(**{**base, **kwargs, **query}) if query else aligner)
+    return Lever(aligner, SiftAligner(**{**base, **kwargs, **query}) if query else aligner, matching)
 
 
 def flann_dx(aligner: SiftAligner, m: SiftFeatures, q: SiftFeatures, width: int) -> np.ndarray:
@@ -172,7 +207,7 @@ def extract(aligner: SiftAligner, image: np.ndarray, matching: str) -> SiftFeatu
     return f
 
 
-def match_vote(aligner: SiftAligner, m: SiftFeatures, q: SiftFeatures, width: int, matching: str) -> float:
+def match_vote(aligner: SiftAligner, m: SiftFeatures, q: SiftFeatures, width: int, matching: str) -> Alignment:
     if matching == "float16":
         m, q = SiftFeatures(m.xy, m.desc.astype(np.float32)), SiftFeatures(q.xy, q.desc.astype(np.float32))
     if matching == "dense":
@@ -181,38 +216,44 @@ def match_vote(aligner: SiftAligner, m: SiftFeatures, q: SiftFeatures, width: in
         dx = flann_dx(aligner, m, q, width)
     else:
         dx = aligner.match(m, q, width)
-    return aligner.vote(dx, width).shift_px
+    return aligner.vote(dx, width)
 
 
-def run_lever(aligners: tuple[SiftAligner, SiftAligner], matching: str, group: Group, timed: int, runs: int) -> dict:
+def serial_s(aligner, taught: dict, frames: list[tuple[str, np.ndarray]]) -> float:
+    """Seconds per frame of ``aligner.repeat`` on each (map key, frame) in turn."""
+    t0 = time.perf_counter()
+    for key, frame in frames:
+        aligner.repeat(taught[key], frame)
+    return (time.perf_counter() - t0) / max(1, len(frames))
+
+
+def run_lever(lever: Lever, group: Group, timed: int, runs: int, workers: int) -> dict:
     """Errors over every pair of ``group``; ms over its first ``timed`` pairs, the smallest mean of ``runs`` runs
     (the machine's noise only adds). ``teach``: a repeat loop, query extraction, matching and voting in turn with
     the map features from teach time; ``call``: a loop of whole calls (both extractions, matching, voting). Loops,
     not separate sums of extraction and matching: that is how a robot runs them, and threads left spinning by one
-    step (BLAS) slow the next (OpenCV) only then."""
-    aligner, query_aligner = aligners
-    taught = {m: extract(aligner, group.images[m], matching) for m in {m for m, _, _ in group.pairs}}
+    step (BLAS) slow the next (OpenCV) only then. ``flight_*``: the same loops with ``workers`` frames in flight,
+    one thread each; ``latency``: a frame's seconds in the ``flight_teach`` loop."""
+    map_ids = {m for m, _, _ in group.pairs}
+    taught = {m: lever.teach(group.images[m]) for m in map_ids}
     keypoints, err = [], []
     for map_id, query_id, g in group.pairs:
-        q = extract(query_aligner, group.images[query_id], matching)
+        q = extract(lever.query_aligner, group.images[query_id], lever.matching)
         keypoints.append(len(q))
-        err.append(abs(match_vote(aligner, taught[map_id], q, group.images[query_id].shape[1], matching) - g))
-    pairs = group.pairs[:timed]
-    teach_s, call_s = [], []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        for map_id, query_id, _ in pairs:
-            query = group.images[query_id]
-            match_vote(aligner, taught[map_id], extract(query_aligner, query, matching), query.shape[1], matching)
-        teach_s.append((time.perf_counter() - t0) / max(1, len(pairs)))
-        t0 = time.perf_counter()
-        for map_id, query_id, _ in pairs:
-            query = group.images[query_id]
-            m = extract(aligner, group.images[map_id], matching)
-            match_vote(aligner, m, extract(query_aligner, query, matching), query.shape[1], matching)
-        call_s.append((time.perf_counter() - t0) / max(1, len(pairs)))
-    return {"err": np.array(err), "teach_ms": 1e3 * min(teach_s), "call_ms": 1e3 * min(call_s),
-            "keypoints": float(np.mean(keypoints))}
+        err.append(abs(match_vote(lever.aligner, taught[map_id], q, group.images[query_id].shape[1],
+                                  lever.matching).shift_px - g))
+    frames = [(m, group.images[q]) for m, q, _ in group.pairs[:timed]]
+    maps = {m: group.images[m] for m in map_ids}
+    times: dict[str, list[float]] = {k: [] for k in ("teach", "call", "flight_teach", "flight_call", "latency")}
+    for _ in range(runs if frames else 0):
+        times["teach"].append(serial_s(lever, taught, frames))
+        times["call"].append(serial_s(WholeCalls(lever), maps, frames))
+        run = repeat_in_flight(lever, taught, frames, workers)
+        times["flight_teach"].append(run.wall_s / len(frames))
+        times["latency"].append(run.latency_s)
+        times["flight_call"].append(repeat_in_flight(WholeCalls(lever), maps, frames, workers).wall_s / len(frames))
+    return {"err": np.array(err), "keypoints": float(np.mean(keypoints)),
+            **{f"{k}_ms": 1e3 * min(v, default=float("nan")) for k, v in times.items()}}
 
 
 def profile(images: list[np.ndarray]) -> None:
@@ -263,6 +304,7 @@ def main() -> None:
     parser.add_argument("--json", type=Path, default=None, help="also write the table here")
     parser.add_argument("--timed-pairs", type=int, default=50, help="pairs per real set in the timing loops")
     parser.add_argument("--runs", type=int, default=3, help="timing runs (the smallest mean counts)")
+    parser.add_argument("--workers", type=int, default=2, help="frames in flight in the flight loops")
     args = parser.parse_args()
     cv2.setNumThreads(args.threads)
     if not args.data.is_dir():
@@ -283,28 +325,29 @@ def main() -> None:
         print(f"{g.name}: {len(g.pairs)} pairs, " + ", ".join(f"{k} {int(v.sum())}" for k, v in g.subsets.items()))
 
     columns = [(g.name, s) for g in groups for s in g.subsets]
-    print(f"\nOpenCV {cv2.__version__}, {args.threads} threads; ms over the first {args.timed_pairs} pairs of each real set")
-    print(f"{'lever':22s} {'keypts':>6s} {'teach':>6s} {'call':>6s}  "
+    print(f"\nOpenCV {cv2.__version__}, {args.threads} threads serial, {args.workers} frames in flight on 1 thread "
+          f"each; ms per pair over the first {args.timed_pairs} pairs of each real set")
+    print(f"{'lever':22s} {'keypts':>6s} {'teach':>6s} {'call':>6s} {'flight':>6s} {'fcall':>6s} {'lat':>6s}  "
           + "  ".join(f"{g[:5]}-{s:<14s}" for g, s in columns))
-    print(f"{'':22s} {'':6s} {'ms':>6s} {'ms':>6s}  "
+    print(f"{'':22s} {'':6s} " + " ".join(f"{'ms':>6s}" for _ in range(5)) + "  "
           + "  ".join(f"{'mean/med/fail%':20s}" for _ in columns))
     table = {}
-    for lever in args.levers.split(","):
-        kwargs, matching = LEVERS[lever]
-        aligners = make_aligners(kwargs)
-        results = {g.name: run_lever(aligners, matching, g, args.timed_pairs if g.name != "synthetic" else 0,
-                                     args.runs) for g in groups}
+    for name in args.levers.split(","):
+        lever = make_lever(*LEVERS[name])
+        results = {g.name: run_lever(lever, g, args.timed_pairs if g.name != "synthetic" else 0, args.runs,
+                                     args.workers) for g in groups}
         # Timings over the real sets' pairs (the robot's images, 320 x 120); accuracy per group.
         real = [results[g.name] for g in groups if g.name != "synthetic"]
-        timing = {k: float(np.mean([r[k] for r in real])) for k in ("keypoints", "teach_ms", "call_ms")}
+        keys = ("keypoints", "teach_ms", "call_ms", "flight_teach_ms", "flight_call_ms", "latency_ms")
+        timing = {k: float(np.mean([r[k] for r in real])) for k in keys}
         cells, row = [], dict(timing)
         for g, s in columns:
             err = results[g]["err"][next(x for x in groups if x.name == g).subsets[s]]
             mean, med, fail = float(err.mean()), float(np.median(err)), float(100 * np.mean(err > FAIL_PX))
             cells.append(f"{mean:6.2f}/{med:5.2f}/{fail:5.1f}   ")
             row[f"{g}/{s}"] = {"mean_px": mean, "median_px": med, "failure_pct": fail}
-        table[lever] = row
-        print(f"{lever:22s} {timing['keypoints']:6.0f} {timing['teach_ms']:6.1f} {timing['call_ms']:6.1f}  "
+        table[name] = row
+        print(f"{name:22s} {timing['keypoints']:6.0f} " + " ".join(f"{timing[k]:6.1f}" for k in keys[1:]) + "  "
               + "".join(cells), flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

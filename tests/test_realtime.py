@@ -3,16 +3,27 @@ agrees with the pipeline's detector, and a teach map aligns frames with the time
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 import torch
 from confs import component
+from threadpoolctl import threadpool_info
 
+from landmarks.align.base import repeat, teach
 from landmarks.align.position import PositionAligner
 from landmarks.detect.detections import Detections
 from landmarks.detect.infer import detect
 from landmarks.detect.model import build_model
-from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, align_in_flight, apply_profile, onnx_export
+from landmarks.realtime import (
+    FastDetector,
+    SpeedProfile,
+    TeachMap,
+    align_in_flight,
+    apply_profile,
+    onnx_export,
+    repeat_in_flight,
+)
 
 # Pixel parameters at 320 wide (conf/rectify.yaml's reference width) for these 160 px images; SIFT as conf sets it.
 POSITION, SIFT = PositionAligner(reference_width=320), component("aligner", "sift")
@@ -145,3 +156,35 @@ def test_frames_in_flight_give_the_serial_results_in_order():
     assert run.wall_s > 0 and run.frames_per_s > 0 and run.latency_s >= 0
     with pytest.raises(ValueError, match="at least one detector"):
         align_in_flight(teach, frames, [], POSITION)
+
+
+def test_sift_frames_in_flight_give_the_serial_results_in_order_on_one_thread_each():
+    rng = np.random.default_rng(3)
+    scene = cv2.GaussianBlur(rng.integers(0, 255, (120, 400, 3), dtype=np.uint8), (5, 5), 1.5)
+    shifts = [-14, -5, 0, 3, 9, 17, -8, 12]
+    frames = [(i % 2, scene[:, 60 + 20 * (i % 2) - s : 380 + 20 * (i % 2) - s]) for i, s in enumerate(shifts)]
+    maps = {k: scene[:, 60 + 20 * k : 380 + 20 * k] for k in (0, 1)}
+    taught = {k: teach(SIFT, img, None) for k, img in maps.items()}
+    serial = [repeat(SIFT, taught[k], img, None) for k, img in frames]
+    assert all(r.ok and abs(r.shift_px - s) < 1 for r, s in zip(serial, shifts))
+
+    seen = []
+
+    class Recording:  # SIFT's per-frame side, noting the threads it runs on
+        uses_detections = False
+
+        def repeat(self, taught_map, query_img, query_det):
+            blas = [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+            seen.append((cv2.getNumThreads(), blas))
+            return SIFT.repeat(taught_map, query_img, query_det)
+
+    opencv_before = cv2.getNumThreads()
+    run = repeat_in_flight(Recording(), taught, frames, workers=2)
+    assert [r for r, _ in run.results] == serial  # the same alignments, in input order
+    assert len(seen) == len(frames) and all(opencv == 1 and set(blas) == {1} for opencv, blas in seen)
+    assert cv2.getNumThreads() == opencv_before  # restored
+    assert all(t.detect_s == 0 and t.match_s > 0 for _, t in run.results) and run.frames_per_s > 0
+    with pytest.raises(ValueError, match="workers must be >= 1"):
+        repeat_in_flight(SIFT, taught, frames, workers=0)
+    with pytest.raises(ValueError, match="needs detections"):
+        repeat_in_flight(POSITION, taught, frames)
