@@ -101,7 +101,7 @@ def repeat_in_flight(aligner: Aligner, taught: Mapping[Hashable, object], frames
     (``landmarks.align.base.teach``), ``workers`` frames in flight, each on one thread (:func:`one_thread_per_frame`).
 
     Gives the results of ``repeat(aligner, taught[key], frame, None)`` in turn, in input order: aligners hold no
-    per-call state. For aligners that use no detections (SIFT and the colour aligners); detector-based ones run
+    per-call state. For aligners that use no detections (the SIFT baseline); detector-based ones run
     through :func:`align_in_flight`. Each frame's ``FrameTiming`` is all matching (``detect_s`` 0).
     """
     if workers < 1:
