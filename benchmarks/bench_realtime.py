@@ -112,12 +112,11 @@ def main() -> None:
         start = time.perf_counter()
         sift_est.append(sift(images[p.map_id], images[p.query_id], None, None).shift_px)
         sift_times.append(time.perf_counter() - start)
-    map_features = {k: sift.features(v) for k, v in maps.items()}
+    map_features = {k: sift.teach(v) for k, v in maps.items()}
 
     def sift_frame(p):  # a robot's SIFT frame: the map's features are from teach time
         start = time.perf_counter()
-        dx = sift.match(map_features[p.map_id], sift.features(images[p.query_id]), images[p.query_id].shape[1])
-        return sift.vote(dx, images[p.query_id].shape[1]), time.perf_counter() - start
+        return sift.repeat(map_features[p.map_id], images[p.query_id]), time.perf_counter() - start
 
     sift_s = statistics.mean(seconds for _, seconds in map(sift_frame, pairs))
     report = {"dataset": args.dataset, "method": args.method, "pairs": len(pairs), "cpus": os.cpu_count(),

@@ -3,8 +3,8 @@
 On 2 cores a detector on 2 threads is far from twice as fast as on 1 (RoI alignment, NMS and the Python between
 operators run on one core), and so is OpenCV's SIFT on a 320 x 120 image (docs/sift_speed.md). Giving each core
 its own frame, on one thread, raises the frames aligned per second; each frame then waits longer for its answer
-(its latency is the single-threaded one). PyTorch, ONNX Runtime, OpenCV and BLAS
-release the GIL inside their calls, so Python threads suffice.
+(its latency is the single-threaded one). PyTorch, ONNX Runtime, OpenCV and BLAS release the GIL inside their
+calls, so Python threads suffice.
 
 - :func:`align_in_flight`: detector-based aligners on a :class:`TeachMap`, one detector per frame in flight.
 - :func:`repeat_in_flight`: any aligner's per-frame side (``landmarks.align.base.repeat``) against its teach-time
