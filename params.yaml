@@ -97,6 +97,10 @@ train:
     - 0.0
     - 0.03
     flip_p: 0.5
+  grad_clip_norm: 200.0
+  spike_factor: 10.0
+  spike_window: 20
+  max_skipped_steps: 5
   val_fraction: 0.1
   start: imagenet
   pooled_sources:

@@ -38,6 +38,15 @@ augment:
   shot_noise: [0.0, 0.05]  # std at full scale; std sqrt(x) * s for intensity x in [0, 1]
   read_noise: [0.0, 0.03]  # std, intensity in [0, 1]
   flip_p: 0.5
+# Step guards (landmarks.detect.train; issue 29, docs/detector.md "When training diverges"): every step's gradient is
+# clipped to this total L2 norm (0: off), and a step whose loss is not finite or exceeds spike_factor x the median of
+# the last spike_window accepted losses (0: only non-finite ones) is skipped; more than max_skipped_steps skipped in
+# a row stops the training as diverged. The cap sits above every step of the default trainings, which it leaves as
+# they were; it holds a from-scratch detector's first steps, whose gradients reach norms of 1e5-1e8.
+grad_clip_norm: 200.0
+spike_factor: 10.0
+spike_window: 20
+max_skipped_steps: 5
 val_fraction: 0.1
 # Where each detector starts (issue 19): "imagenet", the model's pretrained weights (model.weights), or "pooled", the
 # pooled model of the dataset (stage pretrain: one detector trained on the masks of every pooled_sources dataset but

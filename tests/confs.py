@@ -24,3 +24,12 @@ def composed(*overrides: str) -> DictConfig:
 def component(group: str, name: str, *overrides: str):
     """The object ``conf/<group>/<name>.yaml``'s ``impl`` instantiates (e.g. ``component("aligner", "sift_study")``)."""
     return instantiate(composed(f"+{group}={name}", *overrides)[group].impl, _convert_="all")
+
+
+GUARD_KEYS = ("grad_clip_norm", "spike_factor", "spike_window", "max_skipped_steps")
+
+
+def step_guards() -> dict:
+    """conf/train.yaml's step guards (``fit``'s grad_clip_norm, spike_factor, spike_window, max_skipped_steps)."""
+    train = composed().train
+    return {k: train[k] for k in GUARD_KEYS}

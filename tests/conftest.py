@@ -24,6 +24,32 @@ def require_shared(name: str) -> Path:
     return path
 
 
+# Every test starts from the same process-wide numeric state, whatever ran before it: torch's intra-op threads (a
+# stage run in this process sets train.threads / infer.threads) and generator, deterministic-algorithm flags, and
+# OpenCV's threads. A different thread count changes the summation order of every reduction, and a training a step
+# from diverging then diverges or not by the order the tests ran in (issue 29). random and numpy's global generator
+# are pytest-randomly's (reseeded before each test).
+TEST_TORCH_THREADS = 1
+
+
+@pytest.fixture(autouse=True)
+def _isolated_numeric_state():
+    import cv2
+    import torch
+
+    cv2_threads = cv2.getNumThreads()
+    deterministic = (torch.are_deterministic_algorithms_enabled(),
+                     torch.is_deterministic_algorithms_warn_only_enabled())
+    torch.set_num_threads(TEST_TORCH_THREADS)
+    torch.manual_seed(0)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(TEST_TORCH_THREADS)
+        torch.use_deterministic_algorithms(deterministic[0], warn_only=deterministic[1])
+        cv2.setNumThreads(cv2_threads)
+
+
 @pytest.fixture(scope="session")
 def planetarium_root() -> Path:
     return require_shared("planetarium")

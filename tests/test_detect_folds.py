@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from confs import step_guards
 from conftest import PROJECT_ROOT
 from omegaconf import OmegaConf
 
@@ -24,7 +25,6 @@ from landmarks.detect.train_folds import TrainingSettings, load_masks, train_met
 from landmarks.detect.weights import WeightsError
 from landmarks.masks.coco import to_coco
 
-torch.set_num_threads(1)
 WORKING = (128, 64)  # width, height
 NAMES = OmegaConf.to_container(OmegaConf.load(PROJECT_ROOT / "conf" / "pipeline.yaml").layout)  # the results layout
 SMALL = dict(min_size=16, max_size=64, anchor_sizes=(4, 8, 16, 32, 64), rpn_pre_nms_top_n_train=50,
@@ -66,7 +66,7 @@ def settings(tmp_path, **train) -> TrainingSettings:
     train = {"epochs": 1, "batch_size": 2, "lr": 0.005, "warmup_iters": 2, "val_fraction": 0.34, "skip_empty": False,
              "device": "cpu", "threads": 1, "precision": "float32", "channels_last": False, "lr_schedule": "step",
              "early_stop_patience": 0, "early_stop_metric": "segm_map", "augment": {"enabled": False},
-             "start": "imagenet", **train}
+             "start": "imagenet", **step_guards(), **train}
     return TrainingSettings.of(train, {"name": "small"}, 0, tmp_path / "ckpt")
 
 

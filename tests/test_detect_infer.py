@@ -17,8 +17,6 @@ from landmarks.detect.precision import mixed_precision, native_bfloat16, resolve
 from landmarks.detect.preprocess import downsample_masks, preprocess_sample
 from landmarks.detect.train import split_train_val
 
-torch.set_num_threads(1)
-
 
 def _mask(h, w, y0, y1, x0, x1):
     m = np.zeros((h, w), bool)

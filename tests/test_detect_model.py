@@ -8,7 +8,6 @@ from torchvision.ops import FrozenBatchNorm2d
 from landmarks.detect.model import build_model
 from landmarks.detect.weights import WeightsError
 
-torch.set_num_threads(1)
 SMALL = dict(min_size=64, max_size=128)
 
 

@@ -32,7 +32,6 @@ from landmarks.detect.pooled import (
 from landmarks.detect.train_folds import POOLED_WEIGHTS, TrainingFailed, train_fold
 from landmarks.masks.coco import to_coco
 
-torch.set_num_threads(1)
 WORKING = (128, 64)
 FOLDS = [[0, 1], [1, 2]]  # each fold's training places: place 1 is in both folds' masks
 

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 import torch
+from confs import step_guards
 from torchvision.ops import box_iou
 
 import landmarks.detect.train as train_module
@@ -18,7 +19,6 @@ from landmarks.detect.metrics import METRIC_NAMES, mean_average_precision_by
 from landmarks.detect.model import build_model
 from landmarks.detect.train import _cosine_factor, _Samples, augmentation_rng, early_stop, fit
 
-torch.set_num_threads(1)
 H, W = 64, 128
 # A reduced config for 64 x 128 images: smaller anchors, few proposals and RoI samples (fast on one core).
 TINY = dict(
@@ -28,7 +28,7 @@ TINY = dict(
     box_detections_per_img=10,
 )
 # Today's default schedule: warm-up then steps, no early stopping (conf/train.yaml).
-STEP = {"lr_schedule": "step", "early_stop_patience": 0, "early_stop_metric": "segm_map"}
+STEP = {"lr_schedule": "step", "early_stop_patience": 0, "early_stop_metric": "segm_map", **step_guards()}
 
 
 def planted(rng, empty=False):
@@ -167,7 +167,8 @@ def test_early_stopping_stops_at_the_planted_epoch_and_returns_the_best_weights(
     train, val = [planted(rng) for _ in range(2)], [planted(rng)]
     settings = {"epochs": 6, "batch_size": 2, "lr": 0.002, "warmup_iters": 1, "seed": 1, "device": "cpu",
                 "progress": False, "precision": "float32", "channels_last": False, "lr_schedule": "cosine",
-                "early_stop_patience": 2, "early_stop_metric": "segm_map", "augmentation": aug}
+                "early_stop_patience": 2, "early_stop_metric": "segm_map", "augmentation": aug,
+                **step_guards()}
     torch.manual_seed(0)
     model = build_model(**TINY)
     saved = {}

@@ -30,6 +30,10 @@ TINY = [
     "train.epochs=1",
     "train.warmup_iters=2",
     "model.weights=null",
+    # float32 wherever the tests run, whatever the CPU's bfloat16 kernels ("auto" picks bfloat16 only where they are
+    # native); bfloat16 is forced in test_detect_train.py, test_detect_infer.py and test_detect_stability.py
+    "train.precision=float32",
+    "infer.precision=float32",
     "n_jobs=1",
 ]
 # The shared tiny run (conftest's ``tiny_run``) covers two of the study's mask methods, every aligner for each, and

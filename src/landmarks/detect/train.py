@@ -15,6 +15,13 @@ with a generator seeded from (seed, epoch), draws each training sample's augment
 ``torch.use_deterministic_algorithms`` for its duration (warn-only, restored afterwards). Bitwise repeatability
 holds on the CPU for a fixed number of threads; on a GPU it is best effort.
 
+Stability: every step's gradient is clipped to a total L2 norm (``grad_clip_norm``), and a step whose loss is not
+finite, or jumps above ``spike_factor`` times the median of the last ``spike_window`` accepted losses, or whose
+gradient norm is not finite, is skipped (no update; the schedule goes on). More than ``max_skipped_steps`` skipped
+steps in a row is a diverged run (``FloatingPointError``). Without these a Mask R-CNN trained from scratch on a
+handful of small images diverges within a few steps: its first gradients reach norms of 1e5-1e8 (batch norm over
+two images), and one full-rate step multiplies the loss a hundredfold (docs/detector.md, "When training diverges").
+
 Samples are ``(image, masks)`` pairs at the evaluation resolution (see ``preprocess.preprocess_sample``):
 image H x W x 3 uint8, masks (N, H, W) bool. Images without masks are kept as negatives by default
 (torchvision trains on empty targets: every proposal is background), or skipped with ``skip_empty=True``.
@@ -170,6 +177,48 @@ def _cosine_factor(warmup_iters: int, total_iters: int) -> Callable[[int], float
     return factor
 
 
+@dataclasses.dataclass
+class StepGuard:
+    """The loss-spike guard of one run (see the module docstring): decides, per step, whether to apply it, and keeps
+    what it needs to decide (the recent accepted losses, the skipped steps in a row) so a resumed run decides the
+    same. ``spike_factor`` 0 turns the spike test off (non-finite losses are still skipped); ``max_skipped_steps`` 0
+    stops at the first skipped step."""
+
+    spike_factor: float
+    spike_window: int
+    max_skipped_steps: int
+    recent: list[float] = dataclasses.field(default_factory=list)
+    in_a_row: int = 0
+
+    def __post_init__(self):
+        if self.spike_factor < 0 or (0 < self.spike_factor <= 1):
+            raise ValueError(f"spike_factor must be 0 (off) or > 1, got {self.spike_factor}")
+        if self.spike_window < 1:
+            raise ValueError(f"spike_window must be >= 1, got {self.spike_window}")
+        if self.max_skipped_steps < 0:
+            raise ValueError(f"max_skipped_steps must be >= 0, got {self.max_skipped_steps}")
+
+    def spike(self, loss: float) -> bool:
+        """Whether a step of this loss is skipped: not finite, or above spike_factor x the recent median (judged
+        once the window holds at least ``min(5, spike_window)`` losses: the first steps have no reference)."""
+        if not math.isfinite(loss):
+            return True
+        enough = len(self.recent) >= min(5, self.spike_window)
+        return bool(self.spike_factor and enough and loss > self.spike_factor * float(np.median(self.recent)))
+
+    def accept(self, loss: float) -> None:
+        self.recent = [*self.recent, float(loss)][-self.spike_window:]
+        self.in_a_row = 0
+
+    def skip(self) -> bool:
+        """Count a skipped step; True when that makes more than ``max_skipped_steps`` in a row (the run diverged)."""
+        self.in_a_row += 1
+        return self.in_a_row > self.max_skipped_steps
+
+    def state(self) -> dict:
+        return {"recent": list(self.recent), "in_a_row": self.in_a_row}
+
+
 def early_stop(values: Sequence[float], patience: int) -> tuple[int | None, bool]:
     """The stopping rule on a validation metric's history (higher is better), one value per epoch so far.
 
@@ -209,6 +258,10 @@ def fit(
     val_batch_size: int = 4,
     precision: str,
     channels_last: bool,
+    grad_clip_norm: float,
+    spike_factor: float,
+    spike_window: int,
+    max_skipped_steps: int,
 ) -> dict:
     """Train ``model`` in place for ``epochs`` epochs in all (resumed ones included); return the final state.
 
@@ -229,6 +282,8 @@ def fit(
     precision: ``"float32"``, ``"bfloat16"`` (mixed precision for the dense layers' forward passes, training
         and validation, ``precision.mixed_precision``; the weights, gradients and optimiser stay float32) or ``"auto"`` (bfloat16 where the device
         has it natively; see the ``precision`` module). bfloat16 needs no loss scaling (float32's exponent range).
+    grad_clip_norm, spike_factor, spike_window, max_skipped_steps: the step guards of the module docstring
+        (``torch.nn.utils.clip_grad_norm_``, ``StepGuard``); conf/train.yaml's. grad_clip_norm 0: no clipping.
     channels_last: keep the model's convolution weights in channels-last memory layout, which oneDNN's CPU
         convolutions (bfloat16 ones above all) run faster; the numbers are the same up to summation order.
     resume_state: a state passed to ``on_epoch`` earlier; training continues after its epoch. Its settings
@@ -259,6 +314,9 @@ def fit(
         raise ValueError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {lr_schedule!r}")
     if early_stop_patience < 0:
         raise ValueError(f"early_stop_patience must be >= 0, got {early_stop_patience}")
+    if grad_clip_norm < 0:
+        raise ValueError(f"grad_clip_norm must be >= 0 (0: off), got {grad_clip_norm}")
+    guard = StepGuard(spike_factor, spike_window, max_skipped_steps)
     if early_stop_metric not in METRIC_NAMES:
         raise ValueError(f"early_stop_metric must be one of {', '.join(METRIC_NAMES)}, got {early_stop_metric!r}")
     stopping = early_stop_patience > 0 and len(val_samples) > 0
@@ -266,7 +324,8 @@ def fit(
                   lr_steps=list(lr_steps), lr_gamma=lr_gamma, warmup_iters=warmup_iters, seed=seed,
                   skip_empty=skip_empty, n_train=len(train_samples), n_val=len(val_samples), precision=precision,
                   channels_last=channels_last, lr_schedule=lr_schedule, early_stop_patience=early_stop_patience,
-                  early_stop_metric=early_stop_metric,
+                  early_stop_metric=early_stop_metric, grad_clip_norm=grad_clip_norm, spike_factor=spike_factor,
+                  spike_window=spike_window, max_skipped_steps=max_skipped_steps,
                   augmentation=None if augmentation is None else _plain(dataclasses.asdict(augmentation)))
     iters_per_epoch = math.ceil(len(train_samples) / batch_size)
 
@@ -297,6 +356,8 @@ def fit(
         scheduler.load_state_dict(resume_state["scheduler"])
         start_epoch, history = resume_state["epoch"], list(resume_state["history"])
         best = resume_state.get("best")
+        guard.recent = list(resume_state["guard"]["recent"])
+        guard.in_a_row = int(resume_state["guard"]["in_a_row"])
         torch.set_rng_state(resume_state["rng"]["torch"])
         if torch.cuda.is_available() and resume_state["rng"]["cuda"]:
             torch.cuda.set_rng_state_all(resume_state["rng"]["cuda"])
@@ -313,6 +374,7 @@ def fit(
             },
             "metrics": metrics,
             "history": list(history),
+            "guard": guard.state(),
             "config": dict(config),
             **({"best": best} if stopping else {}),
         }
@@ -334,6 +396,7 @@ def fit(
                                 num_workers=0, collate_fn=_collate)
             model.train()
             sums: dict[str, float] = {}
+            steps = {"accepted": 0, "skipped": 0, "clipped": 0, "norm_max": 0.0}
             bar = tqdm(loader, desc=f"epoch {epoch + 1}/{epochs}", disable=not progress, leave=False)
             for it, (images, targets) in enumerate(bar):
                 images = [image.to(device) for image in images]
@@ -341,18 +404,35 @@ def fit(
                 with mixed_precision(model, precision, device):
                     losses = model(images, targets)
                 loss = sum(losses.values())
-                if not torch.isfinite(loss):
-                    parts = ", ".join(f"{k}={v.item():.4g}" for k, v in losses.items())
-                    raise FloatingPointError(f"non-finite loss at epoch {epoch + 1}, iteration {it}: {parts}")
                 optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                optimizer.step()
-                scheduler.step()
-                for k, v in [("loss", loss), *losses.items()]:
-                    sums[k] = sums.get(k, 0.0) + v.item()
+                applied = not guard.spike(loss.item())
+                if applied:
+                    loss.backward()
+                    # torch scales by min(1, max_norm / norm): by exactly 1 under the cap, so such steps are unchanged
+                    norm = float(torch.nn.utils.clip_grad_norm_(params, grad_clip_norm or math.inf))
+                    applied = math.isfinite(norm)
+                    steps["norm_max"] = max(steps["norm_max"], norm) if applied else steps["norm_max"]
+                    steps["clipped"] += int(applied and grad_clip_norm > 0 and norm > grad_clip_norm)
+                if applied:
+                    optimizer.step()
+                    guard.accept(loss.item())
+                    steps["accepted"] += 1
+                    for k, v in [("loss", loss), *losses.items()]:
+                        sums[k] = sums.get(k, 0.0) + v.item()
+                else:
+                    optimizer.zero_grad(set_to_none=True)
+                    steps["skipped"] += 1
+                    if guard.skip():
+                        parts = ", ".join(f"{k}={v.item():.4g}" for k, v in losses.items())
+                        raise FloatingPointError(
+                            f"diverged at epoch {epoch + 1}, iteration {it}: {guard.in_a_row} steps in a row skipped "
+                            f"(loss {loss.item():.4g}, non-finite or over {spike_factor:g} x the recent median; "
+                            f"max_skipped_steps={max_skipped_steps}): {parts}")
+                scheduler.step()  # a skipped step still takes its place in the schedule
                 bar.set_postfix(loss=f"{loss.item():.3f}")
-            metrics = {"epoch": epoch + 1, **{k: v / iters_per_epoch for k, v in sums.items()},
-                       "lr": optimizer.param_groups[0]["lr"]}
+            metrics = {"epoch": epoch + 1, **{k: v / max(steps["accepted"], 1) for k, v in sums.items()},
+                       "lr": optimizer.param_groups[0]["lr"], "skipped_steps": steps["skipped"],
+                       "clipped_steps": steps["clipped"], "grad_norm_max": steps["norm_max"]}
             if len(val_samples):
                 detections = predict(model, [image for image, _ in val_samples], batch_size=val_batch_size,
                                      precision=precision)

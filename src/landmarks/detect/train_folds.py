@@ -59,6 +59,10 @@ class TrainingSettings:
     device: str
     precision: str
     channels_last: bool
+    grad_clip_norm: float
+    spike_factor: float
+    spike_window: int
+    max_skipped_steps: int
     start: str
     seed: int
     checkpoints: Path
@@ -67,7 +71,8 @@ class TrainingSettings:
     def fit_kwargs(self) -> dict:
         """The keyword arguments of ``fit`` these settings give (every training run passes them the same way)."""
         names = ("epochs", "batch_size", "lr", "warmup_iters", "lr_schedule", "early_stop_patience",
-                 "early_stop_metric", "augmentation", "seed", "device", "skip_empty", "precision", "channels_last")
+                 "early_stop_metric", "augmentation", "seed", "device", "skip_empty", "precision", "channels_last",
+                 "grad_clip_norm", "spike_factor", "spike_window", "max_skipped_steps")
         return {name: getattr(self, name) for name in names}
 
     @classmethod
