@@ -430,6 +430,7 @@ def fit(
                             f"max_skipped_steps={max_skipped_steps}): {parts}")
                 scheduler.step()  # a skipped step still takes its place in the schedule
                 bar.set_postfix(loss=f"{loss.item():.3f}")
+            sums = sums or {"loss": math.nan}  # every step of the epoch skipped: no loss to average
             metrics = {"epoch": epoch + 1, **{k: v / max(steps["accepted"], 1) for k, v in sums.items()},
                        "lr": optimizer.param_groups[0]["lr"], "skipped_steps": steps["skipped"],
                        "clipped_steps": steps["clipped"], "grad_norm_max": steps["norm_max"]}
