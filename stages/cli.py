@@ -22,7 +22,7 @@ from hydra import compose
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import InstantiationException
 from hydra.utils import get_class
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from landmarks.artifacts import Combination, Layout
 from landmarks.data.records import DataError, dataset_name_of
@@ -63,7 +63,13 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
 
     @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
     def _hydra_entry(cfg: DictConfig) -> None:
-        line = handled_error(lambda: fn(cfg))
+        try:
+            line = handled_error(lambda: run_checked(fn, cfg))
+        except KeyboardInterrupt:
+            # Every output is written atomically: an interrupted one leaves nothing half-written.
+            print("interrupted: nothing half-written is left; finished outputs (and training checkpoints, from which "
+                  "a rerun resumes) are kept", file=sys.stderr)
+            sys.exit(130)
         if line is not None:
             print(line, file=sys.stderr)
             sys.exit(2)
@@ -80,6 +86,69 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
         _hydra_entry()
 
     return entry
+
+
+# Stage-level keys checked when the config is composed (issue 33): the key, a test of its value, what it must be,
+# and an example of a good value. conf/ stays the one source of the values themselves.
+def _int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and v == v and abs(v) != float("inf")
+
+
+def _seed_list(v) -> bool:
+    return isinstance(v, list) and len(v) > 0 and all(_int(x) and x >= 0 for x in v) and len(set(v)) == len(v)
+
+
+CHECKED_KEYS = (
+    ("seed", lambda v: _int(v) and v >= 0, "an integer >= 0", "seed=1"),
+    ("n_jobs", lambda v: _int(v) and v != 0, "a non-zero integer (-1: every core)", "n_jobs=2"),
+    ("pipeline.seeds", _seed_list, "a non-empty list of distinct integers >= 0", "pipeline.seeds=[0,1,2]"),
+    ("train.threads", lambda v: _int(v) and v >= 1, "an integer >= 1", "train.threads=2"),
+    ("infer.threads", lambda v: _int(v) and v >= 1, "an integer >= 1", "infer.threads=2"),
+    ("train.epochs", lambda v: _int(v) and v >= 1, "an integer >= 1", "train.epochs=4"),
+    ("train.batch_size", lambda v: _int(v) and v >= 1, "an integer >= 1", "train.batch_size=2"),
+    ("train.lr", lambda v: _number(v) and v > 0, "a number > 0", "train.lr=0.005"),
+    ("train.warmup_iters", lambda v: _int(v) and v >= 0, "an integer >= 0", "train.warmup_iters=50"),
+    ("train.val_fraction", lambda v: _number(v) and 0 <= v < 1, "a number in [0, 1)", "train.val_fraction=0.1"),
+    ("train.grad_clip_norm", lambda v: _number(v) and v >= 0, "a number >= 0 (0: off)", "train.grad_clip_norm=200"),
+    ("train.spike_factor", lambda v: _number(v) and (v == 0 or v > 1), "0 (off) or a number > 1",
+     "train.spike_factor=10"),
+    ("train.spike_window", lambda v: _int(v) and v >= 1, "an integer >= 1", "train.spike_window=20"),
+    ("train.max_skipped_steps", lambda v: _int(v) and v >= 0, "an integer >= 0", "train.max_skipped_steps=5"),
+)
+
+
+def check_config(cfg: DictConfig) -> None:
+    """One line (``StageError``) for the first mandatory value left unset (``???``) or stage-level value of the
+    wrong type or range (``CHECKED_KEYS``), naming the key, the value and an example of a good one."""
+    missing = sorted(_missing_keys(OmegaConf.to_container(cfg, resolve=False, throw_on_missing=False)))
+    if missing:
+        key = missing[0]
+        raise StageError(f"{key} is not set: give it on the command line, e.g. {key}=/path/to/your/recording"
+                         if key.endswith(".root") else f"{key} is not set: give it on the command line ({key}=...)")
+    for key, ok, what, example in CHECKED_KEYS:
+        node = OmegaConf.select(cfg, key, throw_on_missing=False)
+        value = OmegaConf.to_container(node, resolve=True) if isinstance(node, (DictConfig, ListConfig)) else node
+        if node is not None and not ok(value):
+            raise StageError(f"{key}={value!r}: must be {what}, e.g. {example}")
+
+
+def _missing_keys(node, prefix: str = "") -> list[str]:
+    """Dotted keys whose value is ``???`` in a plain (unresolved) container: what a run must be given."""
+    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    out = []
+    for key, value in items:
+        out += [f"{prefix}{key}"] if value == "???" else _missing_keys(value, f"{prefix}{key}.")
+    return out
+
+
+def run_checked(fn: Callable[[DictConfig], None], cfg: DictConfig) -> None:
+    """``fn(cfg)`` after ``check_config``: what the command line runs, and the tests' in-process runs."""
+    check_config(cfg)
+    fn(cfg)
 
 
 def handled_error(call: Callable[[], None]) -> str | None:

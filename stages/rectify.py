@@ -44,7 +44,9 @@ def run(cfg: DictConfig) -> None:
     rule = cfg.dataset.get("conditions")
     plan = plan_rectify(dataset, split, params, calibration, instantiate(rule) if rule else None)
     with atomic_dir(layout.rectified) as out:
-        identity = write_rectified(out, plan, source=cfg.dataset.loader.get("root"), n_jobs=cfg.n_jobs)
+        identity, image_warnings = write_rectified(out, plan, source=cfg.dataset.loader.get("root"), n_jobs=cfg.n_jobs)
+    for warning in image_warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     size = plan.size
     print(f"rectified {len(dataset.records)} images of {dataset.name} to {size[0]}x{size[1]} -> {layout.rectified} "
           f"(identity {identity})")

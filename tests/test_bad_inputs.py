@@ -94,7 +94,7 @@ def rectify_in_process(root: Path, results: Path, *extra: str) -> tuple[str | No
     from hydra import compose, initialize_config_dir
 
     from stages import rectify as stage
-    from stages.cli import CONFIG_DIR, handled_error
+    from stages.cli import CONFIG_DIR, handled_error, run_checked
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         try:
@@ -103,7 +103,7 @@ def rectify_in_process(root: Path, results: Path, *extra: str) -> tuple[str | No
             return f"error: {exc}".splitlines()[0], "", None
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
-        line = handled_error(lambda: stage.run(cfg))
+        line = handled_error(lambda: run_checked(stage.run, cfg))
     return line, err.getvalue(), cfg
 
 

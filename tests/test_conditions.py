@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from landmarks.data.conditions import (SeasonConditions, SunConditions, condition_at, condition_of_elevation,
-                                       image_conditions, pair_conditions, season_at, sun_elevation_deg)
+                                       image_conditions, normalise_label, pair_conditions, season_at,
+                                       sun_elevation_deg)
 from landmarks.data.records import Dataset, ImageRecord, Pair
 from landmarks.data.synthetic import START_TIME, synthetic_dataset
 
@@ -89,3 +90,16 @@ def test_synthetic_labels_at_known_hours_including_twilight_and_the_default_sche
         assert ds.meta["conditions"][r.image_id] == ("day" if 6 <= hour <= 18 else "night")
         if hour in (4, 20):
             assert -7.0 < elev < -6.0
+
+
+def test_labels_that_differ_in_case_or_whitespace_are_one_condition():
+    """issue 33: ``Night`` and ``night`` made a same-condition pair cross-condition."""
+    records = (ImageRecord("a", 0, 0, 0.0), ImageRecord("b", 0, 1, 1.0), ImageRecord("c", 0, 2, 2.0))
+    pairs = (Pair(0, "a", "b", 0.0), Pair(1, "a", "c", 0.0))
+    labels = {"a": "Night", "b": " night ", "c": "Late  DUSK"}
+    given = Dataset("x", records, pairs, 10, 10, lambda i: None, meta={"conditions": labels})
+    conditions = image_conditions(given)
+    assert conditions == {"a": "night", "b": "night", "c": "late dusk"}
+    _, _, label, cross = pair_conditions(pairs, conditions)
+    assert label == ["night-night", "night-late dusk"] and cross == [False, True]
+    assert normalise_label("\tDAY\n") == "day"

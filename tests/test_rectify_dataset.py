@@ -109,20 +109,22 @@ def test_plan_refuses_a_split_that_leaks_or_evaluates_nothing():
 def test_rectify_images_hands_every_image_and_its_labels_to_the_writer():
     plan = plan_rectify(small_dataset(with_labels=True), TemporalCut(1), RectifyParams(20, None, 1))
     written = {}
-    digests = rectify_images(plan, lambda i, image, labels: written.setdefault(i, (image, labels)))
+    digests, notes = rectify_images(plan, lambda i, image, labels: written.setdefault(i, (image, labels)))
+    assert notes == []
     assert set(written) == set(digests) == {r.image_id for r in plan.dataset.records}
     image, labels = written["p1_t2"]
     assert decode_png(image).shape == (10, 20, 3)
     # Nearest neighbour: the label ids survive the resize unblended.
     assert set(np.unique(decode_png(labels))) == set(np.unique(labels_of("p1_t2")))
-    assert rectify_images(plan, lambda *a: None) == digests  # the digests are the content's
+    assert rectify_images(plan, lambda *a: None)[0] == digests  # the digests are the content's
 
 
 def test_write_rectified_round_trips_through_the_reader(tmp_path):
     dataset = small_dataset(with_labels=True, source="/somewhere/small", warnings=["w"], frame_rate=2.0,
                             world=object())
     plan = plan_rectify(dataset, TemporalCut(1), RectifyParams(20, None, 1))
-    identity = write_rectified(tmp_path / "a", plan, source="data/small")
+    identity, image_warnings = write_rectified(tmp_path / "a", plan, source="data/small")
+    assert image_warnings == []
     rect = Rectified.open(tmp_path / "a")
     assert rect.identity == identity and rect.has_labels()
     assert [p.gt_px for p in rect.pairs] == list(plan.pairs["gt_px"])
@@ -133,6 +135,6 @@ def test_write_rectified_round_trips_through_the_reader(tmp_path):
     assert meta["warnings"] == ["w"] and meta["working_size"] == [20, 10] and meta["eval_width"] == 10
     assert (meta["n_images"], meta["n_pairs"], meta["n_eval_pairs"], meta["n_folds"]) == (9, 6, 3, 1)
     # The identity is a content hash: the same inputs give the same one anywhere; other parameters another one.
-    assert write_rectified(tmp_path / "b", plan, source="elsewhere") == identity
+    assert write_rectified(tmp_path / "b", plan, source="elsewhere")[0] == identity
     other = plan_rectify(dataset, TemporalCut(1), RectifyParams(20, None, 0))
-    assert write_rectified(tmp_path / "c", other, source="data/small") != identity
+    assert write_rectified(tmp_path / "c", other, source="data/small")[0] != identity

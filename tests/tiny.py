@@ -108,14 +108,14 @@ def run_stage_inprocess(name: str, results: Path, *extra: str, check: bool = Tru
     """``stages.<name>.run(cfg)`` here, on the tiny world (``world``) with ``extra`` overrides. A handled error
     (``stages.cli.error_line`` gives its line) is returncode 2 with that line last on stderr; with ``check`` the test
     fails on it. Anything else propagates: a bug, whose traceback the test shows."""
-    from stages.cli import handled_error
+    from stages.cli import handled_error, run_checked
 
     stage = importlib.import_module(f"stages.{name}")
     out, err = io.StringIO(), io.StringIO()
     line = None
     with stage_config([*world, f"pipeline.results={results}", *extra]) as cfg:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            line = handled_error(lambda: stage.run(cfg))
+            line = handled_error(lambda: run_checked(stage.run, cfg))
             if line is not None:
                 print(line, file=sys.stderr)
     run = StageRun(0 if line is None else 2, out.getvalue(), err.getvalue(), line)

@@ -44,6 +44,12 @@ def png(img: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
+def tiff(img: np.ndarray) -> bytes:
+    ok, buf = cv2.imencode(".tif", img)
+    assert ok
+    return buf.tobytes()
+
+
 def jpeg(img: np.ndarray, orientation: int | None = None) -> bytes:
     """JPEG bytes, with an EXIF APP1 segment holding only the orientation tag (0x0112) when given."""
     ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 90])
@@ -105,6 +111,18 @@ def cases() -> dict[str, dict]:
     c["grayscale"] = case({"run1/2.png": png(cv2.cvtColor(flat(), cv2.COLOR_BGR2GRAY))}, "ok records 9")
     c["rgba_image"] = case({"run1/2.png": png(cv2.cvtColor(flat(), cv2.COLOR_BGR2BGRA))}, "ok records 9")
     c["sixteen_bit_image"] = case({"run1/2.png": png(flat().astype(np.uint16) * 257)}, "ok records 9")
+    # Samples by their format's range (issue 33): one hot pixel in a 16-bit image changes nothing else; float and
+    # signed samples are mapped by the documented rule, with a warning naming the file.
+    hot = flat().astype(np.uint16) * 257
+    hot[0, 0] = 65535
+    c["sixteen_bit_hot_pixel"] = case({"run1/2.png": png(hot)}, "ok records 9")
+    c["sixteen_bit_grayscale"] = case({"run1/2.png": png(cv2.cvtColor(flat(), cv2.COLOR_BGR2GRAY).astype(np.uint16)
+                                                         * 257)}, "ok records 9")
+    c["float_samples_tiff"] = case({"run1/2.tif": tiff(flat().astype(np.float32) / 255)},
+                                   "warn records 9 float32 samples, read as intensities in [0, 1]", "run1/2.tif",
+                                   delete=["run1/2.png"])
+    c["signed_samples_tiff"] = case({"run1/2.tif": tiff(flat().astype(np.int16) * 128)},
+                                    "warn records 9 signed int16 samples", "run1/2.tif", delete=["run1/2.png"])
     c["jpeg_image"] = case({"run1/2.jpg": jpeg(flat())}, "ok records 9", delete=["run1/2.png"])
     c["upper_case_suffix"] = case(copy=[("run1/2.png", "run1/2.PNG")], expect="ok records 9", delete=["run1/2.png"])
     # EXIF orientation applied: a JPEG stored upside down (orientation 3) or on its side (6: stored 64 x 128) is

@@ -56,11 +56,12 @@ def write_image(out: Path, image_id: str, image: bytes, labels: bytes | None) ->
         write_bytes_atomic(out / LABELS_DIR / f"{image_id}.png", labels)
 
 
-def write_rectified(out: Path, plan: RectifyPlan, source: str | None, n_jobs: int = 1) -> str:
-    """Rectify the plan's images into ``out`` and write its tables and meta.json; the artifact's identity.
-    ``source`` is the configured root, not the resolved path: outputs must not depend on the clone's location."""
+def write_rectified(out: Path, plan: RectifyPlan, source: str | None, n_jobs: int = 1) -> tuple[str, list[str]]:
+    """Rectify the plan's images into ``out`` and write its tables and meta.json; the artifact's identity and the
+    warnings reading the images gave (recorded in meta.json after the loader's). ``source`` is the configured root,
+    not the resolved path: outputs must not depend on the clone's location."""
     dataset, folds = plan.dataset, plan.folds
-    digests = rectify_images(plan, functools.partial(write_image, out), n_jobs)
+    digests, image_warnings = rectify_images(plan, functools.partial(write_image, out), n_jobs)
     write_csv_atomic(out / RECORDS_CSV, plan.records)
     write_csv_atomic(out / PAIRS_CSV, plan.pairs)
     write_json_atomic(out / FOLDS_JSON, [
@@ -73,7 +74,7 @@ def write_rectified(out: Path, plan: RectifyPlan, source: str | None, n_jobs: in
         # What every later artifact records and is checked against (Rectified.check_made_from).
         "identity": identity,
         "tables_digest": tables,
-        "warnings": list(dataset.meta.get("warnings", [])),
+        "warnings": [*dataset.meta.get("warnings", []), *image_warnings],
         "dataset": dataset.name,
         "source_size": [dataset.width, dataset.height],
         "working_size": list(plan.size),
@@ -92,7 +93,7 @@ def write_rectified(out: Path, plan: RectifyPlan, source: str | None, n_jobs: in
         # Scalars only: a loader's meta may hold objects (the synthetic world) and absolute paths.
         "source_meta": {k: v for k, v in dataset.meta.items() if k != "source" and isinstance(v, (int, float, str, bool))},
     })
-    return identity
+    return identity, image_warnings
 
 
 @dataclass

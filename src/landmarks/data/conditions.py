@@ -88,19 +88,26 @@ class SeasonConditions:
         return season_at(time, self.utc_offset_h)
 
 
+def normalise_label(label) -> str:
+    """A condition label as the study compares them: lower case, runs of whitespace as one space, no spaces at
+    either end (``" Night "``, ``"NIGHT"`` and ``"night"`` are one condition; ``"Late  dusk"`` is ``"late dusk"``)."""
+    return " ".join(str(label).split()).lower()
+
+
 def image_conditions(dataset, rule=None) -> dict[str, str] | None:
     """{image_id: condition} of a ``Dataset``: the loader's own labels (``meta["conditions"]``: the synthetic
     world's sun, a ``condition`` column of a user's times.csv) where it has them, else ``rule(time)`` per image
-    (``SunConditions``, ``SeasonConditions``), else None (no labels)."""
+    (``SunConditions``, ``SeasonConditions``), else None (no labels); every label ``normalise_label``'d, so labels
+    that differ only in case or whitespace are one condition."""
     given = dataset.meta.get("conditions")
     if given:
         missing = [r.image_id for r in dataset.records if r.image_id not in given]
         if missing:
             raise ValueError(f"{dataset.name}: no condition for {len(missing)} images, e.g. {missing[0]}")
-        return {r.image_id: str(given[r.image_id]) for r in dataset.records}
+        return {r.image_id: normalise_label(given[r.image_id]) for r in dataset.records}
     if rule is None:
         return None
-    return {r.image_id: rule(r.time) for r in dataset.records}
+    return {r.image_id: normalise_label(rule(r.time)) for r in dataset.records}
 
 
 def pair_conditions(pairs, conditions: dict[str, str]) -> tuple[list[str], list[str], list[str], list[bool]]:

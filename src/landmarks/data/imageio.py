@@ -4,11 +4,17 @@ Every reader raises :class:`~landmarks.data.records.DataError` with a one-line m
 a bare OpenCV traceback. Images are returned as H x W x 3 uint8 RGB. A grayscale file is accepted and replicated to
 three channels, an alpha channel is dropped, and the EXIF orientation of a JPEG (or PNG) is applied (documented
 behaviours, not errors).
+
+Samples wider than 8 bits are mapped by their format's range, never by the image's own maximum (one hot pixel must
+not darken a whole image): unsigned 16-bit by 255/65535 (v / 257, rounded); signed integers with negatives clipped
+to 0, then by 255 over the type's largest value; floats as intensities in [0, 1], clipped. The last two are not what
+a camera writes, so each such file raises a :class:`SampleFormatWarning` naming it and the rule applied.
 """
 
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import cv2
@@ -31,12 +37,33 @@ def read_rgb(path: str | os.PathLike) -> np.ndarray:
     img = cv2.imdecode(data, cv2.IMREAD_COLOR | cv2.IMREAD_ANYDEPTH)
     if img is None or img.size == 0:
         raise DataError(f"{path}: unreadable or truncated image")
-    if img.dtype != np.uint8:
-        # 16-bit sources are scaled down rather than clipped so that contrast survives.
-        img = (img.astype(np.float32) * (255.0 / max(float(img.max()), 1.0))).astype(np.uint8)
+    img = to_uint8(img, path)
     if img.ndim == 2:
         return np.repeat(img[:, :, None], 3, axis=2)
     return np.ascontiguousarray(img[:, :, ::-1])
+
+
+class SampleFormatWarning(UserWarning):
+    """An image whose samples are signed or floating point, mapped to 8 bits by the documented rule."""
+
+
+def to_uint8(img: np.ndarray, source: str | os.PathLike = "<image>") -> np.ndarray:
+    """Samples of any depth OpenCV decodes as uint8, by the format's range (see the module docstring); ``source``
+    names the file in the warning for signed and floating-point samples."""
+    if img.dtype == np.uint8:
+        return img
+    if img.dtype == np.uint16:
+        return ((img.astype(np.uint32) + 128) // 257).astype(np.uint8)  # round(v / 257): 65535 -> 255 exactly
+    if np.issubdtype(img.dtype, np.signedinteger):
+        top = float(np.iinfo(img.dtype).max)
+        warnings.warn(f"{source}: signed {img.dtype} samples, negatives clipped to 0 and [0, {top:.0f}] mapped to "
+                      "[0, 255]", SampleFormatWarning, stacklevel=2)
+        return np.rint(np.clip(img.astype(np.float64), 0, None) * (255.0 / top)).astype(np.uint8)
+    if np.issubdtype(img.dtype, np.floating):
+        warnings.warn(f"{source}: {img.dtype} samples, read as intensities in [0, 1] (clipped) and mapped to "
+                      "[0, 255]", SampleFormatWarning, stacklevel=2)
+        return np.rint(np.clip(np.nan_to_num(img.astype(np.float64), nan=0.0), 0.0, 1.0) * 255.0).astype(np.uint8)
+    raise DataError(f"{source}: image samples of type {img.dtype} are not supported")
 
 
 def encode_png(img: np.ndarray) -> bytes:

@@ -8,6 +8,7 @@ then ``landmarks.artifacts.rectified.write_rectified`` runs :func:`rectify_image
 from __future__ import annotations
 
 import hashlib
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -18,7 +19,7 @@ from joblib import Parallel, delayed
 from tqdm import tqdm
 
 from landmarks.data.conditions import image_conditions, pair_conditions
-from landmarks.data.imageio import encode_png
+from landmarks.data.imageio import SampleFormatWarning, encode_png
 from landmarks.data.records import DataError, Dataset
 from landmarks.data.rectify import Calibration, eval_scale, pyramid_size, rectify_image, working_size
 from landmarks.data.split import Fold, check_folds
@@ -140,11 +141,15 @@ def rectify_labels(labels: np.ndarray, size) -> np.ndarray:
 ImageWriter = Callable[[str, bytes, "bytes | None"], None]
 
 
-def _rectify_chunk(plan: RectifyPlan, ids: list[str], write: ImageWriter) -> dict[str, str]:
+def _rectify_chunk(plan: RectifyPlan, ids: list[str], write: ImageWriter) -> tuple[dict[str, str], list[str]]:
     dataset = plan.dataset
-    digests = {}
+    digests, notes = {}, []
     for image_id in ids:
-        image = encode_png(rectify_image(dataset.read_image(image_id), plan.size, plan.calibration))
+        with warnings.catch_warnings(record=True) as caught:  # a worker's warnings do not reach the parent
+            warnings.simplefilter("always", SampleFormatWarning)
+            source = dataset.read_image(image_id)
+        notes += [str(w.message) for w in caught if issubclass(w.category, SampleFormatWarning)]
+        image = encode_png(rectify_image(source, plan.size, plan.calibration))
         h = hashlib.sha256(image)
         labels = None
         if dataset.read_labels is not None:
@@ -152,20 +157,37 @@ def _rectify_chunk(plan: RectifyPlan, ids: list[str], write: ImageWriter) -> dic
             h.update(labels)
         write(image_id, image, labels)
         digests[image_id] = h.hexdigest()
-    return digests
+    return digests, notes
 
 
-def rectify_images(plan: RectifyPlan, write: ImageWriter, n_jobs: int = 1) -> dict[str, str]:
+def sample_format_warnings(notes: list[str]) -> list[str]:
+    """The per-file ``SampleFormatWarning`` messages (``<file>: <rule>``) as one line per rule, naming the files
+    (the first five, and how many in all)."""
+    files: dict[str, list[str]] = {}
+    for note in notes:
+        path, _, rule = note.partition(": ")
+        files.setdefault(rule, []).append(path)
+    out = []
+    for rule, paths in files.items():
+        named = ", ".join(paths[:5]) + (f", ... ({len(paths)} in all)" if len(paths) > 5 else "")
+        out.append(f"{len(paths)} image(s) with {rule}: {named}")
+    return out
+
+
+def rectify_images(plan: RectifyPlan, write: ImageWriter, n_jobs: int = 1) -> tuple[dict[str, str], list[str]]:
     """Rectify every image of the plan's dataset and hand its PNG (and its labels') to ``write``; the sha256 of
-    each image's PNGs, for the artifact's identity. ``write`` must pickle (it runs in joblib's workers)."""
+    each image's PNGs, for the artifact's identity, and the warnings reading them gave (``sample_format_warnings``).
+    ``write`` must pickle (it runs in joblib's workers)."""
     # Chunks by place keep a synthetic place's scenery cached in one worker.
     by_place: dict[int, list[str]] = {}
     for r in plan.dataset.records:
         by_place.setdefault(r.place, []).append(r.image_id)
     jobs = (delayed(_rectify_chunk)(plan, ids, write) for ids in by_place.values())
     digests: dict[str, str] = {}
+    notes: list[str] = []
     with tqdm(total=len(plan.dataset.records), desc=f"rectify {plan.dataset.name}", unit="img") as bar:
-        for done in Parallel(n_jobs=n_jobs, return_as="generator")(jobs):
+        for done, chunk_notes in Parallel(n_jobs=n_jobs, return_as="generator")(jobs):
             digests.update(done)
+            notes += chunk_notes
             bar.update(len(done))
-    return digests
+    return digests, sample_format_warnings(notes)

@@ -1,0 +1,78 @@
+"""Stage-level values checked when the config is composed, and Ctrl-C (issue 33): one line naming the key, the
+value and a good example, never a traceback; an interrupted stage says so in one line, exit code 130."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from conftest import PROJECT_ROOT
+from tiny import last_line, stage_config
+
+from stages.cli import StageError, check_config
+
+BAD = [
+    ("n_jobs=abc", "n_jobs='abc': must be a non-zero integer"),
+    ("n_jobs=0", "n_jobs=0: must be a non-zero integer"),
+    ("seed=-1", "seed=-1: must be an integer >= 0, e.g. seed=1"),
+    ("seed=1.5", "seed=1.5: must be an integer"),
+    ("pipeline.seeds=[0,0]", "pipeline.seeds=[0, 0]: must be a non-empty list of distinct integers"),
+    ("pipeline.seeds=[]", "pipeline.seeds=[]: must be a non-empty list"),
+    ("pipeline.seeds=[0,-2]", "pipeline.seeds=[0, -2]: must be"),
+    ("train.threads=0", "train.threads=0: must be an integer >= 1"),
+    ("infer.threads=two", "infer.threads='two': must be an integer >= 1"),
+    ("train.lr=-0.1", "train.lr=-0.1: must be a number > 0"),
+    ("train.lr=nan", "train.lr=nan: must be a number > 0"),
+    ("train.epochs=0", "train.epochs=0: must be an integer >= 1"),
+    ("train.val_fraction=1.0", "train.val_fraction=1.0: must be a number in [0, 1)"),
+    ("train.spike_factor=0.5", "train.spike_factor=0.5: must be 0 (off) or a number > 1"),
+    ("dataset=folders", "dataset.loader.root is not set: give it on the command line, e.g. dataset.loader.root="),
+    ("dataset=rosbag", "dataset.loader.root is not set"),
+]
+
+
+@pytest.mark.parametrize("override, line", BAD, ids=[b[0] for b in BAD])
+def test_a_bad_stage_level_value_is_one_line_naming_key_value_and_example(override, line):
+    with stage_config([override]) as cfg, pytest.raises(StageError) as caught:
+        check_config(cfg)
+    assert line in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_the_default_and_the_tiny_world_pass_the_checks():
+    from tiny import TINY
+
+    for overrides in ([], TINY, ["dataset=folders", "dataset.loader.root=/data/run"]):
+        with stage_config(overrides) as cfg:
+            check_config(cfg)
+
+
+def test_the_command_line_prints_the_line_and_leaves_no_lock(tmp_path):
+    results = tmp_path / "results"
+    for override in ("dataset=folders", "seed=-1"):
+        proc = subprocess.run([sys.executable, "-m", "stages.rectify", override, f"pipeline.results={results}"],
+                              cwd=PROJECT_ROOT, capture_output=True, text=True)
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr[-2000:]
+        assert last_line(proc.stderr).startswith("error: ") and ("dataset.loader.root" in proc.stderr
+                                                                or "seed=-1" in proc.stderr)
+    assert not results.exists()  # refused before anything is written, locks included
+
+
+@pytest.mark.slow  # a stage's start and a few seconds of its work: CI, not the fast lane
+def test_ctrl_c_is_one_line_and_exit_code_130(tmp_path):
+    cmd = [sys.executable, "-m", "stages.rectify", f"pipeline.results={tmp_path / 'results'}", "n_jobs=1"]
+    proc = subprocess.Popen(cmd, cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    started = time.monotonic()
+    seen = ""
+    while "rectify synthetic" not in seen and time.monotonic() - started < 120:  # the images are being written
+        seen += proc.stderr.read(1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err[-2000:]
+    assert last_line(err).startswith("interrupted: nothing half-written is left")
+    assert not (tmp_path / "results" / "synthetic" / "rectified").exists()  # the unfinished output is not published
