@@ -210,6 +210,10 @@ def cases() -> dict[str, dict]:
                                              delete=["run2/0.png", "run2/1.png", "run2/2.png"])
 
     # --- the ground-truth file ----------------------------------------------------------------------------------
+    # A shift no wider view could hold (issue 33): refused, not scored.
+    for label, shift in (("ground_truth_beyond_width", 1000), ("ground_truth_at_width", -W - 8)):
+        c[label] = case({"ground_truth.csv": gt_csv(GT[:4] + [("run1", 1, shift)] + GT[5:])},
+                        "error not less than the image width", "p001_t001")
     c["non_numeric_ground_truth"] = case({"ground_truth.csv": gt_csv(GT[:4] + [("run1", 1, "abc")] + GT[5:])},
                                          "error expected 'traversal,place,shift_px' with numbers", "ground_truth.csv:6")
     for word in ("nan", "inf", "-inf", "1e999"):

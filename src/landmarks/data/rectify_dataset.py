@@ -109,10 +109,21 @@ class RectifyPlan:
         return pyramid_size(*self.size, self.params.pyramid_levels)[0]
 
 
+def check_shifts_fit(dataset: Dataset) -> None:
+    """A ground-truth shift as large as the image is no shift of one view against another: one line naming the
+    dataset's source, the pair's images and the widths (every loader's ground truth is in source-image pixels)."""
+    for pair in dataset.pairs:
+        if pair.gt_px == pair.gt_px and abs(pair.gt_px) >= dataset.width:  # NaN: not given, not scored
+            raise DataError(f"{dataset.meta.get('source', dataset.name)}: the ground-truth shift of {pair.query_id} "
+                            f"against the map image {pair.map_id} is {pair.gt_px:g} px, not less than the image "
+                            f"width ({dataset.width} px; shifts are in source-image pixels)")
+
+
 def plan_rectify(dataset: Dataset, split: Callable[[Dataset], list[Fold]], params: RectifyParams,
                  calibration: Calibration | None = None, condition_rule=None) -> RectifyPlan:
     """Split ``dataset`` (checked: no leak, something evaluated) and build its tables. ``condition_rule`` labels
     images the loader left unlabelled (see ``landmarks.data.conditions``)."""
+    check_shifts_fit(dataset)
     folds = split(dataset)
     check_folds(dataset, folds)
     check_evaluated(dataset, folds)
