@@ -134,6 +134,32 @@ def check_config(cfg: DictConfig) -> None:
         value = OmegaConf.to_container(node, resolve=True) if isinstance(node, (DictConfig, ListConfig)) else node
         if node is not None and not ok(value):
             raise StageError(f"{key}={value!r}: must be {what}, e.g. {example}")
+    check_names(cfg)
+
+
+def _plain_name(name, dash_ok: bool = True) -> bool:
+    """One folder or file name that stays where it is put: no separator, not '.' or '..', nothing hidden."""
+    return (isinstance(name, str) and name not in ("", ".", "..") and not name.startswith(".")
+            and not any(c in name for c in "/\\\0") and (dash_ok or "-" not in name))
+
+
+def check_names(cfg: DictConfig) -> None:
+    """Names the results layout joins into paths stay inside ``pipeline.results``: the dataset's name (and every
+    name in ``pipeline.datasets``) and each ``pipeline.layout`` entry are plain names; method and aligner names
+    also hold no '-' (it joins them in a combination's file name). One line naming the key and the value."""
+    p = cfg.pipeline
+    named = [("dataset.name", cfg.dataset.name, True)]
+    named += [(f"pipeline.datasets[{i}]", d, True) for i, d in enumerate(p.get("datasets") or [])]
+    named += [(f"pipeline.layout.{k}", v, True) for k, v in OmegaConf.to_container(p.layout, resolve=True).items()]
+    for key in ("methods", "aligners", "extra_aligners"):
+        named += [(f"pipeline.{key}[{i}]", n, False) for i, n in enumerate(p.get(key) or [])]
+    named += [(f"pipeline.baseline.{k}", p.baseline[k], False) for k in ("method", "aligner")]
+    named += [(f"{group}.name", cfg[group].name, False) for group in SELECTION_GROUPS if cfg.get(group) is not None]
+    for key, name, dash_ok in named:
+        if not _plain_name(name, dash_ok):
+            rule = "a plain folder name" if dash_ok else "a plain name without '-'"
+            raise StageError(f"{key}={name!r}: must be {rule} (no path separator, not '.' or '..', not hidden), "
+                             "so that the results stay inside pipeline.results")
 
 
 def _missing_keys(node, prefix: str = "") -> list[str]:

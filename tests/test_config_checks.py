@@ -76,3 +76,32 @@ def test_ctrl_c_is_one_line_and_exit_code_130(tmp_path):
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err[-2000:]
     assert last_line(err).startswith("interrupted: nothing half-written is left")
     assert not (tmp_path / "results" / "synthetic" / "rectified").exists()  # the unfinished output is not published
+
+
+NAMES = [
+    ("dataset.name=../x", "dataset.name='../x': must be a plain folder name"),
+    ("dataset.name=a/b", "dataset.name='a/b'"),
+    ("dataset.name=..", "dataset.name='..'"),
+    ("dataset.name=.hidden", "dataset.name='.hidden'"),
+    ("pipeline.datasets=[synthetic,../up]", "pipeline.datasets[1]='../up'"),
+    ("pipeline.methods=[optflow,my-method]", "pipeline.methods[1]='my-method': must be a plain name without '-'"),
+    ("pipeline.baseline.aligner=a/b", "pipeline.baseline.aligner='a/b'"),
+]
+
+
+@pytest.mark.parametrize("override, line", NAMES, ids=[n[0] for n in NAMES])
+def test_a_name_that_would_leave_the_results_folder_is_refused(override, line):
+    with stage_config([override]) as cfg, pytest.raises(StageError) as caught:
+        check_config(cfg)
+    assert line in str(caught.value) and "stay inside pipeline.results" in str(caught.value)
+
+
+def test_every_layout_entry_is_checked():
+    """Every name pipeline.layout joins into a path, enumerated from the composed config: none may climb out."""
+    with stage_config([]) as cfg:
+        keys = list(cfg.pipeline.layout)
+    assert {"rectified", "seeds", "alignment", "report", "navigation", "pooled"} <= set(keys)
+    for key in keys:
+        for bad in ("../escape", "/abs"):
+            with stage_config([f"pipeline.layout.{key}={bad}"]) as cfg, pytest.raises(StageError, match=key):
+                check_config(cfg)
