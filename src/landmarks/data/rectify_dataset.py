@@ -8,6 +8,7 @@ then ``landmarks.artifacts.rectified.write_rectified`` runs :func:`rectify_image
 from __future__ import annotations
 
 import hashlib
+import math
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -113,7 +114,7 @@ def check_shifts_fit(dataset: Dataset) -> None:
     """A ground-truth shift as large as the image is no shift of one view against another: one line naming the
     dataset's source, the pair's images and the widths (every loader's ground truth is in source-image pixels)."""
     for pair in dataset.pairs:
-        if pair.gt_px == pair.gt_px and abs(pair.gt_px) >= dataset.width:  # NaN: not given, not scored
+        if not math.isnan(pair.gt_px) and abs(pair.gt_px) >= dataset.width:  # NaN: not given, not scored
             raise DataError(f"{dataset.meta.get('source', dataset.name)}: the ground-truth shift of {pair.query_id} "
                             f"against the map image {pair.map_id} is {pair.gt_px:g} px, not less than the image "
                             f"width ({dataset.width} px; shifts are in source-image pixels)")

@@ -356,8 +356,7 @@ def fit(
         scheduler.load_state_dict(resume_state["scheduler"])
         start_epoch, history = resume_state["epoch"], list(resume_state["history"])
         best = resume_state.get("best")
-        guard.recent = list(resume_state["guard"]["recent"])
-        guard.in_a_row = int(resume_state["guard"]["in_a_row"])
+        guard = dataclasses.replace(guard, **resume_state["guard"])  # the saved window and count
         torch.set_rng_state(resume_state["rng"]["torch"])
         if torch.cuda.is_available() and resume_state["rng"]["cuda"]:
             torch.cuda.set_rng_state_all(resume_state["rng"]["cuda"])
@@ -411,8 +410,9 @@ def fit(
                     # torch scales by min(1, max_norm / norm): by exactly 1 under the cap, so such steps are unchanged
                     norm = float(torch.nn.utils.clip_grad_norm_(params, grad_clip_norm or math.inf))
                     applied = math.isfinite(norm)
-                    steps["norm_max"] = max(steps["norm_max"], norm) if applied else steps["norm_max"]
-                    steps["clipped"] += int(applied and grad_clip_norm > 0 and norm > grad_clip_norm)
+                    if applied:
+                        steps["norm_max"] = max(steps["norm_max"], norm)
+                        steps["clipped"] += int(0 < grad_clip_norm < norm)
                 if applied:
                     optimizer.step()
                     guard.accept(loss.item())
