@@ -17,7 +17,7 @@ stages:
       - src/landmarks/__init__.py
       - src/landmarks/artifacts
       - src/landmarks/data
-      - src/landmarks/detect
+      - src/landmarks/types
       - stages/__init__.py
       - stages/cli.py
       - stages/params.py
@@ -29,18 +29,26 @@ stages:
           cache: false
           persist: true
 
+  # The cache's grain is the plug-in: every stage below depends on its own digest file (the sha256 of exactly the
+  # project files it runs: its module, what that imports, and the modules its config's _target_s name), not on
+  # whole source folders. This stage rewrites them all in about a second when any source or params.yaml changes;
+  # a digest whose files did not change keeps its hash, so its stages stay cached (stages/code.py).
+  code:
+    cmd: python -m stages.code
+    deps:
+      - src/landmarks
+      - stages
+      - params.yaml
+    outs:
+      - ${pipeline.results}/${pipeline.layout.code}:
+          cache: false
+
   rectify:
     foreach: ${pipeline.datasets}
     do:
       cmd: python -m stages.rectify dataset=${item}
       deps:
-        - src/landmarks/__init__.py
-        - src/landmarks/artifacts
-        - src/landmarks/data
-        - src/landmarks/detect
-        - stages/__init__.py
-        - stages/cli.py
-        - stages/rectify.py
+        - ${pipeline.results}/${pipeline.layout.code}/rectify.json
       params:
         - datasets.${item}.name
         - datasets.${item}.loader
@@ -58,15 +66,7 @@ stages:
       cmd: python -m stages.align dataset=${item} +method=${pipeline.baseline.method} +aligner=${pipeline.baseline.aligner}
       deps:
         - ${pipeline.results}/${item}/${pipeline.layout.rectified}
-        - src/landmarks/__init__.py
-        - src/landmarks/align
-        - src/landmarks/artifacts
-        - src/landmarks/data
-        - src/landmarks/detect
-        - src/landmarks/masks
-        - stages/__init__.py
-        - stages/align.py
-        - stages/cli.py
+        - ${pipeline.results}/${pipeline.layout.code}/align/${pipeline.baseline.aligner}.json
       params:
         # an aligner's key holds everything it is built from (composed parts and interpolated values included)
         - aligners.${pipeline.baseline.aligner}
@@ -77,13 +77,7 @@ stages:
   fetch_weights:
     cmd: python -m stages.fetch_weights
     deps:
-      - src/landmarks/__init__.py
-      - src/landmarks/artifacts
-      - src/landmarks/data
-      - src/landmarks/detect
-      - stages/__init__.py
-      - stages/cli.py
-      - stages/fetch_weights.py
+      - ${pipeline.results}/${pipeline.layout.code}/fetch_weights.json
     params:
       - weights_file
     outs:
@@ -96,15 +90,7 @@ stages:
     cmd: python -m stages.generate_masks dataset=${item.dataset} +method=${item.method}
     deps:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
-      - src/landmarks/__init__.py
-      - src/landmarks/artifacts
-      - src/landmarks/data
-      - src/landmarks/detect
-      - src/landmarks/evaluate
-      - src/landmarks/masks
-      - stages/__init__.py
-      - stages/cli.py
-      - stages/generate_masks.py
+      - ${pipeline.results}/${pipeline.layout.code}/generate_masks/${item.method}.json
     params:
       - methods.${item.method}
       - datasets.${item.dataset}.method_overrides
@@ -131,14 +117,7 @@ stages:
     deps:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
       - ${weights_file}
-      - src/landmarks/__init__.py
-      - src/landmarks/artifacts
-      - src/landmarks/data
-      - src/landmarks/detect
-      - src/landmarks/masks
-      - stages/__init__.py
-      - stages/cli.py
-      - stages/pretrain.py
+      - ${pipeline.results}/${pipeline.layout.code}/pretrain.json
     params:
       - train
       - model
@@ -159,14 +138,7 @@ stages:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.masks}/${item.method}
       - ${weights_file}
       - ${pipeline.results}/${pipeline.layout.pooled}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.models}/${item.method}
-      - src/landmarks/__init__.py
-      - src/landmarks/artifacts
-      - src/landmarks/data
-      - src/landmarks/detect
-      - src/landmarks/masks
-      - stages/__init__.py
-      - stages/cli.py
-      - stages/train.py
+      - ${pipeline.results}/${pipeline.layout.code}/train.json
     params:
       - train
       - model   # the composed choice (conf/config.yaml's defaults) with its values
@@ -185,13 +157,7 @@ stages:
       deps:
         - ${pipeline.results}/${item}/${pipeline.layout.masks}
         - ${pipeline.results}/${item}/${pipeline.layout.seeds}
-        - src/landmarks/__init__.py
-        - src/landmarks/artifacts
-        - src/landmarks/data
-        - src/landmarks/detect
-        - stages/__init__.py
-        - stages/cli.py
-        - stages/collect_metrics.py
+        - ${pipeline.results}/${pipeline.layout.code}/collect_metrics.json
       params:
         - pipeline.seeds
       metrics:
@@ -207,15 +173,7 @@ stages:
     deps:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.models}/${item.method}
-      - src/landmarks/__init__.py
-      - src/landmarks/artifacts
-      - src/landmarks/data
-      - src/landmarks/detect
-      - src/landmarks/evaluate
-      - src/landmarks/masks
-      - stages/__init__.py
-      - stages/cli.py
-      - stages/infer.py
+      - ${pipeline.results}/${pipeline.layout.code}/infer.json
     params:
       - infer
       - model
@@ -235,15 +193,7 @@ stages:
     deps:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.detections}/${item.method}
-      - src/landmarks/__init__.py
-      - src/landmarks/align
-      - src/landmarks/artifacts
-      - src/landmarks/data
-      - src/landmarks/detect
-      - src/landmarks/masks
-      - stages/__init__.py
-      - stages/align.py
-      - stages/cli.py
+      - ${pipeline.results}/${pipeline.layout.code}/align/${item.aligner}.json
     params:
       - aligners.${item.aligner}
       - rectify.reference_width
@@ -260,15 +210,7 @@ stages:
     deps:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.detections}/${item.method}
-      - src/landmarks/__init__.py
-      - src/landmarks/align
-      - src/landmarks/artifacts
-      - src/landmarks/data
-      - src/landmarks/detect
-      - src/landmarks/masks
-      - stages/__init__.py
-      - stages/align.py
-      - stages/cli.py
+      - ${pipeline.results}/${pipeline.layout.code}/align/${item.aligner}.json
     params:
       - aligners.${item.aligner}
       - rectify.reference_width
@@ -283,14 +225,7 @@ stages:
         - ${pipeline.results}/${item}/${pipeline.layout.rectified}
         - ${pipeline.results}/${item}/${pipeline.layout.alignment}
         - ${pipeline.results}/${item}/${pipeline.layout.seeds}
-        - src/landmarks/__init__.py
-        - src/landmarks/artifacts
-        - src/landmarks/data
-        - src/landmarks/detect
-        - src/landmarks/evaluate
-        - stages/__init__.py
-        - stages/cli.py
-        - stages/score.py
+        - ${pipeline.results}/${pipeline.layout.code}/score.json
       params:
         - score
         - pipeline.seeds
@@ -315,15 +250,7 @@ stages:
         - ${pipeline.results}/${item}/${pipeline.layout.masks}
         - ${pipeline.results}/${item}/${pipeline.layout.seeds}
         - ${pipeline.results}/${item}/${pipeline.layout.rectified}
-        - src/landmarks/__init__.py
-        - src/landmarks/artifacts
-        - src/landmarks/data
-        - src/landmarks/detect
-        - src/landmarks/evaluate
-        - src/landmarks/masks
-        - stages/__init__.py
-        - stages/cli.py
-        - stages/report.py
+        - ${pipeline.results}/${pipeline.layout.code}/report.json
       params:
         - score
         - report
@@ -342,14 +269,7 @@ stages:
     cmd: python -m stages.summary
     deps:
       - ${pipeline.results}/synthetic/${pipeline.layout.scores}
-      - src/landmarks/__init__.py
-      - src/landmarks/artifacts
-      - src/landmarks/data
-      - src/landmarks/detect
-      - src/landmarks/evaluate
-      - stages/__init__.py
-      - stages/cli.py
-      - stages/summary.py
+      - ${pipeline.results}/${pipeline.layout.code}/summary.json
     params:
       - score.reference_width
       - score.failure_px
@@ -366,16 +286,7 @@ stages:
       - ${pipeline.results}/synthetic/${pipeline.layout.seeds}
       - ${pipeline.results}/synthetic/${pipeline.layout.stats}
       - ${pipeline.results}/synthetic/${pipeline.layout.scores}
-      - src/landmarks/__init__.py
-      - src/landmarks/align
-      - src/landmarks/artifacts
-      - src/landmarks/data
-      - src/landmarks/detect
-      - src/landmarks/evaluate
-      - src/landmarks/navigation
-      - stages/__init__.py
-      - stages/cli.py
-      - stages/navigate.py
+      - ${pipeline.results}/${pipeline.layout.code}/navigate.json
     params:
       - navigate
       # the representatives' aligners are known only at run time: every aligner

@@ -2,6 +2,31 @@ pipeline:
   results: results
   datasets:
   - synthetic
+  seeds:
+  - 0
+  layout:
+    seeds: seeds
+    training: training
+    rectified: rectified
+    masks: masks
+    models: models
+    detections: detections
+    alignment: alignment
+    figures: figures
+    scores: scores.json
+    cdf: cdf.csv
+    stats: stats.json
+    report: report.md
+    report_html: report.html
+    navigation: navigation
+    code: code
+    summary: summary.md
+    method_metrics: method_metrics.json
+    metrics: metrics.json
+    gallery: gallery.png
+    tables: tables
+    pooled: pooled
+    fold: fold{index}
   methods:
   - autodidact32
   - autodidact64
@@ -21,30 +46,6 @@ pipeline:
   baseline:
     method: none
     aligner: sift
-  seeds:
-  - 0
-  layout:
-    seeds: seeds
-    training: training
-    rectified: rectified
-    masks: masks
-    models: models
-    detections: detections
-    alignment: alignment
-    figures: figures
-    scores: scores.json
-    cdf: cdf.csv
-    stats: stats.json
-    report: report.md
-    report_html: report.html
-    navigation: navigation
-    summary: summary.md
-    method_metrics: method_metrics.json
-    metrics: metrics.json
-    gallery: gallery.png
-    tables: tables
-    pooled: pooled
-    fold: fold{index}
 rectify:
   width: 640
   height: null
@@ -189,31 +190,6 @@ seed: 0
 n_jobs: 2
 weights_file: weights/mobilenet_v2-b0353104.pth
 datasets:
-  synthetic:
-    name: synthetic
-    loader:
-      _target_: landmarks.data.synthetic.synthetic_dataset
-      name: synthetic
-      seed: 0
-      n_places: 60
-      n_traversals: 27
-      start_time: 1651291200.0
-      interval_s: 7200.0
-      width: 640
-      height: 320
-      hfov_deg: 70.0
-      heading_std_deg: 5.0
-      lateral_std_m: 0.25
-      along_std_m: 0.15
-      closed: true
-      map_traversal: 0
-    split:
-      _target_: landmarks.data.split.TemporalCut
-      n_eval_traversals: 8
-    conditions: null
-    calibration: null
-    max_train_images: 160
-    method_overrides: {}
   planetarium:
     name: planetarium
     loader:
@@ -264,6 +240,31 @@ datasets:
         shortest_period: 15724800
         period_min: 0
         period_max: 1000000000000.0
+  synthetic:
+    name: synthetic
+    loader:
+      _target_: landmarks.data.synthetic.synthetic_dataset
+      name: synthetic
+      seed: 0
+      n_places: 60
+      n_traversals: 27
+      start_time: 1651291200.0
+      interval_s: 7200.0
+      width: 640
+      height: 320
+      hfov_deg: 70.0
+      heading_std_deg: 5.0
+      lateral_std_m: 0.25
+      along_std_m: 0.15
+      closed: true
+      map_traversal: 0
+    split:
+      _target_: landmarks.data.split.TemporalCut
+      n_eval_traversals: 8
+    conditions: null
+    calibration: null
+    max_train_images: 160
+    method_overrides: {}
 methods:
   autodidact32:
     impl:
@@ -292,6 +293,7 @@ methods:
       dedup_iou: 0.8
       seed: 0
     name: autodidact32
+    role: study
     label: A32
   autodidact64:
     impl:
@@ -320,9 +322,11 @@ methods:
       dedup_iou: 0.8
       seed: 0
     name: autodidact64
+    role: study
     label: A64
   none:
     name: none
+    role: baseline
     label: none
     impl: null
   optflow:
@@ -346,6 +350,7 @@ methods:
       direction_range: full
       keep_top: 0.5
     name: optflow
+    role: study
     label: OF
   temporal:
     impl:
@@ -372,10 +377,13 @@ methods:
       square: 40
       keep_top: 1.0
     name: temporal
+    role: study
     label: TM
 aligners:
   colour_hist:
     name: colour_hist
+    role: study
+    column: 7
     label: CH
     impl:
       _target_: landmarks.align.colour_hist.ColourHistAligner
@@ -387,6 +395,8 @@ aligners:
       reference_width: 320
   conv:
     name: conv
+    role: study
+    column: 2
     label: S
     impl:
       _target_: landmarks.align.conv.ConvAligner
@@ -394,6 +404,8 @@ aligners:
       reference_width: 320
   conv_colour:
     name: conv_colour
+    role: study
+    column: 3
     label: SC
     impl:
       _target_: landmarks.align.conv_colour.ConvColourAligner
@@ -403,6 +415,8 @@ aligners:
   fused:
     coarse:
       name: template
+      role: study
+      column: 1
       label: T
       impl:
         _target_: landmarks.align.template.TemplateAligner
@@ -412,6 +426,7 @@ aligners:
         reference_width: 320
     fine:
       name: sift
+      role: baseline
       label: SIFT
       impl:
         _target_: landmarks.align.sift.SiftAligner
@@ -432,6 +447,7 @@ aligners:
         clahe_clip: 0.0
         root_sift: true
     name: fused
+    role: extra
     label: FU
     impl:
       _target_: landmarks.align.fused.FusedAligner
@@ -464,6 +480,8 @@ aligners:
       reference_width: 320
   mean_colour:
     name: mean_colour
+    role: study
+    column: 6
     label: C
     impl:
       _target_: landmarks.align.mean_colour.MeanColourAligner
@@ -473,6 +491,8 @@ aligners:
       reference_width: 320
   position:
     name: position
+    role: study
+    column: 5
     label: P
     impl:
       _target_: landmarks.align.position.PositionAligner
@@ -480,6 +500,7 @@ aligners:
       reference_width: 320
   sift:
     name: sift
+    role: baseline
     label: SIFT
     impl:
       _target_: landmarks.align.sift.SiftAligner
@@ -501,6 +522,7 @@ aligners:
       root_sift: true
   sift_masked:
     name: sift_masked
+    role: study
     label: F
     impl:
       _target_: landmarks.align.sift_masked.SiftMaskedAligner
@@ -520,8 +542,10 @@ aligners:
       upsample: 1.0
       clahe_clip: 0.0
       root_sift: true
+    column: 4
   sift_study:
     name: sift_study
+    role: manual
     label: SIFT-study
     impl:
       _target_: landmarks.align.sift.SiftAligner
@@ -544,6 +568,7 @@ aligners:
   steered:
     fine:
       name: sift
+      role: baseline
       label: SIFT
       impl:
         _target_: landmarks.align.sift.SiftAligner
@@ -564,6 +589,7 @@ aligners:
         clahe_clip: 0.0
         root_sift: true
     name: steered
+    role: extra
     label: ST
     impl:
       _target_: landmarks.align.steered.SteeredAligner
@@ -590,6 +616,8 @@ aligners:
       min_shared: 2
   template:
     name: template
+    role: study
+    column: 1
     label: T
     impl:
       _target_: landmarks.align.template.TemplateAligner

@@ -11,12 +11,10 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
-
-from pathlib import Path
-
 from omegaconf import OmegaConf
 
 from landmarks.align.colour_hist import ColourHistAligner
@@ -28,7 +26,7 @@ from landmarks.align.position import PositionAligner
 from landmarks.align.sift import SiftAligner
 from landmarks.align.sift_masked import SiftMaskedAligner
 from landmarks.align.template import TemplateAligner
-from landmarks.detect.detections import Detections
+from landmarks.types.detections import Detections
 
 
 def smooth_noise(rng: np.random.Generator, shape: tuple[int, ...], sigma: float) -> np.ndarray:

@@ -27,10 +27,10 @@ from tqdm import tqdm
 from landmarks.artifacts.detections import load_detections
 from landmarks.artifacts.rectified import Rectified
 from landmarks.data.synthetic import is_dynamic, is_static
-from landmarks.detect.detections import Detections
 from landmarks.detect.preprocess import downsample_masks
 from landmarks.detect.train_folds import load_masks
 from landmarks.detect.world_labels import labels_at, score_against_labels, static_instances
+from landmarks.types.detections import Detections
 from stages.cli import layout_of
 
 CONFIG_DIR = str(Path(__file__).resolve().parents[1] / "conf")

@@ -36,11 +36,11 @@ from landmarks.artifacts.atomic import atomic_dir, write_csv_atomic, write_json_
 from landmarks.artifacts.detections import load_detections
 from landmarks.artifacts.rectified import IMAGES_DIR, PROVENANCE_JSON, Rectified
 from landmarks.data.synthetic import is_static
-from landmarks.detect.detections import Detections
 from landmarks.detect.infer_folds import InferenceSettings, detect_method
 from landmarks.detect.train_folds import TrainingSettings, load_masks, train_method
 from landmarks.detect.world_labels import static_instances
 from landmarks.masks.coco import to_coco
+from landmarks.types.detections import Detections
 from stages.cli import detector_spec, layout_of, resolve_path
 
 CONFIG_DIR = str(Path(__file__).resolve().parents[1] / "conf")

@@ -2,9 +2,10 @@
 # Parameter values live once, in the group files below. DVC reads them through params.yaml, their composition with
 # every dataset, method and aligner (conf/study.yaml; `python -m stages.params` after an edit here).
 # Choose a mask method and an aligner with `+method=...` / `+aligner=...` (they are not in the defaults list:
-# a stage run without them covers every method/aligner of pipeline.yaml).
+# a stage run without them covers every method/aligner of conf/roster.yaml).
 defaults:
   - pipeline
+  - roster   # the pipeline's lists, generated from the roles (conf/roster.yaml)
   - dataset: synthetic
   - rectify
   - model: mobilenet

@@ -2,14 +2,8 @@
 # The sweep and the results layout: read by every stage (cfg.pipeline) and, through params.yaml, by dvc.yaml.
 results: results
 datasets: [synthetic]
-# The study's 4 mask methods x 7 aligners, plus the SIFT baseline: the 29 combinations.
-methods: [autodidact32, autodidact64, optflow, temporal]
-aligners: [template, conv, conv_colour, sift_masked, position, mean_colour, colour_hist]
-# Beyond the study: scored like the others, listed apart so the 29 of the study's tables stay the same.
-extra_aligners: [fused, steered]
-baseline:
-  method: none
-  aligner: sift
+# What the study runs (the methods, the aligners, the extra aligners and the baseline) is conf/roster.yaml,
+# generated from the `role:` of each conf/method/ and conf/aligner/ file by `python -m stages.params`.
 # Training seeds: each one multiplies train -> infer -> align (the masks and the world stay fixed); score and report
 # aggregate over them (mean +- sd over seeds, representatives on the seed-averaged errors). The three-seed study
 # (DVC edits this file in the experiment's workspace, then composes params.yaml from conf/):
@@ -30,6 +24,7 @@ layout:
   report: report.md
   report_html: report.html
   navigation: navigation  # the navigate stage's folder
+  code: code              # the code stage's digests: <results>/code/<stage>[/<plug-in>].json
   summary: summary.md     # across datasets, under <results>/
   method_metrics: method_metrics.json   # mask quality and detector mAP per method (DVC metrics)
   metrics: metrics.json   # inside a method's masks or models folder

@@ -22,7 +22,6 @@ from landmarks.masks.generate import generate_masks
 from stages.cli import StageError, component, layout_of, selected_methods, stage_main
 
 
-
 def method_config(cfg: DictConfig, name: str) -> DictConfig:
     """The method's config with the dataset's overrides for it (``dataset.method_overrides.<name>``) merged in."""
     method = component(cfg, "method", name)

@@ -14,7 +14,8 @@ from omegaconf import DictConfig
 from landmarks.artifacts.rectified import Rectified
 from landmarks.detect.infer_folds import InferenceSettings, detect_method
 from landmarks.detect.weights import WeightsError
-from stages.cli import StageError, detector_spec, layout_of, selected_methods, stage_main
+from stages.cli import StageError, layout_of, selected_methods, stage_main
+from stages.detector_glue import detector_spec
 
 
 def run(cfg: DictConfig) -> None:

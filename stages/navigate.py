@@ -20,7 +20,8 @@ from landmarks.navigation import OdometryError, RepeatSettings
 from landmarks.navigation.combinations import combinations_to_drive, detector_methods, latencies
 from landmarks.navigation.experiment import REFERENCES, Condition, NavigationSettings, navigate, parse_time
 from landmarks.navigation.report import navigation_report, provenance
-from stages.cli import StageError, component, detector_spec, git_revision, layout_of, params_hash, stage_main
+from stages.cli import StageError, component, git_revision, layout_of, params_hash, stage_main
+from stages.detector_glue import detector_spec
 
 
 def settings_of(cfg: DictConfig) -> NavigationSettings:

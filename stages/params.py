@@ -1,4 +1,5 @@
-"""params.yaml from conf/: ``python -m stages.params`` writes it (what ``dvc exp run`` does before an experiment);
+"""params.yaml from conf/: ``python -m stages.params`` writes it (what ``dvc exp run`` does before an experiment),
+after conf/roster.yaml and conf/study.yaml, which it generates from the group folders' files and their roles;
 ``python -m stages.params --check`` (dvc.yaml's check_params) exits 2 with one line when it is stale.
 
 After an edit to conf/, run ``python -m stages.params`` before ``dvc repro`` and commit both: params.yaml is how
@@ -11,7 +12,7 @@ import argparse
 import sys
 
 from landmarks.artifacts.atomic import write_text_atomic
-from stages.cli import PARAMS_FILE, composed_params, params_staleness
+from stages.cli import PARAMS_FILE, StageError, composed_params, generated_conf, params_staleness
 
 
 def main() -> None:
@@ -24,6 +25,13 @@ def main() -> None:
             sys.exit(2)
         print("params.yaml is conf/'s composition")
         return
+    try:
+        files = generated_conf()
+    except StageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    for path, text in files.items():
+        write_text_atomic(path, text)
     write_text_atomic(PARAMS_FILE, composed_params())
     print(f"params.yaml <- conf/ ({PARAMS_FILE})")
 

@@ -27,7 +27,8 @@ from landmarks.detect.pooled import (
 )
 from landmarks.detect.train_folds import TrainingFailed, TrainingSettings
 from landmarks.detect.weights import WeightsError
-from stages.cli import StageError, detector_spec, layout_of, resolve_path, selected_methods, stage_main
+from stages.cli import StageError, layout_of, resolve_path, selected_methods, stage_main
+from stages.detector_glue import detector_spec
 
 
 def sources_of(cfg: DictConfig, method: str) -> list[PooledSource]:

@@ -15,7 +15,8 @@ from omegaconf import DictConfig, OmegaConf
 from landmarks.artifacts.rectified import Rectified
 from landmarks.detect.train_folds import TrainingFailed, TrainingSettings, train_method
 from landmarks.detect.weights import WeightsError
-from stages.cli import StageError, detector_spec, layout_of, resolve_path, selected_methods, stage_main
+from stages.cli import StageError, layout_of, resolve_path, selected_methods, stage_main
+from stages.detector_glue import detector_spec
 
 
 def run(cfg: DictConfig) -> None:

@@ -22,7 +22,7 @@ from landmarks.align.mean_colour import MeanColourAligner
 from landmarks.align.position import PositionAligner
 from landmarks.align.sift import SiftAligner
 from landmarks.align.template import TemplateAligner
-from landmarks.detect.detections import Detections
+from landmarks.types.detections import Detections
 
 H, W, MARGIN, K = 160, 320, 40, 12
 # Landmarks (centre x in map columns, centre y, radii, RGB): distinct colours, rows and grey levels.

@@ -7,7 +7,7 @@ from confs import component
 from landmarks.align.sift import SiftFeatures
 from landmarks.align.steered import corresponding_instances, instance_of_points, match_weights
 from landmarks.align.voting import histogram_vote
-from landmarks.detect.detections import Detections
+from landmarks.types.detections import Detections
 
 H, W = 120, 320
 

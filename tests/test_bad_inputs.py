@@ -494,12 +494,12 @@ def test_corrupt_checkpoint_is_reported_and_training_starts_over(tiny, tmp_path)
 
 def _tiny_config(results: Path):
     from hydra import compose, initialize_config_dir
-    from tiny import TINY
+    from tiny import TINY, results_overrides
 
     from stages.cli import CONFIG_DIR
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        return compose(config_name="config", overrides=[*TINY, f"pipeline.results={results}", "+method=optflow"])
+        return compose(config_name="config", overrides=[*TINY, *results_overrides(results), "+method=optflow"])
 
 
 def _training_key(results: Path) -> str:

@@ -107,57 +107,72 @@ def test_check_params_is_upstream_of_every_stage(dvc_index):
 
 
 def _imported_files(module: str) -> set[Path]:
-    """Project source files that ``module`` runs when imported, transitively: every ``landmarks``/``stages`` module
-    it imports (``from a.b import c`` counts ``a/b/c.py`` when it is a module, else ``a/b``), with the ``__init__``
-    of every package on the way (importing ``a.b.c`` runs ``a/__init__.py`` and ``a/b/__init__.py``)."""
-    import ast
+    """Project source files that ``module`` runs when imported, transitively (the code stage's own walker)."""
+    from landmarks.artifacts.code_digest import imported_files
 
-    def file_of(name: str) -> Path | None:
-        base = PROJECT_ROOT / ("src" if name.startswith("landmarks") else "") / Path(*name.split("."))
-        for path in (base.with_suffix(".py"), base / "__init__.py"):
-            if path.is_file():
-                return path
-        return None
-
-    def project(name: str) -> bool:
-        return name.split(".")[0] in ("landmarks", "stages")
-
-    seen, todo, files = set(), [module], set()
-    while todo:
-        name = todo.pop()
-        if name in seen:
-            continue
-        seen.add(name)
-        parts = name.split(".")
-        todo += [".".join(parts[:i]) for i in range(1, len(parts))]
-        path = file_of(name)
-        if path is None:
-            continue
-        files.add(path)
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0 and project(node.module):
-                todo.append(node.module)
-                todo += [f"{node.module}.{a.name}" for a in node.names if file_of(f"{node.module}.{a.name}")]
-            elif isinstance(node, ast.Import):
-                todo += [a.name for a in node.names if project(a.name)]
-    return files
+    return imported_files([module], (PROJECT_ROOT / "src", PROJECT_ROOT), ("landmarks", "stages"))
 
 
-def test_every_stage_depends_on_the_code_it_imports():
-    """A stage's output is a function of its code: each project file a stage imports must be one of its dvc.yaml
-    deps (a file, or a folder holding it), or changing that file would not re-run the stage."""
+CODE_DIGESTS = "${pipeline.results}/${pipeline.layout.code}/"
+HAND_LISTED = ("check_params", "code")  # upstream of the digests: their code dependencies are folders
+
+
+def test_every_stage_depends_on_the_digest_of_its_own_code():
+    """A stage's output is a function of its code. check_params and code list folders that hold every project file
+    they import; every other stage depends on its digest file (``<stage>.json``, or ``<stage>/<plug-in>.json`` for
+    the stages that run one aligner or mask method) and on no source folder, so that only its own code re-runs it."""
     import re
 
     import yaml
 
+    from stages.code import PLUGIN_STAGES, stage_modules
+
     stages = yaml.safe_load((PROJECT_ROOT / "dvc.yaml").read_text())["stages"]
+    assert {s for s in HAND_LISTED if s in stages} == set(HAND_LISTED)
     for name, spec in stages.items():
         body = spec.get("do", spec)
-        module = re.search(r"python -m (stages\.\w+)", body["cmd"]).group(1)
-        deps = [PROJECT_ROOT / d for d in body.get("deps", []) if "${" not in d]
-        for path in _imported_files(module):
-            covered = any(path == d or d in path.parents for d in deps)
-            assert covered, f"dvc.yaml stage {name!r} imports {path.relative_to(PROJECT_ROOT)} but does not depend on it"
+        module = re.search(r"python -m stages\.(\w+)", body["cmd"]).group(1)
+        deps = body.get("deps", [])
+        if name in HAND_LISTED:
+            folders = [PROJECT_ROOT / d for d in deps if "${" not in d]
+            for path in _imported_files(f"stages.{module}"):
+                assert any(path == d or d in path.parents for d in folders), (
+                    f"dvc.yaml stage {name!r} imports {path.relative_to(PROJECT_ROOT)} but does not depend on it")
+            continue
+        assert module in stage_modules(), f"{name}: stages.{module} has no digest (stages/code.py NOT_DVC_STAGES)"
+        code = [d for d in deps if d.startswith(CODE_DIGESTS)]
+        assert not [d for d in deps if d.startswith(("src/", "stages"))], f"{name} lists source folders"
+        if module in PLUGIN_STAGES:
+            assert len(code) == 1 and re.fullmatch(re.escape(CODE_DIGESTS + module) + r"/\$\{[\w.]+\}\.json", code[0]), code
+        else:
+            assert code == [f"{CODE_DIGESTS}{module}.json"], (name, code)
+
+
+@pytest.fixture(scope="module")
+def study(hydra_ctx):
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(compose(config_name="study"), resolve=True)
+
+
+def test_a_digest_holds_its_stage_its_plug_in_and_their_imports_only(study):
+    """Each digest lists exactly the walker's closure of its stage module and its config's _target_ modules:
+    fused's holds the coarse aligner and SIFT it composes; template's holds no other aligner; one mask method's
+    chain holds no other method; training holds no aligner and no mask method."""
+    from stages.code import digests
+
+    found = {name: set(d["files"]) for name, d in digests(study).items()}
+    align = "src/landmarks/align/"
+    assert {f"{align}fused.py", f"{align}template.py", f"{align}sift.py"} <= found["align/fused.json"]
+    assert {f"{align}conv.py", f"{align}fused.py", f"{align}steered.py"}.isdisjoint(found["align/template.json"])
+    assert "stages/align.py" in found["align/template.json"]
+    masks = "src/landmarks/masks/"
+    assert f"{masks}optflow.py" in found["generate_masks/optflow.json"]
+    assert {f"{masks}autodidact.py", f"{masks}temporal.py"}.isdisjoint(found["generate_masks/optflow.json"])
+    assert not any(f.startswith((align, f"{masks}optflow", f"{masks}temporal")) for f in found["train.json"])
+    for name, files in found.items():
+        stage = name.split("/")[0].removesuffix(".json")
+        assert {p.relative_to(PROJECT_ROOT).as_posix() for p in _imported_files(f"stages.{stage}")} <= files, name
 
 
 def test_command_line_normalisation():
@@ -194,7 +209,7 @@ def test_params_yaml_is_the_composition_of_conf():
 
 def test_params_yaml_holds_every_option():
     """Every mask method and aligner of conf/, and every dataset that composes without a command line (folders
-    and rosbag need their root), has its own key: conf/study.yaml must list each new conf file."""
+    and rosbag need their root), has its own key (conf/study.yaml is generated from the folders)."""
     import yaml
 
     params = yaml.safe_load((PROJECT_ROOT / "params.yaml").read_text())
@@ -302,3 +317,47 @@ def test_the_results_layout_keeps_datasets_seeds_and_pooled_detectors_apart(tmp_
     assert a0.root not in pooled.parents and b0.root not in pooled.parents
     assert pooled != b0.pooled_model_of("optflow") != a1.pooled_model_of("optflow")
     assert a0.fold(2) == "fold2"
+
+
+def test_the_generated_conf_files_follow_the_folders():
+    """conf/roster.yaml and conf/study.yaml are what `python -m stages.params` writes from the group folders."""
+    from stages.cli import generated_conf
+
+    for path, text in generated_conf().items():
+        assert path.read_text() == text, f"{path.name} is stale: run `python -m stages.params`"
+
+
+def test_the_roles_make_the_lists():
+    """Each study aligner sits at its column; extra, baseline and manual ones where their role puts them."""
+    from omegaconf import OmegaConf
+
+    from stages.cli import roster
+
+    lists = roster()
+    for name in lists["aligners"]:
+        assert OmegaConf.load(Path(CONFIG_DIR) / "aligner" / f"{name}.yaml").role == "study"
+    columns = [OmegaConf.load(Path(CONFIG_DIR) / "aligner" / f"{n}.yaml").column for n in lists["aligners"]]
+    assert columns == sorted(columns)
+    listed = {*lists["aligners"], *lists["extra_aligners"], lists["baseline"]["aligner"]}
+    manual = set(GROUPS["aligner"]) - listed
+    assert all(OmegaConf.load(Path(CONFIG_DIR) / "aligner" / f"{n}.yaml").role == "manual" for n in manual)
+
+
+@pytest.mark.parametrize(("name", "text", "expected"), [
+    ("my-aligner", "name: my-aligner\nrole: extra\n", "'my-aligner' cannot name a aligner: a plain name without '-'"),
+    ("odd", "name: odd\nrole: off\n", "role=False: must be one of study, extra, baseline, manual"),
+    ("odd", "name: odd\n", "role=None: must be one of study, extra, baseline, manual"),
+    ("odd", "name: odd\nrole: study\n", "a study aligner needs `column:`"),
+    ("odd", "name: odd\nrole: baseline\n", "exactly one aligner must say `role: baseline`, found ['odd', 'sift']"),
+])
+def test_a_bad_role_or_name_stops_in_one_line(tmp_path, name, text, expected):
+    import shutil
+
+    from stages.cli import StageError, roster
+
+    conf = tmp_path / "conf"
+    shutil.copytree(CONFIG_DIR, conf)
+    (conf / "aligner" / f"{name}.yaml").write_text(text)
+    with pytest.raises(StageError) as caught:
+        roster(conf)
+    assert expected in str(caught.value) and "\n" not in str(caught.value)

@@ -20,10 +20,10 @@ from landmarks.detect.checkpoint import checkpoint_path, load_checkpoint, save_t
 from landmarks.detect.detector import DetectorSpec, build_detector, load_detector
 from landmarks.detect.infer_folds import InferenceSettings, detect_method
 from landmarks.detect.model import build_model
-from landmarks.detect.rle import detections_from_dict
 from landmarks.detect.train_folds import TrainingSettings, load_masks, train_method, training_samples
 from landmarks.detect.weights import WeightsError
 from landmarks.masks.coco import to_coco
+from landmarks.types.rle import detections_from_dict
 
 WORKING = (128, 64)  # width, height
 NAMES = OmegaConf.to_container(OmegaConf.load(PROJECT_ROOT / "conf" / "pipeline.yaml").layout)  # the results layout

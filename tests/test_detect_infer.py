@@ -8,14 +8,14 @@ import torch
 from torchvision.ops import box_iou
 
 from landmarks.data.rectify import pyramid_down, pyramid_size
-from landmarks.detect import rle
-from landmarks.detect.detections import Detections
 from landmarks.detect.infer import detect, filter_detections, predict
 from landmarks.detect.metrics import METRIC_NAMES, mean_average_precision
 from landmarks.detect.model import build_model
 from landmarks.detect.precision import mixed_precision, native_bfloat16, resolve_precision
 from landmarks.detect.preprocess import downsample_masks, preprocess_sample
 from landmarks.detect.train import split_train_val
+from landmarks.types import rle
+from landmarks.types.detections import Detections
 
 
 def _mask(h, w, y0, y1, x0, x1):

@@ -13,11 +13,11 @@ from torchvision.ops import box_iou
 
 import landmarks.detect.train as train_module
 from landmarks.detect.augment import PhotometricAugmentation, augment
-from landmarks.detect.detections import Detections
 from landmarks.detect.infer import predict
 from landmarks.detect.metrics import METRIC_NAMES, mean_average_precision_by
 from landmarks.detect.model import build_model
 from landmarks.detect.train import _cosine_factor, _Samples, augmentation_rng, early_stop, fit
+from landmarks.types.detections import Detections
 
 H, W = 64, 128
 # A reduced config for 64 x 128 images: smaller anchors, few proposals and RoI samples (fast on one core).

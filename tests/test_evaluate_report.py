@@ -9,17 +9,17 @@ from types import SimpleNamespace
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import PROJECT_ROOT
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from conftest import PROJECT_ROOT
-from landmarks.evaluate.analysis import Runs
 from landmarks.evaluate.mask_sections import MethodArtifacts, mask_sections
 from landmarks.evaluate.report import ReportInputs, ReportSettings, scored_runs, unscored_report
 from landmarks.evaluate.scoring import score_dataset, unscored_dataset
 from landmarks.evaluate.settings import ScoreSettings, ViewerSettings
 from landmarks.evaluate.summary import cross_dataset_summary
 from landmarks.evaluate.viewer_sections import failure_sections
+from landmarks.types.runs import Runs
 
 
 @pytest.fixture(scope="module")

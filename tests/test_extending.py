@@ -1,5 +1,5 @@
-"""What README's "Extending" says, proved: a new aligner, mask method or dataset is a class, a conf file and a line
-in conf/pipeline.yaml (plus one in conf/study.yaml, the composition DVC compares) and runs through the stages.
+"""What README's "Extending" says, proved: a new aligner, mask method or dataset is a class and a conf file (whose
+`role:` puts it in the sweep once `python -m stages.params` regenerates conf/roster.yaml) and runs through the stages.
 
 Each test copies conf/ to a temporary folder, adds the new files there (the project's own conf/ stays as it is),
 writes the new class to a module on sys.path, and runs the stages in-process on that configuration.
@@ -18,7 +18,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import open_dict
 
 from conftest import PROJECT_ROOT
-from stages.cli import _normalise_selection_overrides, all_combinations
+from stages.cli import _normalise_selection_overrides, all_combinations, generated_conf
 
 SMALL = ["dataset.loader.n_places=4", "dataset.loader.n_traversals=4", "dataset.loader.width=320",
          "dataset.loader.height=160", "dataset.split.n_eval_traversals=1", "rectify.width=320", "n_jobs=1"]
@@ -93,10 +93,11 @@ def run_stage(name: str, conf: Path, overrides: list[str]) -> None:
         HydraConfig.instance().cfg = saved
 
 
-def test_a_new_aligner_is_a_class_a_conf_file_and_a_line(project):
+def test_a_new_aligner_is_a_class_and_a_conf_file(project):
     conf, results = project / "conf", project / "results"
     write(conf / "aligner" / "brightest_column.yaml", """
         name: brightest_column
+        role: extra
         label: BC
         impl:
           _target_: my_plugin.BrightestColumn
@@ -107,16 +108,20 @@ def test_a_new_aligner_is_a_class_a_conf_file_and_a_line(project):
     run_stage("align", conf, base + ["+aligner=brightest_column"])
     frame = pd.read_csv(results / "synthetic" / "alignment" / "none-brightest_column.csv")
     assert len(frame) > 0 and frame["ok"].all() and frame["estimate_px"].notna().all()
-    # The line in pipeline.yaml puts it in the sweep (DVC's matrix and score/report read the same list).
+    # Its role puts it in the sweep once the roster is regenerated (DVC's matrix and score/report read the same list).
+    for path, text in generated_conf(conf).items():
+        path.write_text(text)
     with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
-        cfg = compose("config", overrides=["pipeline.aligners=[template,brightest_column]"])
+        cfg = compose("config")
     assert "optflow-brightest_column" in [c.name for c in all_combinations(cfg)]
+    assert "brightest_column" in cfg.pipeline.extra_aligners
 
 
 def test_a_new_mask_method_is_a_class_and_a_conf_file(project):
     conf, results = project / "conf", project / "results"
     write(conf / "method" / "bright.yaml", """
         name: bright
+        role: study
         label: BR
         impl:
           _target_: my_plugin.BrightestSquare

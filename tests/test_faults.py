@@ -43,7 +43,7 @@ KILL_POINTS = {
 }
 SOAK_KILLS = int(os.environ.get("LANDMARKS_FAULT_SOAK_KILLS", "0"))  # benchmarks/fault_soak.py sets it
 FIRST_EPOCH = re.compile(r"epoch 1/\d+\S*\s.*?\d+/\d+ \[")  # training's bar in its first epoch
-CHECKPOINTS = PROJECT_ROOT / ".checkpoints" / "synthetic" / "optflow"  # the train stage's per-epoch checkpoints
+CHECKPOINTS = Path(".checkpoints") / "synthetic" / "optflow"  # the train stage's per-epoch checkpoints, in the project
 R = "results/synthetic"
 S = f"{R}/seeds/0"  # the default training seed's artifacts
 OUTPUTS = {  # stage -> its one output, compared by `same_output`
@@ -68,7 +68,8 @@ def make_project(root: Path) -> Path:
     dvc(project, "init", "--no-scm", "-q")
 
     def cmd(stage: str, *extra: str) -> str:
-        args = [sys.executable, "-m", f"stages.{stage}", *TINY, f"pipeline.results={project / 'results'}", *extra]
+        args = [sys.executable, "-m", f"stages.{stage}", *TINY, f"pipeline.results={project / 'results'}",
+                f"train.checkpoints={project / CHECKPOINTS.parents[1]}", *extra]
         return f"cd {shlex.quote(str(PROJECT_ROOT))} && {shlex.join(args)}"
 
     method = "+method=optflow"
@@ -135,9 +136,10 @@ def temporaries(project: Path, stage: str) -> list[Path]:
     return list(out.parent.glob(f".{out.name}.*.tmp")) if out.parent.is_dir() else []
 
 
-def checkpoints() -> dict[str, int]:
+def checkpoints(project: Path) -> dict[str, int]:
     """The training checkpoints there are now (name -> modification time)."""
-    found = CHECKPOINTS.glob("fold0-*.pt") if CHECKPOINTS.is_dir() else []
+    folder = project / CHECKPOINTS
+    found = folder.glob("fold0-*.pt") if folder.is_dir() else []
     return {p.name: p.stat().st_mtime_ns for p in found if not p.name.startswith(".")}
 
 
@@ -152,7 +154,7 @@ def reached(point: str, project: Path, stage: str, text: str, old_checkpoints: d
         return any(_has_content(t) for t in temporaries(project, stage)) or (stage == "train" and published)
     if point == "checkpointed":  # a checkpoint this run wrote
         try:
-            return any(old_checkpoints.get(name) != mtime for name, mtime in checkpoints().items())
+            return any(old_checkpoints.get(name) != mtime for name, mtime in checkpoints(project).items())
         except OSError:  # removed meanwhile
             return False
     if point == "published":
@@ -183,7 +185,7 @@ def start_repro(project: Path, stage: str) -> tuple[subprocess.Popen, list[str]]
 
 def kill_at(project: Path, stage: str, point: str) -> bool:
     """Kill `dvc repro -s stage` (all of its processes) the moment it reaches ``point``; False if it finished first."""
-    old = checkpoints()
+    old = checkpoints(project)
     proc, chunks = start_repro(project, stage)
     while proc.poll() is None:
         if reached(point, project, stage, "".join(chunks), old):
@@ -208,9 +210,9 @@ def kill_then_repro(project: Path, expected: dict, stage: str, label: str, kill)
     # a run of the stage that has never finished: DVC has no record of it and no cached output to restore
     forget(project, stage)
     committed_lock = (project / "dvc.lock").read_bytes()  # what git holds in a real project
-    old_checkpoints = checkpoints()
+    old_checkpoints = checkpoints(project)
     killed = kill()
-    left_checkpoint = any(old_checkpoints.get(n) != t for n, t in checkpoints().items())
+    left_checkpoint = any(old_checkpoints.get(n) != t for n, t in checkpoints(project).items())
     out = project / OUTPUTS[stage]
     if out.exists():  # never half-written: what is there is the complete, correct artifact
         assert same_output(snapshot(out), expected[stage]), f"{label}: partial {out.name} left behind"

@@ -15,7 +15,6 @@ from landmarks.align.base import Alignment
 from landmarks.artifacts import ArtifactError
 from landmarks.data.records import DataError
 from landmarks.data.synthetic import Camera, Pose, Route, make_route, make_world, render
-from landmarks.detect.detections import Detections
 from landmarks.navigation import (
     AlignerSensor,
     DelayQueue,
@@ -35,6 +34,7 @@ from landmarks.navigation import (
 from landmarks.navigation.combinations import combinations_to_drive, detector_methods, fixed_latencies, latencies
 from landmarks.navigation.experiment import Condition, build_sensors, driven_conditions, parse_time, teach_groups
 from landmarks.navigation.teach_map import TeachMap
+from landmarks.types.detections import Detections
 
 PPR = 300.0  # px per rad of an imaginary camera, for the sensors that need no images
 

@@ -12,7 +12,6 @@ from threadpoolctl import threadpool_info
 
 from landmarks.align.base import repeat, teach
 from landmarks.align.position import PositionAligner
-from landmarks.detect.detections import Detections
 from landmarks.detect.infer import detect
 from landmarks.detect.model import build_model
 from landmarks.realtime import (
@@ -24,6 +23,7 @@ from landmarks.realtime import (
     onnx_export,
     repeat_in_flight,
 )
+from landmarks.types.detections import Detections
 
 # Pixel parameters at 320 wide (conf/rectify.yaml's reference width) for these 160 px images; SIFT as conf sets it.
 POSITION, SIFT = PositionAligner(reference_width=320), component("aligner", "sift")

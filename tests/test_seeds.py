@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pandas as pd
 import pytest
-
 from conftest import PROJECT_ROOT
+
 from landmarks.data.imageio import encode_png
 
 N_PLACES, PER_PLACE = 20, 3
@@ -136,8 +136,9 @@ def test_score_and_report_aggregate_two_seeds(tmp_path):
 
 
 def test_analysis_with_one_seed_says_the_seeds_are_not_measured():
-    from landmarks.evaluate.analysis import Runs, analyse
+    from landmarks.evaluate.analysis import analyse
     from landmarks.evaluate.tables import statistics_markdown, verdict_markdown
+    from landmarks.types.runs import Runs
 
     rng = np.random.default_rng(1)
     n = N_PLACES * PER_PLACE

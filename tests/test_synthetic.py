@@ -7,9 +7,24 @@ import numpy as np
 import pytest
 
 from landmarks.data.records import DataError, Dataset
-from landmarks.data.synthetic import (DYNAMIC, GROUND, SKY, SKYLINE, START_TIME, Camera, Pose, gt_shift_px,
-                                      is_dynamic, is_static, make_route, make_world, pairs_from_ids, render,
-                                      synthetic_dataset, wrap_angle)
+from landmarks.data.synthetic import (
+    DYNAMIC,
+    GROUND,
+    SKY,
+    SKYLINE,
+    START_TIME,
+    Camera,
+    Pose,
+    gt_shift_px,
+    is_dynamic,
+    is_static,
+    make_route,
+    make_world,
+    pairs_from_ids,
+    render,
+    synthetic_dataset,
+    wrap_angle,
+)
 from landmarks.data.synthetic.lighting import MAX_WETNESS
 from landmarks.data.synthetic.renderer import noise_seed_for
 from landmarks.data.synthetic.shapes import LAMP, POLE, WALL

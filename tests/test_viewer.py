@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from landmarks.data.records import DataError, Dataset, ImageRecord, Pair
-from landmarks.evaluate.viewer import (ESTIMATE_COLOUR, TRUE_COLOUR, pair_caption, pair_panel, pick_pairs,
-                                       stack_panels)
+from landmarks.evaluate.viewer import ESTIMATE_COLOUR, TRUE_COLOUR, pair_caption, pair_panel, pick_pairs, stack_panels
 
 
 def test_pick_pairs_largest_first_and_typical_from_the_middle():

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from landmarks.data.synthetic import is_dynamic, is_static
-from landmarks.detect.detections import Detections
 from landmarks.detect.world_labels import labels_at, mask_iou, matched_instances, score_against_labels, static_instances
+from landmarks.types.detections import Detections
 
 
 def planted_labels() -> np.ndarray:

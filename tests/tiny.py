@@ -43,9 +43,16 @@ TINY_RUN = [*TINY, f"pipeline.methods=[{','.join(TINY_METHODS)}]"]
 TIMING_COLUMNS = ["detect_s", "match_s", "seconds", "map_s"]
 
 
+def results_overrides(results: Path) -> list[str]:
+    """``pipeline.results`` and, beside it, the run's own training checkpoints (never the project's .checkpoints:
+    tests that train at once, in two pytest-xdist workers, must not see each other's checkpoints)."""
+    results = Path(results)
+    return [f"pipeline.results={results}", f"train.checkpoints={results.parent / f'.{results.name}.checkpoints'}"]
+
+
 def stage_command(name: str, results: Path, *extra: str, flags: tuple[str, ...] = (),
                   world: list[str] = TINY) -> list[str]:
-    return [sys.executable, "-m", f"stages.{name}", *flags, *world, f"pipeline.results={results}", *extra]
+    return [sys.executable, "-m", f"stages.{name}", *flags, *world, *results_overrides(results), *extra]
 
 
 def run_stage(name: str, results: Path, *extra: str, check: bool = True, flags: tuple[str, ...] = (),
@@ -113,7 +120,7 @@ def run_stage_inprocess(name: str, results: Path, *extra: str, check: bool = Tru
     stage = importlib.import_module(f"stages.{name}")
     out, err = io.StringIO(), io.StringIO()
     line = None
-    with stage_config([*world, f"pipeline.results={results}", *extra]) as cfg:
+    with stage_config([*world, *results_overrides(results), *extra]) as cfg:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             line = handled_error(lambda: run_checked(stage.run, cfg))
             if line is not None:

@@ -1,5 +1,7 @@
 # CH: as C with a 50-bin grayscale histogram of each masked region.
 name: colour_hist
+role: study
+column: 7
 label: CH
 impl:
   _target_: landmarks.align.colour_hist.ColourHistAligner

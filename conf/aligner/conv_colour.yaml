@@ -1,5 +1,7 @@
 # SC: as S, but correlating the grayscale images restricted to the union masks (normalised).
 name: conv_colour
+role: study
+column: 3
 label: SC
 impl:
   _target_: landmarks.align.conv_colour.ConvColourAligner

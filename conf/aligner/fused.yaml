@@ -6,6 +6,7 @@ defaults:
   - sift@fine
   - _self_
 name: fused
+role: extra
 label: FU
 impl:
   _target_: landmarks.align.fused.FusedAligner

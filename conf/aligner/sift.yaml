@@ -2,6 +2,7 @@
 # RootSIFT, 5 octave layers, contrast threshold 0 (the study), mutual nearest neighbours compared only within the
 # 30 px vertical limit ("guided"), a 12 px voting window.
 name: sift
+role: baseline
 label: SIFT
 impl:
   _target_: landmarks.align.sift.SiftAligner

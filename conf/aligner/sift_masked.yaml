@@ -4,6 +4,8 @@ defaults:
   - sift
   - _self_
 name: sift_masked
+role: study
+column: 4
 label: F
 impl:
   _target_: landmarks.align.sift_masked.SiftMaskedAligner

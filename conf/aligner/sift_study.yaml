@@ -1,6 +1,7 @@
 # The study's SIFT setting: contrast threshold 0 and otherwise OpenCV's SIFT, Lowe's ratio test, the 30 px vertical
 # limit as a filter after matching, a 5 px voting window. Its one home (SiftAligner has no defaults).
 name: sift_study
+role: manual   # run only when picked: +aligner=sift_study (not `off`: YAML reads that as false)
 label: SIFT-study
 impl:
   _target_: landmarks.align.sift.SiftAligner

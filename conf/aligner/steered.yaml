@@ -5,6 +5,7 @@ defaults:
   - sift@fine
   - _self_
 name: steered
+role: extra
 label: ST
 impl:
   _target_: landmarks.align.steered.SteeredAligner

@@ -1,6 +1,8 @@
 # T: each query detection's masked patch searched in the map image by template matching along its row band;
 # the median of the per-detection shifts. Pixel values at rectify.reference_width.
 name: template
+role: study
+column: 1
 label: T
 impl:
   _target_: landmarks.align.template.TemplateAligner

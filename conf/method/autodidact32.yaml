@@ -5,6 +5,7 @@ defaults:
   - refine@impl.refine: default
   - _self_
 name: autodidact32
+role: study
 label: A32
 impl:
   _target_: landmarks.masks.autodidact.AutodidactMasks

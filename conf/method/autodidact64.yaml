@@ -4,6 +4,7 @@ defaults:
   - autodidact32
   - _self_
 name: autodidact64
+role: study
 label: A64
 impl:
   colours: 64

@@ -4,6 +4,7 @@ defaults:
   - refine@impl.refine: default
   - _self_
 name: optflow
+role: study
 label: OF
 impl:
   _target_: landmarks.masks.optflow.OptFlowMasks

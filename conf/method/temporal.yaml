@@ -6,6 +6,7 @@ defaults:
   - refine@impl.refine: default
   - _self_
 name: temporal
+role: study
 label: TM
 impl:
   _target_: landmarks.masks.temporal.TemporalMasks

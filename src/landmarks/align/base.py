@@ -5,7 +5,7 @@ Every aligner is a callable object configured in its constructor (its parameters
     aligner(map_img, query_img, map_det, query_det) -> Alignment
 
 Images are H x W x 3 uint8 RGB at the evaluation resolution; ``map_det``/``query_det`` are
-``landmarks.detect.detections.Detections`` of those images, or None for aligners that use no detections (the SIFT
+``landmarks.types.detections.Detections`` of those images, or None for aligners that use no detections (the SIFT
 baseline). The returned shift follows the project's sign: ``x(query) - x(map)`` in pixels at the images' width.
 """
 
@@ -16,7 +16,7 @@ from typing import Protocol
 
 import numpy as np
 
-from landmarks.detect.detections import Detections
+from landmarks.types.detections import Detections
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ import numpy as np
 from landmarks.align.base import Aligner, Alignment, TeachRepeat, repeat, teach
 from landmarks.align.regions import scale
 from landmarks.align.sift import SiftAligner, SiftFeatures
-from landmarks.detect.detections import Detections
+from landmarks.types.detections import Detections
 
 
 @dataclass(frozen=True)

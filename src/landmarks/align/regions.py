@@ -13,7 +13,7 @@ import numpy as np
 
 from landmarks.align.base import Alignment
 from landmarks.align.matching import match_positions
-from landmarks.detect.detections import Detections
+from landmarks.types.detections import Detections
 
 
 def has_detections(det: Detections | None) -> bool:

@@ -30,7 +30,7 @@ from landmarks.align.base import Alignment, TeachRepeat
 from landmarks.align.matching import check_matcher, match_in_band
 from landmarks.align.regions import gray, scale
 from landmarks.align.voting import histogram_vote
-from landmarks.detect.detections import Detections
+from landmarks.types.detections import Detections
 
 VERTICAL_MODES = ("filter", "guided")
 

@@ -15,7 +15,7 @@ import numpy as np
 from landmarks.align.base import Alignment
 from landmarks.align.regions import has_detections, union_mask
 from landmarks.align.sift import SiftAligner, SiftFeatures
-from landmarks.detect.detections import Detections
+from landmarks.types.detections import Detections
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -31,7 +31,7 @@ from scipy.optimize import linear_sum_assignment
 from landmarks.align.base import Alignment, TeachRepeat
 from landmarks.align.regions import has_detections
 from landmarks.align.sift import SiftAligner, SiftFeatures
-from landmarks.detect.detections import Detections
+from landmarks.types.detections import Detections
 
 
 def instance_of_points(xy: np.ndarray, det: Detections | None) -> np.ndarray:

@@ -8,7 +8,7 @@ import pandas as pd
 from landmarks.artifacts.errors import ArtifactError
 from landmarks.artifacts.layout import Combination, Layout
 from landmarks.artifacts.rectified import PAIRS_CSV, Rectified
-from landmarks.evaluate.analysis import Runs
+from landmarks.types.runs import Runs
 
 TIMING_COLUMNS = ("detect_s", "match_s", "seconds", "map_s")
 

@@ -8,8 +8,8 @@ from pathlib import Path
 from landmarks.artifacts.errors import require
 from landmarks.artifacts.rectified import Rectified, read_provenance
 from landmarks.data.records import DataError
-from landmarks.detect.detections import Detections
-from landmarks.detect.rle import detections_from_dict
+from landmarks.types.detections import Detections
+from landmarks.types.rle import detections_from_dict
 
 
 def load_detections(folder: Path, rect: Rectified) -> dict[str, dict[str, tuple[Detections, float]]]:

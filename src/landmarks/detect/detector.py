@@ -10,8 +10,8 @@ import torch
 from torchvision.models.detection import MaskRCNN
 
 from landmarks.artifacts.errors import require
-from landmarks.detect.detections import Detections
 from landmarks.detect.weights import WeightsError, load_state_dict
+from landmarks.types.detections import Detections
 
 
 @dataclass(frozen=True)

@@ -20,8 +20,8 @@ import torch
 from torchvision.models.detection import MaskRCNN
 
 from landmarks.data.rectify import pyramid_down
-from landmarks.detect.detections import Detections
 from landmarks.detect.precision import mixed_precision
+from landmarks.types.detections import Detections
 
 
 def to_tensor(image: np.ndarray) -> torch.Tensor:

@@ -18,8 +18,8 @@ from landmarks.artifacts.rectified import PROVENANCE_JSON, Rectified, read_prove
 from landmarks.data.imageio import encode_png
 from landmarks.detect.detector import DetectorSpec, load_detector
 from landmarks.detect.infer import detect
-from landmarks.detect.rle import detections_from_dict, detections_to_dict
-from landmarks.evaluate.gallery import label, overlay_masks, tile
+from landmarks.types.rle import detections_from_dict, detections_to_dict
+from landmarks.viz.gallery import label, overlay_masks, tile
 
 GALLERY_PAIRS = 6
 

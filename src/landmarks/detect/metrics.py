@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torchmetrics.detection import MeanAveragePrecision
 
-from landmarks.detect.detections import Detections
+from landmarks.types.detections import Detections
 
 METRIC_NAMES = ("bbox_map", "bbox_map_50", "segm_map", "segm_map_50")
 

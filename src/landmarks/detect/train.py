@@ -42,10 +42,10 @@ from torchvision.models.detection import MaskRCNN
 from tqdm.auto import tqdm
 
 from landmarks.detect.augment import PhotometricAugmentation, augment
-from landmarks.detect.detections import Detections
 from landmarks.detect.infer import predict, to_tensor
 from landmarks.detect.metrics import METRIC_NAMES, mean_average_precision
 from landmarks.detect.precision import mixed_precision, resolve_precision
+from landmarks.types.detections import Detections
 
 Sample = tuple[np.ndarray, np.ndarray]
 LR_SCHEDULES = ("step", "cosine")

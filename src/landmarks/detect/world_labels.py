@@ -17,9 +17,9 @@ import cv2
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from landmarks.detect.detections import Detections
 from landmarks.detect.metrics import mean_average_precision
 from landmarks.detect.preprocess import downsample_masks
+from landmarks.types.detections import Detections
 
 
 def labels_at(labels: np.ndarray, shape: tuple[int, int]) -> np.ndarray:

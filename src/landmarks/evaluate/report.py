@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from landmarks.artifacts.errors import ArtifactError
-from landmarks.evaluate.analysis import Analysis, Runs, analyse, cdf_bands
+from landmarks.evaluate.analysis import Analysis, analyse, cdf_bands
 from landmarks.evaluate.errors import Scores
 from landmarks.evaluate.figures import figure_png, plot_cdf_grid, plot_error_by_hour, plot_error_distribution
 from landmarks.evaluate.html import markdown_to_html
@@ -32,6 +32,7 @@ from landmarks.evaluate.tables import (
     verdict_markdown,
 )
 from landmarks.evaluate.viewer_sections import FAILURES, DetectionsOf, failure_sections
+from landmarks.types.runs import Runs
 
 if TYPE_CHECKING:
     from landmarks.artifacts.rectified import Rectified

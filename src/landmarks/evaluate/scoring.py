@@ -12,9 +12,10 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from landmarks.evaluate.analysis import Runs, cdf_bands, score_runs
+from landmarks.evaluate.analysis import cdf_bands, score_runs
 from landmarks.evaluate.errors import unscored
 from landmarks.evaluate.settings import ScoreSettings
+from landmarks.types.runs import Runs
 
 
 @dataclass(frozen=True)

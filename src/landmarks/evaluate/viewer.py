@@ -17,7 +17,7 @@ import math
 import cv2
 import numpy as np
 
-from landmarks.evaluate.gallery import instance_colours
+from landmarks.viz.gallery import instance_colours
 
 TRUE_COLOUR = (40, 200, 40)
 ESTIMATE_COLOUR = (230, 40, 40)

@@ -2,23 +2,6 @@
 
 Every method implements ``base.MaskMethod``: ``plan(records) -> jobs`` and ``run(job, images, records) ->
 MaskResult``; ``refine.combine_results`` merges the results of many jobs. Pure library: arrays in, arrays out.
+This package imports nothing, so loading one method does not load the others (``landmarks.types.rle`` holds
+the masks' run-length encoding).
 """
-
-from landmarks.masks.autodidact import AutodidactMasks
-from landmarks.masks.base import MaskJob, MaskMethod, MaskResult, unplanned
-from landmarks.masks.optflow import OptFlowMasks
-from landmarks.masks.refine import Refinement, combine_results, deduplicate
-from landmarks.masks.temporal import TemporalMasks
-
-__all__ = [
-    "AutodidactMasks",
-    "MaskJob",
-    "MaskMethod",
-    "MaskResult",
-    "OptFlowMasks",
-    "Refinement",
-    "TemporalMasks",
-    "combine_results",
-    "deduplicate",
-    "unplanned",
-]

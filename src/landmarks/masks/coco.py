@@ -12,7 +12,7 @@ import numpy as np
 from pycocotools import mask as mask_utils
 
 from landmarks.data.records import DataError
-from landmarks.masks.rle import decode, encode
+from landmarks.types.rle import decode, encode
 
 CATEGORY = {"id": 1, "name": "landmark", "supercategory": "landmark"}
 

@@ -16,10 +16,10 @@ from joblib import Parallel, delayed
 from tqdm import tqdm
 
 from landmarks.data.split import spread_subset
-from landmarks.evaluate.gallery import label, overlay_masks, tile
 from landmarks.masks.base import MaskMethod, restrict_targets, unplanned
 from landmarks.masks.quality import mask_quality, quality_ratios
 from landmarks.masks.refine import combine_results
+from landmarks.viz.gallery import label, overlay_masks, tile
 
 GALLERY_IMAGES = 8
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from landmarks.align.base import Aligner, Alignment
-from landmarks.detect.detections import Detections
+from landmarks.types.detections import Detections
 
 Detector = Callable[[Sequence[np.ndarray]], list[Detections]]
 

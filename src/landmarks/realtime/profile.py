@@ -11,9 +11,9 @@ import numpy as np
 import torch
 from torchvision.models.detection import MaskRCNN
 
-from landmarks.detect.detections import Detections
 from landmarks.detect.infer import filter_detections, to_detections, to_tensor
 from landmarks.detect.precision import mixed_precision, resolve_precision
+from landmarks.types.detections import Detections
 
 
 @dataclass(frozen=True)

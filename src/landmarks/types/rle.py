@@ -1,4 +1,4 @@
-"""Instance masks as COCO run-length encodings (RLE), JSON-friendly.
+"""Instance masks as COCO run-length encodings (RLE), and ``Detections`` as plain JSON-friendly dicts.
 
 An RLE is ``{"size": [H, W], "counts": str}``, exactly what ``pycocotools.mask`` produces (column-major runs,
 compressed into a string), with ``counts`` decoded from bytes to str so it goes into JSON as it is.
@@ -8,6 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 from pycocotools import mask as mask_utils
+
+from landmarks.types.detections import Detections
+
+__all__ = ["encode", "decode", "detections_to_dict", "detections_from_dict"]
 
 
 def encode(masks: np.ndarray) -> list[dict]:
@@ -34,3 +38,19 @@ def decode(rles: list[dict], shape: tuple[int, int] | None = None) -> np.ndarray
         raise ValueError(f"RLEs of sizes {sorted(sizes)} do not match one shape {shape}")
     coco = [{"size": list(r["size"]), "counts": r["counts"].encode("ascii")} for r in rles]
     return mask_utils.decode(coco).transpose(2, 0, 1).astype(bool)
+
+
+def detections_to_dict(detections: Detections) -> dict:
+    """``Detections`` -> a JSON-friendly dict: image_shape, scores, boxes (lists of floats), masks (RLEs)."""
+    return {
+        "image_shape": list(detections.image_shape),
+        "scores": detections.scores.tolist(),
+        "boxes": detections.boxes.tolist(),
+        "masks": encode(detections.masks),
+    }
+
+
+def detections_from_dict(data: dict) -> Detections:
+    """The inverse of ``detections_to_dict``."""
+    shape = tuple(data["image_shape"])
+    return Detections(np.asarray(data["scores"]), np.asarray(data["boxes"]), decode(data["masks"], shape))

@@ -1,0 +1,70 @@
+"""Stage `code`: one digest file per stage and per plug-in, of exactly the project files each one runs.
+
+Every other stage of dvc.yaml depends on its digest file instead of whole source folders
+(``landmarks.artifacts.code_digest``), so a new aligner file re-runs only that aligner's stages. Writes
+``<results>/<layout.code>/<stage>.json``, and for the stages that run one plug-in per DVC stage
+(``PLUGIN_STAGES``) ``<results>/<layout.code>/<stage>/<name>.json``: ``{"sha256": ..., "files": [...]}``. The
+digest's content depends on the files only, so an unchanged closure keeps its file's hash and DVC its stage cached.
+This stage runs in about a second, reading sources without importing them.
+"""
+
+from __future__ import annotations
+
+from hydra import compose
+from omegaconf import DictConfig, OmegaConf
+
+from landmarks.artifacts.atomic import write_json_atomic
+from landmarks.artifacts.code_digest import digest_files, imported_files, target_modules
+from stages.cli import PROJECT_ROOT, layout_of, stage_main
+
+SEARCH_PATH = (PROJECT_ROOT / "src", PROJECT_ROOT)
+PACKAGES = ("landmarks", "stages")
+# Stages that run one plug-in each: the params.yaml key whose entries are the plug-ins. navigate may drive any
+# aligner, so it runs every aligner's code.
+PLUGIN_STAGES = {"align": "aligners", "generate_masks": "methods"}
+RUNS_EVERY = {"navigate": ("aligners",)}
+NOT_DVC_STAGES = {"__init__", "cli", "detector_glue", "params", "code"}  # glue, and the stages whose deps are listed by hand
+
+
+def stage_modules() -> list[str]:
+    return sorted(p.stem for p in (PROJECT_ROOT / "stages").glob("*.py") if p.stem not in NOT_DVC_STAGES)
+
+
+def closure_digest(modules: set[str]) -> dict:
+    files = imported_files(sorted(modules), SEARCH_PATH, PACKAGES)
+    return {"sha256": digest_files(files, PROJECT_ROOT),
+            "files": sorted(p.relative_to(PROJECT_ROOT).as_posix() for p in files)}
+
+
+def digests(study: dict) -> dict[str, dict]:
+    """``{relative file name: digest}`` for every stage and plug-in of ``study`` (params.yaml's composition)."""
+    plugin_keys = set(PLUGIN_STAGES.values())
+    shared = target_modules({k: v for k, v in study.items() if k not in plugin_keys})
+    out = {}
+    for stage in stage_modules():
+        own = {f"stages.{stage}"} | shared
+        if stage in PLUGIN_STAGES:
+            for name, node in study[PLUGIN_STAGES[stage]].items():
+                out[f"{stage}/{name}.json"] = closure_digest(own | target_modules(node))
+        else:
+            every = set().union(*(target_modules(study[k]) for k in RUNS_EVERY.get(stage, ())))
+            out[f"{stage}.json"] = closure_digest(own | every)
+    return out
+
+
+def run(cfg: DictConfig) -> None:
+    study = OmegaConf.to_container(compose(config_name="study"), resolve=True)
+    folder = layout_of(cfg).results_root / cfg.pipeline.layout.code
+    found = digests(study)
+    for name, digest in found.items():
+        write_json_atomic(folder / name, digest)
+    stale = [p for p in folder.rglob("*.json") if p.relative_to(folder).as_posix() not in found]
+    for path in stale:
+        path.unlink()  # a removed aligner's or stage's digest
+    print(f"code digests: {len(found)} files -> {folder}")
+
+
+main = stage_main(run)
+
+if __name__ == "__main__":
+    main()
