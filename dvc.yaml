@@ -277,20 +277,37 @@ stages:
       - ${pipeline.results}/${pipeline.layout.summary}:
           cache: false
 
-  # Teach and repeat in simulation: only the synthetic dataset has a world to drive in. The combinations come from
-  # the report's stats.json and scores.json (representatives, best-fused), so the report cannot depend on this
-  # stage in turn: its navigation section shows the last navigate run.
+  # Teach and repeat in simulation: only the synthetic dataset has a world to drive in. plan_navigation (a second)
+  # names the combinations (the report's representatives and best-fused) and records what each drive is made of:
+  # its aligner's settings and code digest, its detector's sha256. navigate depends on that plan, so adding or
+  # re-running another aligner re-runs the plan only. The report cannot depend on navigate in turn: its
+  # navigation section shows the last navigate run.
+  plan_navigation:
+    cmd: python -m stages.plan_navigation dataset=synthetic
+    deps:
+      - ${pipeline.results}/synthetic/${pipeline.layout.seeds}/${seed}/${pipeline.layout.models}
+      - ${pipeline.results}/synthetic/${pipeline.layout.stats}
+      - ${pipeline.results}/synthetic/${pipeline.layout.scores}
+      - ${pipeline.results}/${pipeline.layout.code}/align
+      - ${pipeline.results}/${pipeline.layout.code}/plan_navigation.json
+    params:
+      - navigate.combinations
+      - navigate.repeat.latency_s
+      - navigate.latencies
+      - navigate.fold
+      # the representatives' aligners are known only at run time: every aligner
+      - aligners
+    outs:
+      - ${pipeline.results}/synthetic/${pipeline.layout.navigation_plan}:
+          cache: false
+
   navigate:
     cmd: python -m stages.navigate dataset=synthetic
     deps:
-      - ${pipeline.results}/synthetic/${pipeline.layout.seeds}
-      - ${pipeline.results}/synthetic/${pipeline.layout.stats}
-      - ${pipeline.results}/synthetic/${pipeline.layout.scores}
+      - ${pipeline.results}/synthetic/${pipeline.layout.navigation_plan}
       - ${pipeline.results}/${pipeline.layout.code}/navigate.json
     params:
       - navigate
-      # the representatives' aligners are known only at run time: every aligner
-      - aligners
       - datasets.synthetic.loader
       - infer
       - model

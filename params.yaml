@@ -19,6 +19,7 @@ pipeline:
     report: report.md
     report_html: report.html
     navigation: navigation
+    navigation_plan: navigation_plan.json
     code: code
     summary: summary.md
     method_metrics: method_metrics.json

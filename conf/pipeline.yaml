@@ -24,6 +24,7 @@ layout:
   report: report.md
   report_html: report.html
   navigation: navigation  # the navigate stage's folder
+  navigation_plan: navigation_plan.json  # what navigate drives (plan_navigation: combinations, latencies, their inputs)
   code: code              # the code stage's digests: <results>/code/<stage>[/<plug-in>].json
   summary: summary.md     # across datasets, under <results>/
   method_metrics: method_metrics.json   # mask quality and detector mAP per method (DVC metrics)

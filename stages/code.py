@@ -19,10 +19,9 @@ from stages.cli import PROJECT_ROOT, layout_of, stage_main
 
 SEARCH_PATH = (PROJECT_ROOT / "src", PROJECT_ROOT)
 PACKAGES = ("landmarks", "stages")
-# Stages that run one plug-in each: the params.yaml key whose entries are the plug-ins. navigate may drive any
-# aligner, so it runs every aligner's code.
+# Stages that run one plug-in each: the params.yaml key whose entries are the plug-ins. (navigate runs the
+# aligners that plan_navigation names; the plan holds their digests, so navigate's own digest leaves them out.)
 PLUGIN_STAGES = {"align": "aligners", "generate_masks": "methods"}
-RUNS_EVERY = {"navigate": ("aligners",)}
 NOT_DVC_STAGES = {"__init__", "cli", "detector_glue", "params", "code"}  # glue, and the stages whose deps are listed by hand
 
 
@@ -47,8 +46,7 @@ def digests(study: dict) -> dict[str, dict]:
             for name, node in study[PLUGIN_STAGES[stage]].items():
                 out[f"{stage}/{name}.json"] = closure_digest(own | target_modules(node))
         else:
-            every = set().union(*(target_modules(study[k]) for k in RUNS_EVERY.get(stage, ())))
-            out[f"{stage}.json"] = closure_digest(own | every)
+            out[f"{stage}.json"] = closure_digest(own)
     return out
 
 

@@ -1,8 +1,8 @@
 """Stage `navigate`: teach and repeat in the synthetic world; does a robot get home with these landmarks?
 
-``python -m stages.navigate dataset=synthetic [navigate.combinations=[perfect,none,none-sift]]`` runs
-``landmarks.navigation.experiment`` (there: the cost model) in the dataset's own world with conf/navigate.yaml's
-combinations, and writes ``pipeline.layout.navigation`` (summary.json, trajectories.csv and .png, convergence.png,
+``python -m stages.plan_navigation dataset=synthetic`` then ``python -m stages.navigate dataset=synthetic`` (both
+with any ``navigate.combinations=[perfect,none,none-sift]``) runs ``landmarks.navigation.experiment`` (there: the
+cost model) in the dataset's own world with the plan's combinations and latencies, and writes ``pipeline.layout.navigation`` (summary.json, trajectories.csv and .png, convergence.png,
 table.md, report.md and .html; the header names detector precision, device, commit and configuration hash).
 """
 
@@ -16,8 +16,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from landmarks.artifacts import Layout, require
 from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_csv_atomic, write_json_atomic
+from landmarks.artifacts.code_digest import sha256_file
 from landmarks.navigation import OdometryError, RepeatSettings
-from landmarks.navigation.combinations import combinations_to_drive, detector_methods, latencies
+from landmarks.navigation.combinations import detector_methods
 from landmarks.navigation.experiment import REFERENCES, Condition, NavigationSettings, navigate, parse_time
 from landmarks.navigation.report import navigation_report, provenance
 from stages.cli import StageError, component, git_revision, layout_of, params_hash, stage_main
@@ -63,17 +64,31 @@ def detector_of(cfg: DictConfig, layout: Layout, method: str):
                          mask_threshold=inf.mask_threshold, precision=inf.precision)
 
 
+def check_plan(cfg: DictConfig, layout: Layout, plan: dict, configured: dict) -> None:
+    """The plan must be of this configuration and these models (a run by hand may follow an edit or a training)."""
+    stale = None
+    asked = (configured["combinations"], configured["repeat"]["latency_s"])
+    if (plan.get("requested"), plan.get("latency_mode")) != asked:
+        stale = "navigate.combinations or navigate.repeat.latency_s"
+    for name, drive in plan["drives"].items():
+        method, aligner = name.split("-", 1)
+        model = layout.model_of(method) / f"{layout.fold(cfg.navigate.fold)}.pt"
+        if drive["aligner"] != OmegaConf.to_container(component(cfg, "aligner", aligner), resolve=True):
+            stale = f"{name}'s aligner settings"
+        elif "model" in drive and (not model.is_file() or drive["model"] != sha256_file(model)):
+            stale = f"{name}'s detector"
+    if stale:
+        raise StageError(f"{layout.navigation_plan}: {stale} changed since the plan was made: run "
+                         "`python -m stages.plan_navigation` (with the same overrides) first")
+
+
 def run(cfg: DictConfig) -> None:
     started, layout = time.perf_counter(), layout_of(cfg)
     settings, configured = settings_of(cfg), OmegaConf.to_container(cfg.navigate, resolve=True)
-    requested, mode = [str(name) for name in configured["combinations"]], configured["repeat"]["latency_s"]
-    picks = {"representatives", "best-fused"} & set(requested)
-    stats = json.loads(require(layout.stats, "python -m stages.report").read_text()) if picks else {}
-    wants_scores = "best-fused" in requested or mode == "scores"
-    scores = json.loads(require(layout.scores, "python -m stages.score").read_text()) if wants_scores else {}
+    plan = json.loads(require(layout.navigation_plan, "python -m stages.plan_navigation").read_text())
+    names, latency = list(plan["combinations"]), plan["latency_s"]
     baseline = cfg.pipeline.baseline.method
-    names = combinations_to_drive(requested, stats.get("representatives", []), scores, baseline)
-    latency = latencies(mode, names, configured["latencies"], scores, str(layout.scores))
+    check_plan(cfg, layout, plan, configured)
     aligners = {name: aligner_of(cfg, name) for name in names if name not in REFERENCES}
     detectors = {m: detector_of(cfg, layout, m) for m in detector_methods(aligners, baseline)}
     dataset = instantiate(cfg.dataset.loader)  # its own world and camera; after every cheap check

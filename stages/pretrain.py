@@ -11,28 +11,20 @@ target's folds from it.
 
 from __future__ import annotations
 
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from landmarks.artifacts.errors import require
 from landmarks.artifacts.rectified import Rectified
 from landmarks.data.records import DataError
-from landmarks.detect.pooled import (
-    PooledSource,
-    pooled_digest,
-    pooled_sources,
-    recorded_digest,
-    train_pooled,
-    write_marker,
-)
-from landmarks.detect.train_folds import TrainingFailed, TrainingSettings
-from landmarks.detect.weights import WeightsError
+from landmarks.detect.start_marker import write_marker
 from stages.cli import StageError, layout_of, resolve_path, selected_methods, stage_main
 from stages.detector_glue import detector_spec
 
 
-def sources_of(cfg: DictConfig, method: str) -> list[PooledSource]:
+def sources_of(cfg: DictConfig, method: str) -> list:
     """The target's sources, each with its rectified images; a missing one: one line naming it and its command."""
+    from landmarks.detect.pooled import PooledSource, pooled_sources
+
     out = []
     for name in pooled_sources(cfg.dataset.name, list(cfg.train.pooled_sources)):
         layout = layout_of(cfg, dataset=name)
@@ -56,30 +48,42 @@ def run(cfg: DictConfig) -> None:
             continue
         if cfg.train.start != "pooled":
             raise StageError(f"train.start={cfg.train.start!r}: not one of imagenet, pooled")
-        torch.set_num_threads(int(cfg.train.threads))
-        settings = TrainingSettings.of(OmegaConf.to_container(cfg.train, resolve=True),
-                                       OmegaConf.to_container(cfg.model, resolve=True), cfg.seed,
-                                       resolve_path(cfg.train.checkpoints))
-        sources = sources_of(cfg, method)
-        if not sources:
-            raise StageError(f"train.pooled_sources={list(cfg.train.pooled_sources)}: no source but the target "
-                             f"{cfg.dataset.name}")
-        try:
-            digest = pooled_digest(sources, method, settings)
-        except DataError as exc:
-            raise StageError(str(exc)) from None
-        if recorded_digest(folder, metrics_name) == digest:
-            print(f"{method}: pooled model of {cfg.dataset.name} up to date ({folder}, digest {digest})")
-            continue
-        try:
-            metrics = train_pooled(cfg.dataset.name, sources, method, detector_spec(cfg), settings, folder,
-                                   metrics_name)
-        except (WeightsError, TrainingFailed) as exc:
-            raise StageError(str(exc)) from None
-        f = metrics["final"]
-        print(f"{method}: pooled model of {cfg.dataset.name} from {metrics['n_images']} images, "
-              f"{metrics['n_train']} train / {metrics['n_val']} val, epoch {metrics['model_epoch']}, "
-              f"segm mAP {f.get('segm_map', float('nan')):.3f} ({folder})")
+        pretrain_pooled(cfg, method, folder, metrics_name)
+
+
+def pretrain_pooled(cfg: DictConfig, method: str, folder, metrics_name: str) -> None:
+    """``train.start: pooled``: train (or keep, when its inputs' digest is recorded) one pooled detector. Its
+    imports (torch) are here: the default path above, run on every `dvc repro`, writes a marker only."""
+    import torch
+
+    from landmarks.detect.pooled import pooled_digest, recorded_digest, train_pooled
+    from landmarks.detect.train_folds import TrainingFailed, TrainingSettings
+    from landmarks.detect.weights import WeightsError
+
+    torch.set_num_threads(int(cfg.train.threads))
+    settings = TrainingSettings.of(OmegaConf.to_container(cfg.train, resolve=True),
+                                   OmegaConf.to_container(cfg.model, resolve=True), cfg.seed,
+                                   resolve_path(cfg.train.checkpoints))
+    sources = sources_of(cfg, method)
+    if not sources:
+        raise StageError(f"train.pooled_sources={list(cfg.train.pooled_sources)}: no source but the target "
+                         f"{cfg.dataset.name}")
+    try:
+        digest = pooled_digest(sources, method, settings)
+    except DataError as exc:
+        raise StageError(str(exc)) from None
+    if recorded_digest(folder, metrics_name) == digest:
+        print(f"{method}: pooled model of {cfg.dataset.name} up to date ({folder}, digest {digest})")
+        return
+    try:
+        metrics = train_pooled(cfg.dataset.name, sources, method, detector_spec(cfg), settings, folder,
+                               metrics_name)
+    except (WeightsError, TrainingFailed) as exc:
+        raise StageError(str(exc)) from None
+    f = metrics["final"]
+    print(f"{method}: pooled model of {cfg.dataset.name} from {metrics['n_images']} images, "
+          f"{metrics['n_train']} train / {metrics['n_val']} val, epoch {metrics['model_epoch']}, "
+          f"segm mAP {f.get('segm_map', float('nan')):.3f} ({folder})")
 
 
 main = stage_main(run)

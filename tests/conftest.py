@@ -60,33 +60,55 @@ def stromovka_root() -> Path:
     return require_shared("stromovka")
 
 
+def built_once(tmp_path_factory, name: str, build) -> Path:
+    """``build(results)`` once per test session, shared by every pytest-xdist worker (the first builds it under a
+    lock, the others wait and read it): ``<session temp>/<name>/results``."""
+    import os
+    import shutil
+
+    from filelock import FileLock
+
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # the session's folder, above each worker's own
+    folder, done = root / f"shared-{name}", root / f"shared-{name}.done"
+    with FileLock(str(root / f"shared-{name}.lock")):
+        if not done.is_file():
+            shutil.rmtree(folder, ignore_errors=True)
+            build(folder / "results")
+            done.touch()
+    return folder / "results"
+
+
 @pytest.fixture(scope="session")
 def tiny(tmp_path_factory) -> Path:
     """Tiny-world results through inference for one mask method, optflow (rectify, masks, model, detections), built
-    in this process once per session. Read-only: a test that changes it works on a copy
+    once per session (``built_once``). Read-only: a test that changes it works on a copy
     (``shutil.copytree(tiny, tmp_path / "results")``)."""
     from tiny import run_stage_inprocess
 
-    results = tmp_path_factory.mktemp("tiny") / "results"
-    for name in ("rectify", "generate_masks", "train", "infer"):
-        run_stage_inprocess(name, results, *([] if name == "rectify" else ["+method=optflow"]))
-    return results
+    def build(results: Path) -> None:
+        for name in ("rectify", "generate_masks", "train", "infer"):
+            run_stage_inprocess(name, results, *([] if name == "rectify" else ["+method=optflow"]))
+
+    return built_once(tmp_path_factory, "tiny", build)
 
 
 @pytest.fixture(scope="session")
 def tiny_run(tiny, tmp_path_factory) -> Path:
-    """The whole pipeline on the tiny world with two mask methods (``tiny.TINY_METHODS``), in this process, once
-    per session: ``tiny`` (optflow) extended by the second method's masks, model and detections, the metrics, every
-    aligner for both methods plus the baseline, the scores and the report. Read-only, as ``tiny``."""
+    """The whole pipeline on the tiny world with two mask methods (``tiny.TINY_METHODS``), once per session
+    (``built_once``): ``tiny`` (optflow) extended by the second method's masks, model and detections, the metrics,
+    every aligner for both methods plus the baseline, the scores and the report. Read-only, as ``tiny``."""
     import shutil
 
     from tiny import TINY_METHODS, TINY_RUN, run_stage_inprocess
 
-    results = tmp_path_factory.mktemp("tiny_run") / "results"
-    shutil.copytree(tiny, results)
-    for method in TINY_METHODS[1:]:
-        for name in ("generate_masks", "train", "infer"):
-            run_stage_inprocess(name, results, f"+method={method}", world=TINY_RUN)
-    for name in ("collect_metrics", "align", "score", "report"):
-        run_stage_inprocess(name, results, world=TINY_RUN)
-    return results
+    def build(results: Path) -> None:
+        shutil.copytree(tiny, results)
+        for method in TINY_METHODS[1:]:
+            for name in ("generate_masks", "train", "infer"):
+                run_stage_inprocess(name, results, f"+method={method}", world=TINY_RUN)
+        for name in ("collect_metrics", "align", "score", "report"):
+            run_stage_inprocess(name, results, world=TINY_RUN)
+
+    return built_once(tmp_path_factory, "tiny_run", build)

@@ -60,7 +60,7 @@ class BrightestSquareMasks:
 def _python(project: Path, *args: str) -> None:
     env = {**{k: v for k, v in os.environ.items() if k != "DVC_ROOT"},
            "PYTHONPATH": os.pathsep.join([str(project), str(project / "src")])}
-    proc = subprocess.run([sys.executable, *args], cwd=project, capture_output=True, text=True, env=env)
+    proc = subprocess.run([sys.executable, *args], cwd=project, capture_output=True, text=True, env=env, check=False)
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 
@@ -82,8 +82,7 @@ def _state(project: Path) -> dict[str, tuple]:
         state = {}
         for stage in repo.index.stages:
             digests = tuple(sorted(
-                (str(d.def_path), hashlib.sha256(Path(d.fs_path).read_bytes()).hexdigest())
-                for d in stage.deps if Path(d.fs_path).is_relative_to(code)))
+                (str(d.def_path), _content(Path(d.fs_path))) for d in stage.deps if Path(d.fs_path).is_relative_to(code)))
             params = tuple(sorted((str(p.def_path), repr(p.read_params())) for p in stage.params))
             source = tuple(sorted((str(d.def_path), _content(Path(d.fs_path))) for d in stage.deps
                                   if d not in stage.params and not Path(d.fs_path).is_relative_to(project / "results")))
@@ -131,9 +130,11 @@ def test_a_new_aligner_changes_only_its_own_stages(project):
     pipeline = yaml.safe_load((project / "params.yaml").read_text())["pipeline"]
     new = {name for name in changed if name not in before}
     assert new == _stage_names("align_extra", "synthetic", pipeline["methods"], ["brightest"])
-    # check_params and code read conf/ and the sources; nothing else that existed before re-runs for its own inputs
-    # (score, report and summary re-run once the new alignment files are there: they read every combination).
-    assert changed - new == {"check_params", "code", "navigate"}, sorted(changed - new)
+    # check_params and code read conf/ and the sources, plan_navigation every aligner's settings (a second's
+    # work: navigate itself re-runs only if the plan's drives change); nothing else that existed before re-runs
+    # for its own inputs (score, report and summary re-run once the new alignment files are there: they read
+    # every combination).
+    assert changed - new == {"check_params", "code", "plan_navigation"}, sorted(changed - new)
 
 
 @pytest.mark.slow

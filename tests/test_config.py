@@ -145,7 +145,7 @@ def test_every_stage_depends_on_the_digest_of_its_own_code():
         if module in PLUGIN_STAGES:
             assert len(code) == 1 and re.fullmatch(re.escape(CODE_DIGESTS + module) + r"/\$\{[\w.]+\}\.json", code[0]), code
         else:
-            assert code == [f"{CODE_DIGESTS}{module}.json"], (name, code)
+            assert f"{CODE_DIGESTS}{module}.json" in code, (name, code)
 
 
 @pytest.fixture(scope="module")
@@ -268,7 +268,7 @@ def test_stale_params_stop_dvc_runs_with_one_line(project_copy):
 def test_changing_one_aligner_reruns_only_its_stages(project_copy):
     """DVC's own params check per stage, on the lock it would record for the committed params.yaml: after an edit
     to conf/aligner/template.yaml, only that aligner's align stages change, those of the aligners composing it
-    (fused: its coarse aligner) and navigate (which may run any aligner)."""
+    (fused: its coarse aligner) and plan_navigation (which may name any aligner)."""
     import yaml
     from dvc.repo import Repo
 
@@ -292,7 +292,7 @@ def test_changing_one_aligner_reruns_only_its_stages(project_copy):
         (scratch / "params.yaml").write_text((project_copy / "params.yaml").read_text())
         rerun = {s.name for s in stages if any(dep.workspace_status() for dep in s.params)}
     cfg = yaml.safe_load((PROJECT_ROOT / "params.yaml").read_text())["pipeline"]
-    expected = {"navigate"} | {
+    expected = {"plan_navigation"} | {
         f"{stage}@{d}-{m}-{a}-{seed}"
         for stage, aligners in (("align", cfg["aligners"]), ("align_extra", cfg["extra_aligners"]))
         for a in aligners if a in changed_aligners

@@ -21,7 +21,6 @@ from landmarks.detect import train_folds
 from landmarks.detect.checkpoint import save_torch
 from landmarks.detect.detector import DetectorSpec, build_detector
 from landmarks.detect.pooled import (
-    IMAGENET_MARKER,
     PooledSource,
     pooled_digest,
     pooled_samples,
@@ -29,6 +28,7 @@ from landmarks.detect.pooled import (
     recorded_digest,
     train_pooled,
 )
+from landmarks.detect.start_marker import IMAGENET_MARKER
 from landmarks.detect.train_folds import POOLED_WEIGHTS, TrainingFailed, train_fold
 from landmarks.masks.coco import to_coco
 

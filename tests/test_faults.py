@@ -42,6 +42,8 @@ KILL_POINTS = {
     "align": ["published"],
 }
 SOAK_KILLS = int(os.environ.get("LANDMARKS_FAULT_SOAK_KILLS", "0"))  # benchmarks/fault_soak.py sets it
+# One worker runs this module under pytest-xdist (--dist loadgroup): its reference project is built once.
+pytestmark = pytest.mark.xdist_group("faults")
 FIRST_EPOCH = re.compile(r"epoch 1/\d+\S*\s.*?\d+/\d+ \[")  # training's bar in its first epoch
 CHECKPOINTS = Path(".checkpoints") / "synthetic" / "optflow"  # the train stage's per-epoch checkpoints, in the project
 R = "results/synthetic"

@@ -434,32 +434,64 @@ def hydra_cfg():
         yield lambda overrides=(): compose(config_name="config", overrides=list(overrides))
 
 
-def test_missing_artifacts_and_bad_combinations_stop_the_stage_in_one_line(hydra_cfg, tmp_path):
-    """Every failure comes before the world is built or anything is driven."""
+def test_missing_artifacts_and_bad_combinations_stop_the_plan_in_one_line(hydra_cfg, tmp_path):
+    """Every failure comes before the world is built or anything is driven: the plan checks what navigate will use."""
     from stages.cli import StageError
-    from stages.navigate import run as run_stage
+    from stages.navigate import run as navigate
+    from stages.plan_navigation import run as plan
 
     def stage(*combinations):
-        run_stage(hydra_cfg([f"pipeline.results={tmp_path}", f"navigate.combinations=[{','.join(combinations)}]"]))
+        plan(hydra_cfg([f"pipeline.results={tmp_path}", f"navigate.combinations=[{','.join(combinations)}]"]))
 
+    with pytest.raises(ArtifactError, match="navigation_plan.json: missing"):
+        navigate(hydra_cfg([f"pipeline.results={tmp_path}"]))
     with pytest.raises(ArtifactError, match="stats.json: missing"):
         stage("perfect", "representatives")
     (tmp_path / "synthetic").mkdir()
     (tmp_path / "synthetic" / "stats.json").write_text(json.dumps({"representatives": ["none-sift", "optflow-conv"]}))
     with pytest.raises(ArtifactError, match="scores.json: missing"):
         stage("best-fused")
+    with pytest.raises(ArtifactError, match=r"code/align/sift.json: missing"):
+        stage("perfect", "none-sift")
+    _code_digests(tmp_path)
     with pytest.raises(ArtifactError, match=r"seeds/0/models/optflow/fold0.pt: missing"):
         stage("perfect", "optflow-template")
-    with pytest.raises(StageError, match="cannot build aligner 'nosuch'"):
+    with pytest.raises(StageError, match="cannot compose aligner 'nosuch'"):
         stage("none-nosuch")
-    with pytest.raises(DataError, match="needs detections"):
+    with pytest.raises(StageError, match="needs detections"):
         stage("none-template")
     assert not (tmp_path / "synthetic" / "navigation").exists()
+
+
+def _code_digests(results: Path) -> None:
+    from hydra import compose
+    from omegaconf import OmegaConf
+
+    from stages.code import digests
+
+    for name, digest in digests(OmegaConf.to_container(compose(config_name="study"), resolve=True)).items():
+        (results / "code" / name).parent.mkdir(parents=True, exist_ok=True)
+        (results / "code" / name).write_text(json.dumps(digest))
+
+
+def test_a_plan_of_other_settings_stops_navigate_in_one_line(hydra_cfg, tmp_path):
+    from stages.cli import StageError
+    from stages.navigate import run as navigate
+    from stages.plan_navigation import run as plan
+
+    _code_digests(tmp_path)
+    plan(hydra_cfg([f"pipeline.results={tmp_path}", "navigate.combinations=[perfect,none-sift]"]))
+    with pytest.raises(StageError, match="navigate.combinations or navigate.repeat.latency_s changed since the plan"):
+        navigate(hydra_cfg([f"pipeline.results={tmp_path}", "navigate.combinations=[perfect,none]"]))
+    with pytest.raises(StageError, match="none-sift's aligner settings changed since the plan"):
+        navigate(hydra_cfg([f"pipeline.results={tmp_path}", "navigate.combinations=[perfect,none-sift]",
+                            "+aligner=sift", "aligner.impl.bin_px=2.0"]))
 
 
 def test_stage_writes_its_outputs_and_its_report(hydra_cfg, tmp_path):
     from stages.cli import layout_of
     from stages.navigate import run as run_stage
+    from stages.plan_navigation import run as plan
 
     cfg = hydra_cfg([f"pipeline.results={tmp_path}", "dataset.loader.width=160", "dataset.loader.height=80",
                      "navigate.path.length_m=5", "navigate.combinations=[perfect,none,none-sift]",
@@ -468,6 +500,8 @@ def test_stage_writes_its_outputs_and_its_report(hydra_cfg, tmp_path):
                       "{name:dawn,time:'2022-05-01T04:30:00Z',teach:'2022-04-30T22:00:00Z'}]")])
 
     layout = layout_of(cfg)
+    _code_digests(tmp_path)
+    plan(cfg)
     run_stage(cfg)
     out = layout.navigation
     assert out == tmp_path / "synthetic" / "navigation"

@@ -67,8 +67,11 @@ def test_every_combination_end_to_end(tiny_run, tmp_path):
     # the robot drives the tiny loop with the representatives' trained detectors (issue 7's real detectors)
     # Six pairs carry too little evidence for the calibrated tests to pass a landmark combination as informative,
     # so one trained combination is named besides the representatives: the detector path is always driven.
-    stage("navigate", results, "navigate.conditions=[{name:afternoon,time:'2022-04-30T14:00:00Z',laps:1}]",
-          "navigate.combinations=[perfect,none,none-sift,representatives,best-fused,optflow-template]")
+    drive = ("navigate.conditions=[{name:afternoon,time:'2022-04-30T14:00:00Z',laps:1}]",
+             "navigate.combinations=[perfect,none,none-sift,representatives,best-fused,optflow-template]")
+    stage("code", results)
+    stage("plan_navigation", results, *drive)
+    stage("navigate", results, *drive)
     nav = json.loads((root / "navigation" / "summary.json").read_text())
     driven = {r["combination"] for r in nav["runs"]}
     stats_now = json.loads((root / "stats.json").read_text())

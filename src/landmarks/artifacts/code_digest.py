@@ -72,6 +72,15 @@ def target_modules(node) -> set[str]:
     return set()
 
 
+def sha256_file(path) -> str:
+    """sha256 of one file's bytes, read in blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
 def digest_files(files: Iterable[Path], root: Path) -> str:
     """sha256 over the files' paths relative to ``root`` and their bytes, in path order: the same files with the
     same contents give the same digest on any machine and in any checkout folder."""

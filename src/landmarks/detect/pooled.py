@@ -29,8 +29,6 @@ from landmarks.detect.detector import DetectorSpec, build_detector
 from landmarks.detect.train import fit, split_train_val
 from landmarks.detect.train_folds import POOLED_WEIGHTS, TrainingFailed, TrainingSettings, load_masks, training_samples
 
-IMAGENET_MARKER = "imagenet start: no pooled model"
-
 
 @dataclass(frozen=True)
 class PooledSource:
@@ -89,13 +87,6 @@ def recorded_digest(folder: Path, metrics_name: str) -> str | None:
     if not (Path(folder) / POOLED_WEIGHTS).is_file() or not isinstance(doc, dict):
         return None
     return doc.get("digest")
-
-
-def write_marker(folder: Path, metrics_name: str) -> None:
-    """``train.start: imagenet``: the pooled folder holds only a marker (the same bytes every time: DVC's hash of
-    the folder, and so the train stage, stay unchanged)."""
-    with atomic_dir(folder) as out:
-        write_json_atomic(out / metrics_name, {"start": "imagenet", "note": IMAGENET_MARKER})
 
 
 def train_pooled(target: str, sources: Sequence[PooledSource], method: str, detector: DetectorSpec,
