@@ -14,7 +14,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from conftest import PROJECT_ROOT
 
 COPIED = ("src", "stages", "conf", "dvc.yaml", "params.yaml", ".dvc/config")
