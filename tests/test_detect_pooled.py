@@ -183,7 +183,7 @@ def test_the_stage_retrains_only_when_the_digest_changes(tmp_path, monkeypatch):
     """With start=pooled the stage trains when the pooled folder holds no model of the same inputs, else nothing;
     the target (the tiny run's synthetic) is never a source. Training itself is replaced by a spy that writes a
     model recording the digest, as train_pooled does."""
-    import stages.pretrain
+    import landmarks.detect.pooled
 
     for name, value in (("planetarium", 0), ("stromovka", 80)):
         world(tmp_path, name, value)
@@ -198,7 +198,7 @@ def test_the_stage_retrains_only_when_the_digest_changes(tmp_path, monkeypatch):
         (folder / metrics_name).write_text(json.dumps(metrics))
         return metrics
 
-    monkeypatch.setattr(stages.pretrain, "train_pooled", spy)
+    monkeypatch.setattr(landmarks.detect.pooled, "train_pooled", spy)  # the stage imports it when it trains
     pooled = ("+method=optflow", "train.start=pooled")
     run_stage_inprocess("pretrain", tmp_path, *pooled)
     assert calls == [("synthetic", ["planetarium", "stromovka"])]
