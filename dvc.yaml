@@ -180,31 +180,14 @@ stages:
     outs:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.detections}/${item.method}
 
-  # The study's aligners and the extra ones (pipeline.yaml lists them apart) are two stages only because a matrix
-  # cannot join two lists; each tracks its own aligner's key, which holds every part it composes (fused: its coarse
-  # aligner and the SIFT refinement; sift_masked: the baseline's SIFT settings).
+  # Every mask method with every study and extra aligner (conf/roster.yaml's method_aligners: both lists in one);
+  # each tracks its own aligner's key, which holds every part it composes (fused: its coarse aligner and the SIFT
+  # refinement; sift_masked: the baseline's SIFT settings).
   align:
     matrix:
       dataset: ${pipeline.datasets}
       method: ${pipeline.methods}
-      aligner: ${pipeline.aligners}
-      seed: ${pipeline.seeds}
-    cmd: python -m stages.align dataset=${item.dataset} +method=${item.method} +aligner=${item.aligner} seed=${item.seed}
-    deps:
-      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
-      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.detections}/${item.method}
-      - ${pipeline.results}/${pipeline.layout.code}/align/${item.aligner}.json
-    params:
-      - aligners.${item.aligner}
-      - rectify.reference_width
-    outs:
-      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.alignment}/${item.method}-${item.aligner}.csv
-
-  align_extra:
-    matrix:
-      dataset: ${pipeline.datasets}
-      method: ${pipeline.methods}
-      aligner: ${pipeline.extra_aligners}
+      aligner: ${pipeline.method_aligners}
       seed: ${pipeline.seeds}
     cmd: python -m stages.align dataset=${item.dataset} +method=${item.method} +aligner=${item.aligner} seed=${item.seed}
     deps:

@@ -17,6 +17,16 @@ aligners:
 extra_aligners:
 - fused
 - steered
+method_aligners:
+- template
+- conv
+- conv_colour
+- sift_masked
+- position
+- mean_colour
+- colour_hist
+- fused
+- steered
 baseline:
   method: none
   aligner: sift

@@ -351,8 +351,8 @@ def _roles(group: str, conf: Path = CONFIG_PATH) -> dict[str, dict]:
 
 
 def roster(conf: Path = CONFIG_PATH) -> dict:
-    """The pipeline's lists from the roles: study methods, study aligners (by column), extra aligners, the
-    baseline's method and aligner (exactly one each)."""
+    """The pipeline's lists from the roles: study methods, study aligners (by column), extra aligners, both
+    aligner lists in one (dvc.yaml's align matrix), the baseline's method and aligner (exactly one each)."""
     methods, aligners = _roles("method", conf), _roles("aligner", conf)
     baseline = {}
     for group, found in (("method", methods), ("aligner", aligners)):
@@ -361,8 +361,11 @@ def roster(conf: Path = CONFIG_PATH) -> dict:
             raise StageError(f"conf/{group}/: exactly one {group} must say `role: baseline`, found {names or 'none'}")
         baseline[group] = names[0]
     study = sorted((n for n, r in aligners.items() if r["role"] == "study"), key=lambda n: (aligners[n]["column"], n))
+    extra = [n for n, r in aligners.items() if r["role"] == "extra"]
+    # method_aligners: both lists in one, what dvc.yaml's align matrix runs with every mask method (a DVC matrix
+    # cannot join two lists); the stages read `aligners` and `extra_aligners`.
     return {"methods": [n for n, r in methods.items() if r["role"] == "study"], "aligners": study,
-            "extra_aligners": [n for n, r in aligners.items() if r["role"] == "extra"], "baseline": baseline}
+            "extra_aligners": extra, "method_aligners": study + extra, "baseline": baseline}
 
 
 def _composable_without_command_line(path: Path) -> bool:

@@ -128,7 +128,7 @@ def test_a_new_aligner_changes_only_its_own_stages(project):
     changed = _rerun(project, before)
     pipeline = yaml.safe_load((project / "params.yaml").read_text())["pipeline"]
     new = {name for name in changed if name not in before}
-    assert new == _stage_names("align_extra", "synthetic", pipeline["methods"], ["brightest"])
+    assert new == _stage_names("align", "synthetic", pipeline["methods"], ["brightest"])
     # check_params and code read conf/ and the sources, plan_navigation every aligner's settings (a second's
     # work: navigate itself re-runs only if the plan's drives change); nothing else that existed before re-runs
     # for its own inputs (score, report and summary re-run once the new alignment files are there: they read
@@ -151,7 +151,6 @@ def test_a_new_mask_method_changes_only_its_own_chain(project):
     assert new == ({"generate_masks@synthetic-brightest"} | _stage_names("pretrain", "synthetic", ["brightest"])
                    | _stage_names("train", "synthetic", ["brightest"])
                    | _stage_names("infer", "synthetic", ["brightest"])
-                   | _stage_names("align", "synthetic", ["brightest"], pipeline["aligners"])
-                   | _stage_names("align_extra", "synthetic", ["brightest"], pipeline["extra_aligners"]))
-    assert len(every) == 9
+                   | _stage_names("align", "synthetic", ["brightest"], every))
+    assert every == pipeline["method_aligners"] and len(every) == 9
     assert changed - new == {"check_params", "code"}, sorted(changed - new)

@@ -294,7 +294,7 @@ def test_changing_one_aligner_reruns_only_its_stages(project_copy):
     cfg = yaml.safe_load((PROJECT_ROOT / "params.yaml").read_text())["pipeline"]
     expected = {"plan_navigation"} | {
         f"{stage}@{d}-{m}-{a}-{seed}"
-        for stage, aligners in (("align", cfg["aligners"]), ("align_extra", cfg["extra_aligners"]))
+        for stage, aligners in (("align", cfg["method_aligners"]),)
         for a in aligners if a in changed_aligners
         for d in cfg["datasets"] for m in cfg["methods"] for seed in cfg["seeds"]}
     assert rerun == expected
