@@ -31,7 +31,7 @@ stages:
 
   # The cache's grain is the plug-in: every stage below depends on its own digest file (the sha256 of exactly the
   # project files it runs: its module, what that imports, and the modules its config's _target_s name), not on
-  # whole source folders. This stage rewrites them all in about a second when any source or params.yaml changes;
+  # whole source folders. This stage rewrites them all (in 2 s) when any source or params.yaml changes;
   # a digest whose files did not change keeps its hash, so its stages stay cached (stages/code.py).
   code:
     cmd: python -m stages.code

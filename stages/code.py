@@ -5,7 +5,7 @@ Every other stage of dvc.yaml depends on its digest file instead of whole source
 ``<results>/<layout.code>/<stage>.json``, and for the stages that run one plug-in per DVC stage
 (``PLUGIN_STAGES``) ``<results>/<layout.code>/<stage>/<name>.json``: ``{"sha256": ..., "files": [...]}``. The
 digest's content depends on the files only, so an unchanged closure keeps its file's hash and DVC its stage cached.
-This stage runs in about a second, reading sources without importing them.
+It reads sources without importing them (each file parsed once).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from hydra import compose
 from omegaconf import DictConfig, OmegaConf
 
 from landmarks.artifacts.atomic import write_json_atomic
-from landmarks.artifacts.code_digest import digest_files, imported_files, target_modules
+from landmarks.artifacts.code_digest import ImportGraph, digest_files, target_modules
 from stages.cli import PROJECT_ROOT, layout_of, stage_main
 
 SEARCH_PATH = (PROJECT_ROOT / "src", PROJECT_ROOT)
@@ -29,24 +29,24 @@ def stage_modules() -> list[str]:
     return sorted(p.stem for p in (PROJECT_ROOT / "stages").glob("*.py") if p.stem not in NOT_DVC_STAGES)
 
 
-def closure_digest(modules: set[str]) -> dict:
-    files = imported_files(sorted(modules), SEARCH_PATH, PACKAGES)
+def closure_digest(graph: ImportGraph, modules: set[str]) -> dict:
+    files = graph.closure(sorted(modules))
     return {"sha256": digest_files(files, PROJECT_ROOT),
             "files": sorted(p.relative_to(PROJECT_ROOT).as_posix() for p in files)}
 
 
 def digests(study: dict) -> dict[str, dict]:
     """``{relative file name: digest}`` for every stage and plug-in of ``study`` (params.yaml's composition)."""
-    plugin_keys = set(PLUGIN_STAGES.values())
+    plugin_keys, graph = set(PLUGIN_STAGES.values()), ImportGraph(SEARCH_PATH, PACKAGES)
     shared = target_modules({k: v for k, v in study.items() if k not in plugin_keys})
     out = {}
     for stage in stage_modules():
         own = {f"stages.{stage}"} | shared
         if stage in PLUGIN_STAGES:
             for name, node in study[PLUGIN_STAGES[stage]].items():
-                out[f"{stage}/{name}.json"] = closure_digest(own | target_modules(node))
+                out[f"{stage}/{name}.json"] = closure_digest(graph, own | target_modules(node))
         else:
-            out[f"{stage}.json"] = closure_digest(own)
+            out[f"{stage}.json"] = closure_digest(graph, own)
     return out
 
 

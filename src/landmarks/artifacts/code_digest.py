@@ -25,39 +25,56 @@ def module_file(name: str, search_path: Iterable[Path]) -> Path | None:
     return None
 
 
+class ImportGraph:
+    """The project's import graph among the top-level ``packages`` found on ``search_path``, each file parsed
+    once however many closures ask for it."""
+
+    def __init__(self, search_path: Iterable[Path], packages: Iterable[str]):
+        self.search_path, self.packages = list(search_path), set(packages)
+        self._edges: dict[Path, list[str]] = {}
+
+    def ours(self, name: str) -> bool:
+        return name.split(".")[0] in self.packages
+
+    def _imports(self, path: Path) -> list[str]:
+        """The project modules ``path`` imports, anywhere in the file (inside functions too)."""
+        if path not in self._edges:
+            found = []
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), filename=str(path))):
+                if isinstance(node, ast.ImportFrom) and node.module and node.level == 0 and self.ours(node.module):
+                    found.append(node.module)
+                    found += [f"{node.module}.{a.name}" for a in node.names
+                              if module_file(f"{node.module}.{a.name}", self.search_path)]
+                elif isinstance(node, ast.Import):
+                    found += [a.name for a in node.names if self.ours(a.name)]
+            self._edges[path] = found
+        return self._edges[path]
+
+    def closure(self, modules: Iterable[str]) -> set[Path]:
+        """The files that importing ``modules`` runs, transitively: each imported module's file (``from a.b import
+        c`` counts ``a/b/c.py`` when ``c`` is a module) and the ``__init__`` of every package on the way
+        (importing ``a.b.c`` runs ``a/__init__.py`` and ``a/b/__init__.py``). Relative imports are not used in
+        this project and are not followed."""
+        seen: set[str] = set()
+        todo = [m for m in modules if self.ours(m)]
+        files: set[Path] = set()
+        while todo:
+            name = todo.pop()
+            if name in seen:
+                continue
+            seen.add(name)
+            parts = name.split(".")
+            todo += [".".join(parts[:i]) for i in range(1, len(parts))]
+            path = module_file(name, self.search_path)
+            if path is not None:
+                files.add(path)
+                todo += self._imports(path)
+        return files
+
+
 def imported_files(modules: Iterable[str], search_path: Iterable[Path], packages: Iterable[str]) -> set[Path]:
-    """The files that importing ``modules`` runs, transitively, among the top-level ``packages`` found on
-    ``search_path``: each imported module's file (``from a.b import c`` counts ``a/b/c.py`` when ``c`` is a
-    module) and the ``__init__`` of every package on the way (importing ``a.b.c`` runs ``a/__init__.py`` and
-    ``a/b/__init__.py``). Imports anywhere in a file count, those inside functions too; relative imports are not
-    used in this project and are not followed."""
-    search_path, packages = list(search_path), set(packages)
-
-    def ours(name: str) -> bool:
-        return name.split(".")[0] in packages
-
-    seen: set[str] = set()
-    todo = [m for m in modules if ours(m)]
-    files: set[Path] = set()
-    while todo:
-        name = todo.pop()
-        if name in seen:
-            continue
-        seen.add(name)
-        parts = name.split(".")
-        todo += [".".join(parts[:i]) for i in range(1, len(parts))]
-        path = module_file(name, search_path)
-        if path is None:
-            continue
-        files.add(path)
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), filename=str(path))):
-            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0 and ours(node.module):
-                todo.append(node.module)
-                todo += [f"{node.module}.{a.name}" for a in node.names
-                         if module_file(f"{node.module}.{a.name}", search_path)]
-            elif isinstance(node, ast.Import):
-                todo += [a.name for a in node.names if ours(a.name)]
-    return files
+    """``ImportGraph(search_path, packages).closure(modules)``: the files importing ``modules`` runs."""
+    return ImportGraph(search_path, packages).closure(modules)
 
 
 def target_modules(node) -> set[str]:
