@@ -80,8 +80,10 @@ stages:
       - ${pipeline.results}/${pipeline.layout.code}/fetch_weights.json
     params:
       - weights_file
+      - feature_weights
     outs:
       - ${weights_file}
+      - ${feature_weights.xfeat}
 
   generate_masks:
     matrix:

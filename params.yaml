@@ -200,6 +200,8 @@ navigate:
 seed: 0
 n_jobs: 2
 weights_file: weights/mobilenet_v2-b0353104.pth
+feature_weights:
+  xfeat: weights/xfeat-0f5187fd.pt
 datasets:
   planetarium:
     name: planetarium
@@ -635,4 +637,24 @@ aligners:
       vertical_slack_px: 30.0
       max_shift_px: 160.0
       min_area_px: 20.0
+      reference_width: 320
+  xfeat:
+    name: xfeat
+    role: manual
+    label: XFeat
+    impl:
+      _target_: landmarks.align.local_features.LocalFeatureAligner
+      backend:
+        _target_: landmarks.align.features.xfeat.XFeatBackend
+        weights: weights/xfeat-0f5187fd.pt
+        top_k: 4096
+        detection_threshold: 0.05
+        threads: 1
+      matcher: mutual
+      ratio: 0.8
+      max_dy_px: 30.0
+      vertical: guided
+      bin_px: 1.0
+      window_px: 12.0
+      min_votes: 1
       reference_width: 320

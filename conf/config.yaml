@@ -25,6 +25,9 @@ seed: 0
 n_jobs: 2
 # Where `python -m stages.fetch_weights` puts the ImageNet MobileNetV2 weights (conf/model/mobilenet.yaml reads it).
 weights_file: weights/mobilenet_v2-b0353104.pth
+# The learned local features' weights (`python -m stages.fetch_weights` fetches them too; each name is its pin's).
+feature_weights:
+  xfeat: weights/xfeat-0f5187fd.pt
 
 hydra:
   # No timestamped output folders: stages write only under pipeline.results, the layout DVC caches.

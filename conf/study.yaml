@@ -25,6 +25,7 @@ defaults:
   - aligner@aligners.sift_study: sift_study
   - aligner@aligners.steered: steered
   - aligner@aligners.template: template
+  - aligner@aligners.xfeat: xfeat
   # The run's one dataset is config.yaml's default: here every dataset has its key, and an
   # interpolation into `dataset.` (which would read the default's values under another key) fails.
   - override dataset: null

@@ -8,7 +8,6 @@
 
 from __future__ import annotations
 
-from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from landmarks.align.pairs import align_pairs, alignment_line
@@ -16,12 +15,20 @@ from landmarks.artifacts import Combination, Layout
 from landmarks.artifacts.atomic import write_csv_atomic
 from landmarks.artifacts.detections import load_detections
 from landmarks.artifacts.rectified import Rectified
-from stages.cli import StageError, component, layout_of, selected_combinations, stage_main, uses_detections
+from stages.cli import (
+    StageError,
+    build_component,
+    component,
+    layout_of,
+    selected_combinations,
+    stage_main,
+    uses_detections,
+)
 
 
 def run_combination(cfg: DictConfig, layout: Layout, rect: Rectified, combo: Combination) -> None:
     aligner_cfg = component(cfg, "aligner", combo.aligner)
-    aligner = instantiate(aligner_cfg.impl, _convert_="all")
+    aligner = build_component(aligner_cfg.impl)
     detections = None
     if uses_detections(aligner_cfg):
         if combo.method == cfg.pipeline.baseline.method:

@@ -22,7 +22,8 @@ PACKAGES = ("landmarks", "stages")
 # Stages that run one plug-in each: the params.yaml key whose entries are the plug-ins. (navigate runs the
 # aligners that plan_navigation names; the plan holds their digests, so navigate's own digest leaves them out.)
 PLUGIN_STAGES = {"align": "aligners", "generate_masks": "methods"}
-NOT_DVC_STAGES = {"__init__", "cli", "detector_glue", "params", "code"}  # glue, and the stages whose deps are listed by hand
+# glue, and the stages whose code dependencies dvc.yaml lists by hand
+NOT_DVC_STAGES = {"__init__", "cli", "detector_glue", "params", "code"}
 
 
 def stage_modules() -> list[str]:

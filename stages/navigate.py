@@ -2,8 +2,9 @@
 
 ``python -m stages.plan_navigation dataset=synthetic`` then ``python -m stages.navigate dataset=synthetic`` (both
 with any ``navigate.combinations=[perfect,none,none-sift]``) runs ``landmarks.navigation.experiment`` (there: the
-cost model) in the dataset's own world with the plan's combinations and latencies, and writes ``pipeline.layout.navigation`` (summary.json, trajectories.csv and .png, convergence.png,
-table.md, report.md and .html; the header names detector precision, device, commit and configuration hash).
+cost model) in the dataset's own world with the plan's combinations and latencies, and writes
+``pipeline.layout.navigation`` (summary.json, trajectories.csv and .png, convergence.png, table.md, report.md and
+.html; the header names detector precision, device, commit and configuration hash).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from landmarks.navigation import OdometryError, RepeatSettings
 from landmarks.navigation.combinations import detector_methods
 from landmarks.navigation.experiment import REFERENCES, Condition, NavigationSettings, navigate, parse_time
 from landmarks.navigation.report import navigation_report, provenance
-from stages.cli import StageError, component, git_revision, layout_of, params_hash, stage_main
+from stages.cli import StageError, build_component, component, git_revision, layout_of, params_hash, stage_main
 from stages.detector_glue import detector_spec
 
 
@@ -43,7 +44,7 @@ def settings_of(cfg: DictConfig) -> NavigationSettings:
 def aligner_of(cfg: DictConfig, name: str):
     aligner = name.split("-", 1)[1]
     try:
-        return instantiate(component(cfg, "aligner", aligner).impl, _convert_="all")
+        return build_component(component(cfg, "aligner", aligner).impl)
     except Exception as exc:  # a missing or broken aligner config: Hydra's message, on one line
         raise StageError(f"{name}: cannot build aligner {aligner!r} ({str(exc).splitlines()[0]})") from None
 

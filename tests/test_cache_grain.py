@@ -1,7 +1,7 @@
 """The cache's grain is the plug-in (issue 30): in a copy of the project, adding an aligner (its module and its conf
 file with its role, then `python -m stages.params`) changes the dependencies of that aligner's new stages only, and
-adding a mask method those of its own chain only. What changes is computed as DVC decides it: a stage re-runs when it is new, when a dependency's content
-changed or when a tracked params.yaml value changed. The data dependencies (rectified images, detections) are the
+adding a mask method those of its own chain only. What changes is computed as DVC decides it: a stage re-runs when
+it is new, when a dependency's content changed or when a tracked params.yaml value changed. The data dependencies (rectified images, detections) are the
 same before and after, so only the code digests (the code stage's outputs) and params can differ."""
 
 from __future__ import annotations
@@ -81,7 +81,8 @@ def _state(project: Path) -> dict[str, tuple]:
         state = {}
         for stage in repo.index.stages:
             digests = tuple(sorted(
-                (str(d.def_path), _content(Path(d.fs_path))) for d in stage.deps if Path(d.fs_path).is_relative_to(code)))
+                (str(d.def_path), _content(Path(d.fs_path)))
+                for d in stage.deps if Path(d.fs_path).is_relative_to(code)))
             params = tuple(sorted((str(p.def_path), repr(p.read_params())) for p in stage.params))
             source = tuple(sorted((str(d.def_path), _content(Path(d.fs_path))) for d in stage.deps
                                   if d not in stage.params and not Path(d.fs_path).is_relative_to(project / "results")))
@@ -143,7 +144,8 @@ def test_a_new_mask_method_changes_only_its_own_chain(project):
     before = _state(project)
     (project / "src" / "landmarks" / "masks" / "brightest.py").write_text(METHOD)
     (project / "conf" / "method" / "brightest.yaml").write_text(
-        "name: brightest\nrole: study\nlabel: BS\nimpl:\n  _target_: landmarks.masks.brightest.BrightestSquareMasks\n  side: 8\n")
+        "name: brightest\nrole: study\nlabel: BS\nimpl:\n"
+        "  _target_: landmarks.masks.brightest.BrightestSquareMasks\n  side: 8\n")
     changed = _rerun(project, before)
     pipeline = yaml.safe_load((project / "params.yaml").read_text())["pipeline"]
     new = {name for name in changed if name not in before}

@@ -143,7 +143,8 @@ def test_every_stage_depends_on_the_digest_of_its_own_code():
         code = [d for d in deps if d.startswith(CODE_DIGESTS)]
         assert not [d for d in deps if d.startswith(("src/", "stages"))], f"{name} lists source folders"
         if module in PLUGIN_STAGES:
-            assert len(code) == 1 and re.fullmatch(re.escape(CODE_DIGESTS + module) + r"/\$\{[\w.]+\}\.json", code[0]), code
+            plugin_digest = re.escape(CODE_DIGESTS + module) + r"/\$\{[\w.]+\}\.json"
+            assert len(code) == 1 and re.fullmatch(plugin_digest, code[0]), code
         else:
             assert f"{CODE_DIGESTS}{module}.json" in code, (name, code)
 

@@ -177,3 +177,27 @@ def test_cross_dataset_summary_leaves_out_datasets_without_ground_truth(settings
     md = cross_dataset_summary({"synthetic": scored, "bags": unscored}, failure_px=70.0, reference_width=320)
     assert md.startswith("# Cross-dataset summary") and "at 320 px wide" in md and "(error > 70 px)" in md
     assert "synthetic" in md and "bags" not in md and "optflow-template" in md
+
+
+def test_the_header_names_the_detectors_precision_and_kernels():
+    """Every fold's recorded precision and kernels, one phrase per distinct pair (methods named when they differ)."""
+    from landmarks.evaluate.report import detectors_line
+
+    fp32 = {"precision": "float32", "kernels": "CPU AVX2, bfloat16 emulated"}
+    same = [MethodArtifacts("optflow", training={"fold0": fp32}),
+            MethodArtifacts("temporal", training={"fold0": fp32, "fold1": fp32})]
+    assert detectors_line(same) == "- detectors trained in float32 on CPU AVX2, bfloat16 emulated"
+    mixed = [*same, MethodArtifacts("autodidact32", training={"fold0": {"precision": "bfloat16"}})]
+    assert detectors_line(mixed) == ("- detectors trained in float32 on CPU AVX2, bfloat16 emulated (optflow, "
+                                     "temporal); bfloat16 on kernels not recorded (autodidact32)")
+    assert detectors_line([MethodArtifacts("optflow")]) == "- detectors: no training metrics"
+
+
+def test_the_kernels_say_whether_bfloat16_is_native():
+    import torch
+
+    from landmarks.detect.precision import compute_kernels, native_bfloat16
+
+    words = compute_kernels("cpu")
+    assert words.startswith(f"CPU {torch.backends.cpu.get_cpu_capability()}, bfloat16 ")
+    assert ("native" in words) == native_bfloat16(torch.device("cpu"))

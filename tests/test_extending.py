@@ -117,6 +117,36 @@ def test_a_new_aligner_is_a_class_and_a_conf_file(project):
     assert "brightest_column" in cfg.pipeline.extra_aligners
 
 
+@pytest.mark.slow  # score and report on the tiny run: about half a minute
+def test_a_new_aligner_runs_with_every_mask_method_and_enters_the_scores_and_the_report(project, tiny_run):
+    """Its conf file's role (extra) and a regenerated roster put it in the sweep: the align stage runs it with each
+    of the run's mask methods, and score and report, which read every combination, take it in."""
+    import json
+
+    from tiny import TINY_METHODS, TINY_RUN
+
+    conf, results = project / "conf", project / "results"
+    write(conf / "aligner" / "brightest_column.yaml", """
+        name: brightest_column
+        role: extra
+        label: BC
+        impl:
+          _target_: my_plugin.BrightestColumn
+          smooth_px: 5
+        """)
+    for path, text in generated_conf(conf).items():
+        path.write_text(text)
+    shutil.copytree(tiny_run, results)
+    world = [*TINY_RUN, f"pipeline.results={results}"]
+    run_stage("align", conf, [*world, "+aligner=brightest_column"])
+    for name in ("score", "report"):
+        run_stage(name, conf, world)
+    new = {f"{m}-brightest_column" for m in TINY_METHODS}
+    assert new <= set(json.loads((results / "synthetic" / "scores.json").read_text()))
+    report = (results / "synthetic" / "report.md").read_text()
+    assert all(name in report for name in new)
+
+
 def test_a_new_mask_method_is_a_class_and_a_conf_file(project):
     conf, results = project / "conf", project / "results"
     write(conf / "method" / "bright.yaml", """

@@ -35,6 +35,18 @@ def native_bfloat16(device: torch.device) -> bool:
     return False
 
 
+def compute_kernels(device: torch.device | str = "cpu") -> str:
+    """What ran the arithmetic, in words for a report: the CPU's vector kernels (torch's capability: AVX2, AVX512,
+    ...) and whether its bfloat16 is native (AMX, AVX512-BF16) or emulated; a GPU by its name."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        return f"GPU {torch.cuda.get_device_name(device)}" if torch.cuda.is_available() else "GPU (unavailable)"
+    capability = torch.backends.cpu.get_cpu_capability()
+    probes = (("_is_amx_tile_supported", "AMX"), ("_is_avx512_bf16_supported", "AVX512-BF16"))
+    native = [label for probe, label in probes if getattr(torch.cpu, probe, lambda: False)()]
+    return f"CPU {capability}, bfloat16 " + (f"native ({', '.join(native)})" if native else "emulated")
+
+
 def resolve_precision(precision: str, device: torch.device | str = "cpu") -> str:
     """``"float32"`` or ``"bfloat16"``; ``"auto"`` is bfloat16 where ``device`` has it natively, else float32."""
     if precision not in PRECISIONS:

@@ -26,6 +26,7 @@ from landmarks.detect.checkpoint import checkpoint_path, load_checkpoint, save_t
 from landmarks.detect.detector import DetectorSpec, build_detector
 from landmarks.detect.infer import predict
 from landmarks.detect.metrics import mean_average_precision_by
+from landmarks.detect.precision import compute_kernels
 from landmarks.detect.preprocess import preprocess_sample
 from landmarks.detect.train import fit, split_train_val
 from landmarks.detect.weights import WeightsError, load_state_dict
@@ -188,7 +189,7 @@ def train_fold(layout: Layout, rect: Rectified, method: str, fold: int, detector
     final = state["metrics"]
     metrics = {"start": settings.start, "n_images": len(samples), "n_train": len(train_idx), "n_val": len(val_idx),
                "n_masks": int(sum(len(s[1]) for s in samples)), "epochs": int(state["epoch"]),
-               "precision": state["config"]["precision"],
+               "precision": state["config"]["precision"], "kernels": compute_kernels(settings.device),
                "seconds_per_epoch": float(sum(epoch_seconds) / max(len(epoch_seconds), 1)),
                "best_epoch": state["best_epoch"], "stopped_epoch": state["stopped_epoch"],
                "model_epoch": state["model_epoch"],

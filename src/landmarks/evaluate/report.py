@@ -107,6 +107,23 @@ def _scored_frames(inputs: ReportInputs) -> dict[str, pd.DataFrame]:
     return {k: f for k, f in inputs.frames.items() if k in inputs.score_dicts}
 
 
+def detectors_line(methods) -> str:
+    """How the detectors were computed, from their models' metrics (every fold of every method): the precision
+    and the kernels (``landmarks.detect.precision.compute_kernels``) recorded at training. Seed 0 on another CPU
+    gives other detectors: this line says which ones a report's figures come from."""
+    found = {}
+    for m in methods:
+        for fold in (m.training or {}).values():
+            if isinstance(fold, dict) and "precision" in fold:
+                key = (fold["precision"], fold.get("kernels", "kernels not recorded"))
+                found.setdefault(key, []).append(m.method)
+    if not found:
+        return "- detectors: no training metrics"
+    parts = [f"{precision} on {kernels}" + (f" ({', '.join(dict.fromkeys(names))})" if len(found) > 1 else "")
+             for (precision, kernels), names in found.items()]
+    return f"- detectors trained in {'; '.join(parts)}"
+
+
 def _dataset_line(meta: Mapping, width: float) -> str:
     return (f"- dataset: {meta['n_images']} images ({meta['n_places']} places x {meta['n_traversals']} traversals), "
             f"{meta['n_eval_pairs']} evaluation pairs in {meta['n_folds']} fold(s), evaluated at {int(width)} px wide")
@@ -169,6 +186,7 @@ def build_report(inputs: ReportInputs, runs: Runs, settings: ReportSettings) -> 
         _dataset_line(meta, width),
         f"- failure threshold: {s.failure_px:g} px at {s.reference_width} px wide ({s.threshold_at(width):g} px here)",
         f"- parameters hash: {settings.params_hash}; git revision: {settings.git_revision}",
+        detectors_line(inputs.methods),
         f"- training seeds: {', '.join(str(k) for k in analysis.seeds)} (`pipeline.seeds`); statistical units: "
         "places (a pair's place is its map image's place)",
         "",

@@ -1,0 +1,95 @@
+"""Local-feature baselines side by side (issue 31): SIFT and the learned backends, each as conf/aligner/ builds it.
+
+    PYTHONPATH=src:. python benchmarks/local_features.py [--aligners sift,xfeat] [--data ../shared/data] \
+        [--synthetic results/synthetic/rectified] [--threads 2]
+
+The pairs and groups of ``benchmarks/sift_speed.py``: planetarium places 1-3 and stromovka places 0-50 (``tune``:
+where SIFT's default was tuned) against planetarium places 4-5 and stromovka 51-100 (``held``); the synthetic
+world's daylight and night queries against its 04:00 night map (never tuned on). Per aligner and group: mean /
+median absolute error (px at 320 wide) and failure rate (error > 70 px); ``teach`` ms: a repeat loop with the map
+features computed once at teach time (query extraction, matching, voting), ``call`` ms: whole calls (both
+extractions); each the smallest mean of ``--runs`` runs over the first ``--timed-pairs`` pairs of each real set.
+Nothing is tuned here: the aligners run with conf's settings (weights: ``python -m stages.fetch_weights``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from sift_speed import real_groups, synthetic_group  # noqa: E402
+from tune_sift import FAIL_PX  # noqa: E402
+
+
+def build(name: str):
+    from hydra import compose, initialize_config_dir
+
+    from stages.cli import CONFIG_DIR, build_component
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return build_component(compose(config_name="config", overrides=[f"+aligner={name}"]).aligner.impl)
+
+
+def loop_ms(step, items, runs: int) -> float:
+    best = float("inf")
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        for item in items:
+            step(*item)
+        best = min(best, (time.perf_counter() - t0) / max(1, len(items)))
+    return 1e3 * best
+
+
+def run(aligner, group, timed: int, runs: int) -> dict:
+    taught = {m: aligner.teach(group.images[m]) for m in {m for m, _, _ in group.pairs}}
+    err = np.array([abs(aligner.repeat(taught[m], group.images[q]).shift_px - g) for m, q, g in group.pairs])
+    frames = [(m, q) for m, q, _ in group.pairs[:timed]] if group.name != "synthetic" else []
+    teach = loop_ms(lambda m, q: aligner.repeat(taught[m], group.images[q]), frames, runs) if frames else np.nan
+    call = loop_ms(lambda m, q: aligner(group.images[m], group.images[q]), frames, runs) if frames else np.nan
+    return {"err": err, "teach_ms": teach, "call_ms": call}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--aligners", default="sift,xfeat")
+    parser.add_argument("--data", type=Path, default=ROOT / ".." / "shared" / "data")
+    parser.add_argument("--synthetic", type=Path, default=ROOT / "results" / "synthetic" / "rectified")
+    parser.add_argument("--threads", type=int, default=2, help="OpenCV, BLAS and torch threads")
+    parser.add_argument("--timed-pairs", type=int, default=50)
+    parser.add_argument("--runs", type=int, default=3)
+    args = parser.parse_args()
+    if not args.data.is_dir():
+        print(f"skipped: no data folder at {args.data} (see ../shared/data/README.md)")
+        return
+    cv2.setNumThreads(args.threads)
+    torch.set_num_threads(args.threads)
+    groups = real_groups(args.data)
+    synthetic = synthetic_group(args.synthetic)
+    if synthetic is not None:
+        groups.append(synthetic)
+    names = args.aligners.split(",")
+    print(f"OpenCV {cv2.__version__}, torch {torch.__version__}, {args.threads} threads; ms per pair over the first "
+          f"{args.timed_pairs} pairs of each real set, the smallest of {args.runs} runs; errors in px at 320 wide, "
+          f"failures: error > {FAIL_PX:g} px")
+    print("| aligner | set | pairs | mean / median px, failures | teach ms | call ms |")
+    print("|---|---|---|---|---|---|")
+    for name in names:
+        aligner = build(name)
+        for group in groups:
+            result = run(aligner, group, args.timed_pairs, args.runs)
+            for subset, keep in group.subsets.items():
+                e = result["err"][keep]
+                print(f"| {name} | {group.name} {subset} | {keep.sum()} | {e.mean():.2f} / {np.median(e):.2f}, "
+                      f"{100 * np.mean(e > FAIL_PX):.1f} % | {result['teach_ms']:.1f} | {result['call_ms']:.1f} |")
+
+
+if __name__ == "__main__":
+    main()
