@@ -195,6 +195,8 @@ stages:
     deps:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.detections}/${item.method}
+      # the learned backends' weights (fetch_weights runs first; the pinned file never changes, so it re-runs nothing)
+      - ${feature_weights.xfeat}
       - ${pipeline.results}/${pipeline.layout.code}/align/${item.aligner}.json
     params:
       - aligners.${item.aligner}

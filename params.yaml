@@ -43,7 +43,9 @@ pipeline:
   - colour_hist
   extra_aligners:
   - fused
+  - masked_xfeat
   - steered
+  - steered_xfeat
   method_aligners:
   - template
   - conv
@@ -53,7 +55,9 @@ pipeline:
   - mean_colour
   - colour_hist
   - fused
+  - masked_xfeat
   - steered
+  - steered_xfeat
   baseline:
     method: none
     aligner: sift
@@ -491,6 +495,48 @@ aligners:
       window_px: 20.0
       min_votes: 3
       reference_width: 320
+  masked_xfeat:
+    fine:
+      name: xfeat
+      role: manual
+      label: XFeat
+      impl:
+        _target_: landmarks.align.local_features.LocalFeatureAligner
+        backend:
+          _target_: landmarks.align.features.xfeat.XFeatBackend
+          weights: weights/xfeat-0f5187fd.pt
+          top_k: 4096
+          detection_threshold: 0.05
+          threads: 1
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+    name: masked_xfeat
+    role: extra
+    label: F-XF
+    impl:
+      _target_: landmarks.align.masked_features.MaskedFeatureAligner
+      fine:
+        _target_: landmarks.align.local_features.LocalFeatureAligner
+        backend:
+          _target_: landmarks.align.features.xfeat.XFeatBackend
+          weights: weights/xfeat-0f5187fd.pt
+          top_k: 4096
+          detection_threshold: 0.05
+          threads: 1
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
   mean_colour:
     name: mean_colour
     role: study
@@ -624,6 +670,51 @@ aligners:
         upsample: 1.0
         clahe_clip: 0.0
         root_sift: true
+      landmark_weight: 4.0
+      background_weight: 0.5
+      min_shared: 2
+  steered_xfeat:
+    fine:
+      name: xfeat
+      role: manual
+      label: XFeat
+      impl:
+        _target_: landmarks.align.local_features.LocalFeatureAligner
+        backend:
+          _target_: landmarks.align.features.xfeat.XFeatBackend
+          weights: weights/xfeat-0f5187fd.pt
+          top_k: 4096
+          detection_threshold: 0.05
+          threads: 1
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+    name: steered_xfeat
+    role: extra
+    label: ST-XF
+    impl:
+      _target_: landmarks.align.steered.SteeredAligner
+      fine:
+        _target_: landmarks.align.local_features.LocalFeatureAligner
+        backend:
+          _target_: landmarks.align.features.xfeat.XFeatBackend
+          weights: weights/xfeat-0f5187fd.pt
+          top_k: 4096
+          detection_threshold: 0.05
+          threads: 1
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
       landmark_weight: 4.0
       background_weight: 0.5
       min_shared: 2

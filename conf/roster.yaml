@@ -16,7 +16,9 @@ aligners:
 - colour_hist
 extra_aligners:
 - fused
+- masked_xfeat
 - steered
+- steered_xfeat
 method_aligners:
 - template
 - conv
@@ -26,7 +28,9 @@ method_aligners:
 - mean_colour
 - colour_hist
 - fused
+- masked_xfeat
 - steered
+- steered_xfeat
 baseline:
   method: none
   aligner: sift

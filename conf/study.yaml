@@ -18,12 +18,14 @@ defaults:
   - aligner@aligners.conv: conv
   - aligner@aligners.conv_colour: conv_colour
   - aligner@aligners.fused: fused
+  - aligner@aligners.masked_xfeat: masked_xfeat
   - aligner@aligners.mean_colour: mean_colour
   - aligner@aligners.position: position
   - aligner@aligners.sift: sift
   - aligner@aligners.sift_masked: sift_masked
   - aligner@aligners.sift_study: sift_study
   - aligner@aligners.steered: steered
+  - aligner@aligners.steered_xfeat: steered_xfeat
   - aligner@aligners.template: template
   - aligner@aligners.xfeat: xfeat
   # The run's one dataset is config.yaml's default: here every dataset has its key, and an

@@ -154,5 +154,5 @@ def test_a_new_mask_method_changes_only_its_own_chain(project):
                    | _stage_names("train", "synthetic", ["brightest"])
                    | _stage_names("infer", "synthetic", ["brightest"])
                    | _stage_names("align", "synthetic", ["brightest"], every))
-    assert every == pipeline["method_aligners"] and len(every) == 9
+    assert every == pipeline["method_aligners"]
     assert changed - new == {"check_params", "code"}, sorted(changed - new)

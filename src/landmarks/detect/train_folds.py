@@ -28,7 +28,7 @@ from landmarks.detect.infer import predict
 from landmarks.detect.metrics import mean_average_precision_by
 from landmarks.detect.precision import compute_kernels
 from landmarks.detect.preprocess import preprocess_sample
-from landmarks.detect.train import fit, split_train_val
+from landmarks.detect.train import fit, resolve_device, split_train_val
 from landmarks.detect.weights import WeightsError, load_state_dict
 from landmarks.masks.coco import from_coco
 
@@ -189,7 +189,7 @@ def train_fold(layout: Layout, rect: Rectified, method: str, fold: int, detector
     final = state["metrics"]
     metrics = {"start": settings.start, "n_images": len(samples), "n_train": len(train_idx), "n_val": len(val_idx),
                "n_masks": int(sum(len(s[1]) for s in samples)), "epochs": int(state["epoch"]),
-               "precision": state["config"]["precision"], "kernels": compute_kernels(settings.device),
+               "precision": state["config"]["precision"], "kernels": compute_kernels(resolve_device(settings.device)),
                "seconds_per_epoch": float(sum(epoch_seconds) / max(len(epoch_seconds), 1)),
                "best_epoch": state["best_epoch"], "stopped_epoch": state["stopped_epoch"],
                "model_epoch": state["model_epoch"],
