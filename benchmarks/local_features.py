@@ -10,6 +10,9 @@ median absolute error (px at 320 wide) and failure rate (error > 70 px); ``teach
 features computed once at teach time (query extraction, matching, voting), ``call`` ms: whole calls (both
 extractions); each the smallest mean of ``--runs`` runs over the first ``--timed-pairs`` pairs of each real set.
 Nothing is tuned here: the aligners run with conf's settings (weights: ``python -m stages.fetch_weights``).
+``xfeat_star`` (not a conf aligner: a candidate) is kornia's semi-dense XFeat* (``match_xfeat_star``: coarse
+matches refined to sub-cell positions) with ``xfeat``'s vertical limit and vote; it has no teach-time half, so its
+``teach`` column is a whole call too.
 """
 
 from __future__ import annotations
@@ -29,13 +32,43 @@ from sift_speed import real_groups, synthetic_group  # noqa: E402
 from tune_sift import FAIL_PX  # noqa: E402
 
 
+class XFeatStar:
+    """XFeat*'s refined matches of a pair, then ``fine``'s vertical limit and histogram vote (``fine``: the xfeat
+    aligner, whose backend holds the network)."""
+
+    uses_detections = False
+
+    def __init__(self, fine):
+        self.fine = fine
+
+    def teach(self, map_img):
+        return map_img
+
+    def repeat(self, map_img, query_img):
+        return self(map_img, query_img)
+
+    def __call__(self, map_img, query_img, map_det=None, query_det=None):
+        def tensor(img):
+            return torch.from_numpy(np.ascontiguousarray(img, np.float32) / 255.0).permute(2, 0, 1)[None]
+
+        net = self.fine.backend.model()
+        with torch.inference_mode():
+            m, q = net.match_xfeat_star(tensor(map_img), tensor(query_img))
+        m, q = m.float().numpy(), q.float().numpy()
+        width = query_img.shape[1]
+        keep = np.abs(q[:, 1] - m[:, 1]) <= self.fine.max_dy_px * width / self.fine.reference_width
+        return self.fine.vote((q[keep, 0] - m[keep, 0]).astype(np.float64), width)
+
+
 def build(name: str):
     from hydra import compose, initialize_config_dir
 
     from stages.cli import CONFIG_DIR, build_component
 
+    conf_name = "xfeat" if name == "xfeat_star" else name
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        return build_component(compose(config_name="config", overrides=[f"+aligner={name}"]).aligner.impl)
+        aligner = build_component(compose(config_name="config", overrides=[f"+aligner={conf_name}"]).aligner.impl)
+    return XFeatStar(aligner) if name == "xfeat_star" else aligner
 
 
 def loop_ms(step, items, runs: int) -> float:
@@ -59,7 +92,7 @@ def run(aligner, group, timed: int, runs: int) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--aligners", default="sift,xfeat")
+    parser.add_argument("--aligners", default="sift,xfeat", help="conf aligners, or xfeat_star")
     parser.add_argument("--data", type=Path, default=ROOT / ".." / "shared" / "data")
     parser.add_argument("--synthetic", type=Path, default=ROOT / "results" / "synthetic" / "rectified")
     parser.add_argument("--threads", type=int, default=2, help="OpenCV, BLAS and torch threads")

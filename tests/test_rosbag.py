@@ -171,6 +171,8 @@ BAD = {
                   "spacing (1 m)"),
     "truncated_ros1": (lambda p: _truncate(_good_bag(p / "run.bag")), "run.bag: truncated or unreadable bag"),
     "truncated_ros2": (lambda p: _truncate(_good_bag(p / "run", ros2=True)), "run: truncated or unreadable bag"),
+    "ros2_without_metadata": (lambda p: (_good_bag(p / "run", ros2=True) / "metadata.yaml").unlink(),
+                              "run: a ROS 2 recording folder without metadata.yaml (`ros2 bag reindex"),
     "image_stamps_backwards": (
         lambda p: _good_bag(p / "run.bag", images=[(T0 + s, frame(i), T0 + i * 500_000_000) for i, s in
                                                    enumerate([0, 5e8, 1e9, 0.7e9, 2e9])]),

@@ -64,6 +64,11 @@ def bag_paths(root: str | Path) -> list[Path]:
         raise DataError(f"{root}: rosbag dataset folder is missing")
     found = [p for p in sorted(root.iterdir())
              if (p.is_file() and p.suffix == ".bag") or (p.is_dir() and (p / "metadata.yaml").is_file())]
+    for p in sorted(root.iterdir()):  # a ROS 2 recording that lost its index is refused, not silently left out
+        storage = p.is_dir() and (any(p.glob("*.db3")) or any(p.glob("*.mcap")))
+        if storage and not (p / "metadata.yaml").is_file():
+            raise DataError(f"{p}: a ROS 2 recording folder without metadata.yaml (`ros2 bag reindex {p}` rebuilds "
+                            "it), or move it out of the dataset folder")
     if not found:
         raise DataError(f"{root}: no bags (*.bag files or ROS 2 folders with metadata.yaml)")
     return found
