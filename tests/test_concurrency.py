@@ -163,3 +163,29 @@ def test_two_rectify_runs_into_one_results_folder(tmp_path):
                   "size": meta["working_size"], "calibration": None}
         assert rectified_identity(tables_digest(rect.root), digests, params) == rect.identity
         assert sorted(p.name for p in (results / "base").iterdir()) == [".rectified.lock", "rectified"]
+
+
+@pytest.mark.parametrize("value", ["abc", "-5", "nan", "inf", "1e999"])
+def test_an_unparseable_lock_wait_is_one_line_from_the_stage(tmp_path, value):
+    """LANDMARKS_LOCK_WAIT_S is read when a lock is taken: a bad value stops the stage in one line naming it (it
+    raised a traceback at import before), and nothing is written."""
+    results = tmp_path / "results"
+    cmd = [sys.executable, "-m", "stages.rectify", "dataset=folders", f"dataset.loader.root={CORPUS / 'base'}",
+           f"pipeline.results={results}", "rectify.width=128", "n_jobs=1"]
+    env = {**os.environ, "LANDMARKS_LOCK_WAIT_S": value}
+    proc = subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True, env=env, check=False)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr[-2000:]
+    line = proc.stderr.strip().splitlines()[-1]
+    assert line.startswith(f"error: LANDMARKS_LOCK_WAIT_S='{value}': must be a number of seconds >= 0"), line
+    assert not results.exists() or not any(results.rglob("meta.json"))
+
+
+@pytest.mark.parametrize(("value", "seconds"), [(None, 6 * 3600.0), ("", 6 * 3600.0), ("0", 0.0), ("2.5", 2.5)])
+def test_the_lock_wait_is_read_from_the_environment(monkeypatch, value, seconds):
+    from landmarks.artifacts.atomic import lock_wait_s
+
+    if value is None:
+        monkeypatch.delenv("LANDMARKS_LOCK_WAIT_S", raising=False)
+    else:
+        monkeypatch.setenv("LANDMARKS_LOCK_WAIT_S", value)
+    assert lock_wait_s() == seconds

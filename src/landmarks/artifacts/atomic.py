@@ -114,7 +114,23 @@ def write_csv_atomic(path: str | os.PathLike, frame) -> None:
     write_text_atomic(path, frame.to_csv(index=False, lineterminator="\n"))
 
 
-LOCK_WAIT_S = float(os.environ.get("LANDMARKS_LOCK_WAIT_S", 6 * 3600))
+LOCK_WAIT_ENV, DEFAULT_LOCK_WAIT_S = "LANDMARKS_LOCK_WAIT_S", 6 * 3600.0
+
+
+def lock_wait_s() -> float:
+    """How long a run waits for another writer's lock: ``LANDMARKS_LOCK_WAIT_S`` seconds (6 h when unset). Read when
+    a lock is taken, so a bad value is one line (``ArtifactError``) from the stage, not a traceback at import."""
+    text = os.environ.get(LOCK_WAIT_ENV)
+    if text is None or text.strip() == "":
+        return DEFAULT_LOCK_WAIT_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value >= 0 or value == float("inf"):
+        raise ArtifactError(f"{LOCK_WAIT_ENV}={text!r}: must be a number of seconds >= 0, e.g. "
+                            f"{LOCK_WAIT_ENV}=600 (unset: {DEFAULT_LOCK_WAIT_S:g})")
+    return value
 
 
 @contextlib.contextmanager
@@ -122,11 +138,12 @@ def output_lock(path: str | os.PathLike, wait_s: float | None = None) -> Iterato
     """Hold ``.<name>.lock`` beside ``path`` (an exclusive ``flock``) while the block runs: two runs writing one output
     serialize, the second waiting for the first (at most ``wait_s``, default ``LANDMARKS_LOCK_WAIT_S``, then one line)."""
     path = Path(path)
+    wait_s = lock_wait_s() if wait_s is None else wait_s
     path.parent.mkdir(parents=True, exist_ok=True)
     lock = path.with_name(f".{path.name}.lock")
     fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
     try:
-        deadline = time.monotonic() + (LOCK_WAIT_S if wait_s is None else wait_s)
+        deadline = time.monotonic() + wait_s
         told = False
         while True:
             try:
