@@ -32,7 +32,8 @@ from landmarks.detect.detector import load_detector
 from landmarks.detect.infer import predict
 from landmarks.detect.metrics import mean_average_precision, mean_average_precision_by
 from landmarks.detect.train_folds import load_masks, training_samples
-from stages.cli import detector_spec, layout_of
+from stages.cli import layout_of
+from stages.detector_glue import detector_spec
 
 CONFIG_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 SHOWN = ("bbox_map", "segm_map", "segm_map_50")

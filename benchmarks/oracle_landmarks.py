@@ -41,7 +41,8 @@ from landmarks.detect.train_folds import TrainingSettings, load_masks, train_met
 from landmarks.detect.world_labels import static_instances
 from landmarks.masks.coco import to_coco
 from landmarks.types.detections import Detections
-from stages.cli import detector_spec, layout_of, resolve_path
+from stages.cli import layout_of, resolve_path
+from stages.detector_glue import detector_spec
 
 CONFIG_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 
