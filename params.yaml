@@ -184,6 +184,7 @@ navigate:
   latencies:
     sift: 0.08
     landmark: 0.16
+    none-xfeat: 0.016
   odometry:
     gyro_bias_rad_s: 0.005
     slip_std: 0.05

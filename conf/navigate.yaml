@@ -34,6 +34,8 @@ repeat:
 latencies:
   sift: 0.08
   landmark: 0.16
+  # XFeat's own (issue 31): 14.6-16.2 ms a pair with teach-time map features, 1 thread (docs/features.md)
+  none-xfeat: 0.016
 odometry:
   gyro_bias_rad_s: 0.005    # 0.29 deg/s: uncorrected, 0.3 rad of heading error per minute
   slip_std: 0.05            # multiplicative error on v and omega (Gauss-Markov, correlation time slip_tau_s)
