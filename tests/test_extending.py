@@ -64,6 +64,16 @@ class BrightestSquare:
 '''
 
 
+BRIGHTEST_COLUMN = """
+    name: brightest_column
+    role: extra
+    label: BC
+    impl:
+      _target_: my_plugin.BrightestColumn
+      smooth_px: 5
+    """  # the new aligner's conf file
+
+
 @pytest.fixture
 def project(tmp_path, monkeypatch):
     """A copy of conf/ to extend, and the plugin module importable."""
@@ -95,14 +105,7 @@ def run_stage(name: str, conf: Path, overrides: list[str]) -> None:
 
 def test_a_new_aligner_is_a_class_and_a_conf_file(project):
     conf, results = project / "conf", project / "results"
-    write(conf / "aligner" / "brightest_column.yaml", """
-        name: brightest_column
-        role: extra
-        label: BC
-        impl:
-          _target_: my_plugin.BrightestColumn
-          smooth_px: 5
-        """)
+    write(conf / "aligner" / "brightest_column.yaml", BRIGHTEST_COLUMN)
     base = SMALL + [f"pipeline.results={results}"]
     run_stage("rectify", conf, base)
     run_stage("align", conf, base + ["+aligner=brightest_column"])
@@ -126,14 +129,7 @@ def test_a_new_aligner_runs_with_every_mask_method_and_enters_the_scores_and_the
     from tiny import TINY_METHODS, TINY_RUN
 
     conf, results = project / "conf", project / "results"
-    write(conf / "aligner" / "brightest_column.yaml", """
-        name: brightest_column
-        role: extra
-        label: BC
-        impl:
-          _target_: my_plugin.BrightestColumn
-          smooth_px: 5
-        """)
+    write(conf / "aligner" / "brightest_column.yaml", BRIGHTEST_COLUMN)
     for path, text in generated_conf(conf).items():
         path.write_text(text)
     shutil.copytree(tiny_run, results)

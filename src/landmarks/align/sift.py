@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 
 from landmarks.align.base import Alignment, TeachRepeat
+from landmarks.align.features.base import Features
 from landmarks.align.matching import check_matcher, match_in_band
 from landmarks.align.regions import gray, scale
 from landmarks.align.voting import histogram_vote
@@ -62,15 +63,9 @@ class SiftParams:
     root_sift: bool
 
 
-@dataclass(frozen=True)
-class SiftFeatures:
-    """xy: (N, 2) float32 keypoint positions (x, y) in pixels of the input image. desc: (N, 128) float32."""
-
-    xy: np.ndarray
-    desc: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.xy)
+SiftFeatures = Features
+"""SIFT's keypoints: xy (N, 2) float32 positions (x, y) in pixels of the input image, desc (N, 128) float32 (the
+feature backends' ``Features``)."""
 
 
 def sift_features(img: np.ndarray, mask: np.ndarray | None, params: SiftParams) -> SiftFeatures:
@@ -155,8 +150,50 @@ def match_features(
     return query_f.xy[qi, 0].astype(np.float64) - map_f.xy[mi, 0]
 
 
+class FeatureMatchVote(TeachRepeat):
+    """What every local-feature aligner does after extraction (``self.features(img, mask)``): the matching rules
+    (``matcher``, ``ratio``, ``max_dy_px``, ``vertical``), the histogram vote (``bin_px``, ``window_px``,
+    ``min_votes``), pixel parameters at ``reference_width``, and the teach / repeat split. ``SiftAligner`` and
+    ``landmarks.align.local_features.LocalFeatureAligner`` share it; the landmark aligners that mask or steer local
+    features (fused, steered, masked_features) call its methods on their ``fine`` aligner."""
+
+    def check_rules(self) -> None:
+        check_matcher(self.matcher)
+        if self.vertical not in VERTICAL_MODES:
+            raise ValueError(f"vertical must be one of {VERTICAL_MODES}, got {self.vertical!r}")
+
+    def match_pairs(self, map_f: SiftFeatures, query_f: SiftFeatures, width: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(query_idx, map_idx)`` of this aligner's accepted matches between two feature sets of images ``width``
+        pixels wide."""
+        max_dy = None if self.max_dy_px is None else self.max_dy_px * scale(width, self.reference_width)
+        return match_feature_pairs(map_f, query_f, self.matcher, self.ratio, max_dy, self.vertical)
+
+    def match(self, map_f: SiftFeatures, query_f: SiftFeatures, width: int) -> np.ndarray:
+        """dx of this aligner's accepted matches between two feature sets of images ``width`` pixels wide."""
+        qi, mi = self.match_pairs(map_f, query_f, width)
+        return query_f.xy[qi, 0].astype(np.float64) - map_f.xy[mi, 0]
+
+    def vote(self, dx: np.ndarray, width: int, weights: np.ndarray | None = None) -> Alignment:
+        """Histogram voting over dx (each vote weighted where ``weights`` are given) with this aligner's window;
+        undecided below ``min_votes`` matches in the winning window."""
+        s = scale(width, self.reference_width)
+        shift, votes = histogram_vote(dx, self.bin_px * s, self.window_px * s, weights)
+        if votes == 0 or votes < self.min_votes:
+            return Alignment.undecided()
+        return Alignment(shift, votes, True)
+
+    def teach(self, map_img: np.ndarray, map_det: Detections | None = None) -> SiftFeatures:
+        """The map image's features, computed once at teach time."""
+        return self.features(map_img)
+
+    def repeat(self, taught: SiftFeatures, query_img: np.ndarray, query_det: Detections | None = None) -> Alignment:
+        """Align a query image with a map image whose features ``teach`` computed."""
+        width = query_img.shape[1]
+        return self.vote(self.match(taught, self.features(query_img), width), width)
+
+
 @dataclass(frozen=True, kw_only=True)
-class SiftAligner(TeachRepeat):
+class SiftAligner(FeatureMatchVote):
     """SIFT baseline: ``aligner(map_img, query_img, None, None) -> Alignment``; detections are ignored.
 
     Pixel parameters (``max_dy_px``, ``bin_px``, ``window_px``) are given at ``reference_width`` and scale with
@@ -187,9 +224,7 @@ class SiftAligner(TeachRepeat):
     params: SiftParams = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        check_matcher(self.matcher)
-        if self.vertical not in VERTICAL_MODES:
-            raise ValueError(f"vertical must be one of {VERTICAL_MODES}, got {self.vertical!r}")
+        self.check_rules()
         # The feature fields are SiftParams' own (flat in conf/aligner/sift.yaml); one object for extraction.
         params = SiftParams(**{f.name: getattr(self, f.name) for f in fields(SiftParams)})
         object.__setattr__(self, "params", params)
@@ -197,32 +232,3 @@ class SiftAligner(TeachRepeat):
     def features(self, img: np.ndarray, mask: np.ndarray | None = None) -> SiftFeatures:
         """This aligner's keypoints of ``img`` (only inside ``mask`` where given)."""
         return sift_features(img, mask, self.params)
-
-    def match_pairs(self, map_f: SiftFeatures, query_f: SiftFeatures, width: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(query_idx, map_idx)`` of this aligner's accepted matches between two feature sets of images ``width``
-        pixels wide."""
-        max_dy = None if self.max_dy_px is None else self.max_dy_px * scale(width, self.reference_width)
-        return match_feature_pairs(map_f, query_f, self.matcher, self.ratio, max_dy, self.vertical)
-
-    def match(self, map_f: SiftFeatures, query_f: SiftFeatures, width: int) -> np.ndarray:
-        """dx of this aligner's accepted matches between two feature sets of images ``width`` pixels wide."""
-        qi, mi = self.match_pairs(map_f, query_f, width)
-        return query_f.xy[qi, 0].astype(np.float64) - map_f.xy[mi, 0]
-
-    def vote(self, dx: np.ndarray, width: int, weights: np.ndarray | None = None) -> Alignment:
-        """Histogram voting over dx (each vote weighted where ``weights`` are given) with this aligner's window;
-        undecided below ``min_votes`` matches in the winning window."""
-        s = scale(width, self.reference_width)
-        shift, votes = histogram_vote(dx, self.bin_px * s, self.window_px * s, weights)
-        if votes == 0 or votes < self.min_votes:
-            return Alignment.undecided()
-        return Alignment(shift, votes, True)
-
-    def teach(self, map_img: np.ndarray, map_det: Detections | None = None) -> SiftFeatures:
-        """The map image's features, computed once at teach time."""
-        return self.features(map_img)
-
-    def repeat(self, taught: SiftFeatures, query_img: np.ndarray, query_det: Detections | None = None) -> Alignment:
-        """Align a query image with a map image whose features ``teach`` computed."""
-        width = query_img.shape[1]
-        return self.vote(self.match(taught, self.features(query_img), width), width)
