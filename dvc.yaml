@@ -73,6 +73,7 @@ stages:
         - rectify.reference_width
       outs:
         - ${pipeline.results}/${item}/${pipeline.layout.alignment}/${pipeline.baseline.method}-${pipeline.baseline.aligner}.csv
+        - ${pipeline.results}/${item}/${pipeline.layout.timing}/align/${pipeline.baseline.method}-${pipeline.baseline.aligner}.csv
 
   fetch_weights:
     cmd: python -m stages.fetch_weights
@@ -100,6 +101,7 @@ stages:
       - seed
     outs:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.masks}/${item.method}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.timing}/generate_masks/${item.method}.json
 
   # The pooled start of a dataset's detectors (issue 19, conf/train.yaml `start`): one detector trained on the masks
   # of every train.pooled_sources dataset but this one. Its real inputs, the sources' masks, cannot be static deps
@@ -146,6 +148,7 @@ stages:
       - model   # the composed choice (conf/config.yaml's defaults) with its values
     outs:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.models}/${item.method}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.timing}/train/${item.method}.json
     plots:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.training}/${item.method}:
           cache: false
@@ -181,6 +184,7 @@ stages:
       - model
     outs:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.detections}/${item.method}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.timing}/infer/${item.method}.json
 
   # Every mask method with every study and extra aligner (conf/roster.yaml's method_aligners: both lists in one);
   # each tracks its own aligner's key, which holds every part it composes (fused: its coarse aligner and the SIFT
@@ -195,6 +199,8 @@ stages:
     deps:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.detections}/${item.method}
+      # the detections' seconds: the per-pair figures count the query's network
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.timing}/infer/${item.method}.json
       # the learned backends' weights (fetch_weights runs first; the pinned file never changes, so it re-runs nothing)
       - ${feature_weights.xfeat}
       - ${pipeline.results}/${pipeline.layout.code}/align/${item.aligner}.json
@@ -203,6 +209,7 @@ stages:
       - rectify.reference_width
     outs:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.alignment}/${item.method}-${item.aligner}.csv
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.timing}/align/${item.method}-${item.aligner}.csv
 
   score:
     foreach: ${pipeline.datasets}
@@ -211,6 +218,7 @@ stages:
       deps:
         - ${pipeline.results}/${item}/${pipeline.layout.rectified}
         - ${pipeline.results}/${item}/${pipeline.layout.alignment}
+        - ${pipeline.results}/${item}/${pipeline.layout.timing}
         - ${pipeline.results}/${item}/${pipeline.layout.seeds}
         - ${pipeline.results}/${pipeline.layout.code}/score.json
       params:
@@ -219,6 +227,8 @@ stages:
       metrics:
         - ${pipeline.results}/${item}/${pipeline.layout.scores}:
             cache: false
+      outs:
+        - ${pipeline.results}/${item}/${pipeline.layout.timings}
       plots:
         - ${pipeline.results}/${item}/${pipeline.layout.cdf}:
             cache: false
@@ -233,6 +243,8 @@ stages:
       cmd: python -m stages.report dataset=${item}
       deps:
         - ${pipeline.results}/${item}/${pipeline.layout.scores}
+        - ${pipeline.results}/${item}/${pipeline.layout.timings}
+        - ${pipeline.results}/${item}/${pipeline.layout.timing}
         - ${pipeline.results}/${item}/${pipeline.layout.alignment}
         - ${pipeline.results}/${item}/${pipeline.layout.masks}
         - ${pipeline.results}/${item}/${pipeline.layout.seeds}
@@ -245,6 +257,7 @@ stages:
       outs:
         - ${pipeline.results}/${item}/${pipeline.layout.report}
         - ${pipeline.results}/${item}/${pipeline.layout.report_html}
+        - ${pipeline.results}/${item}/${pipeline.layout.timing_report}
         - ${pipeline.results}/${item}/${pipeline.layout.stats}
         - ${pipeline.results}/${item}/${pipeline.layout.figures}
 
@@ -275,6 +288,7 @@ stages:
       - ${pipeline.results}/synthetic/${pipeline.layout.seeds}/${seed}/${pipeline.layout.models}
       - ${pipeline.results}/synthetic/${pipeline.layout.stats}
       - ${pipeline.results}/synthetic/${pipeline.layout.scores}
+      - ${pipeline.results}/synthetic/${pipeline.layout.timings}
       - ${pipeline.results}/${pipeline.layout.code}/align
       - ${pipeline.results}/${pipeline.layout.code}/plan_navigation.json
     params:
@@ -303,3 +317,4 @@ stages:
       - seed
     outs:
       - ${pipeline.results}/synthetic/${pipeline.layout.navigation}
+      - ${pipeline.results}/synthetic/${pipeline.layout.timing}/navigate.json

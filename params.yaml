@@ -12,6 +12,9 @@ pipeline:
     models: models
     detections: detections
     alignment: alignment
+    timing: timing
+    timings: timings.json
+    timing_report: timing.md
     figures: figures
     scores: scores.json
     cdf: cdf.csv

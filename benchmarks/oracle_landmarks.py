@@ -32,8 +32,10 @@ from hydra.utils import instantiate
 from tqdm import tqdm
 
 from landmarks.align.pairs import align_pairs, alignment_line
-from landmarks.artifacts.atomic import atomic_dir, write_csv_atomic, write_json_atomic
+from landmarks.artifacts.alignments import write_alignment
+from landmarks.artifacts.atomic import atomic_dir, write_json_atomic
 from landmarks.artifacts.detections import load_detections
+from landmarks.artifacts.layout import Combination
 from landmarks.artifacts.rectified import IMAGES_DIR, PROVENANCE_JSON, Rectified
 from landmarks.data.synthetic import is_static
 from landmarks.detect.infer_folds import InferenceSettings, detect_method
@@ -117,9 +119,7 @@ def main() -> None:
         method, detections = "world", world_detections(rect, args.min_area, max_area)
     for name, aligner_cfg in aligner_cfgs.items():
         frame = align_pairs(rect, instantiate(aligner_cfg.impl, _convert_="all"), detections, desc=f"{method}-{name}")
-        out = layout.alignment_csv(method, name)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        write_csv_atomic(out, frame)
+        out, _ = write_alignment(layout, Combination(method, name), frame)
         print(alignment_line(f"{method}-{name}", frame, out), flush=True)
 
 

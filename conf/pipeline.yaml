@@ -17,6 +17,11 @@ layout:
   models: models
   detections: detections
   alignment: alignment
+  # Seconds, apart from the results (they differ on every run, so only these files' hashes do): each stage's own
+  # under <dataset>/timing/<stage>/ (seed-dependent ones under <dataset>/seeds/<seed>/timing/<stage>/)
+  timing: timing
+  timings: timings.json   # the score stage's timings per combination, beside scores.json
+  timing_report: timing.md  # the report stage's timing tables, beside report.md
   figures: figures
   scores: scores.json
   cdf: cdf.csv            # the CDF grid per combination (DVC plots)

@@ -3,7 +3,8 @@
 ``python -m stages.align`` runs all combinations of ``pipeline.yaml``; ``+aligner=template`` (and/or
 ``+method=optflow``) narrows the run; ``-m`` sweeps through the joblib launcher. Each combination writes
 ``layout.alignment_csv(method, aligner)`` (the same file DVC's matrix stage produces), one row per pair
-(``landmarks.align.pairs``: the map side at teach time, the query side per pair).
+(``landmarks.align.pairs``: the map side at teach time, the query side per pair), and its seconds in
+``layout.alignment_timing_csv(method, aligner)``.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from omegaconf import DictConfig
 
 from landmarks.align.pairs import align_pairs, alignment_line
 from landmarks.artifacts import Combination, Layout
-from landmarks.artifacts.atomic import write_csv_atomic
+from landmarks.artifacts.alignments import write_alignment
 from landmarks.artifacts.detections import load_detections
 from landmarks.artifacts.rectified import Rectified
 from stages.cli import (
@@ -33,13 +34,14 @@ def run_combination(cfg: DictConfig, layout: Layout, rect: Rectified, combo: Com
     if uses_detections(aligner_cfg):
         if combo.method == cfg.pipeline.baseline.method:
             raise StageError(f"aligner {combo.aligner!r} needs detections; pick a mask method with +method=...")
-        detections = load_detections(layout.detections_of(combo.method), rect)
+        detections = load_detections(layout.detections_of(combo.method), rect,
+                                     layout.detections_timing(combo.method))
     frame = align_pairs(rect, aligner, detections, desc=combo.name)
     out = layout.alignment_csv(combo.method, combo.aligner)
     if rect.eval_pairs and frame.empty:
         raise StageError(f"{combo.name}: no pair aligned; the earlier {out} is kept")
     rect.check_unchanged()  # a rectify that swapped the folder meanwhile: no CSV mixing two datasets
-    write_csv_atomic(out, frame)
+    write_alignment(layout, combo, frame)
     print(alignment_line(combo.name, frame, out))
 
 

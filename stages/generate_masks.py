@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 from landmarks.artifacts import Layout
 from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_csv_atomic, write_json_atomic
 from landmarks.artifacts.rectified import IMAGES_DIR, PROVENANCE_JSON, Rectified
+from landmarks.artifacts.timings import MASK_TIMING_KEYS, split
 from landmarks.data.imageio import encode_png
 from landmarks.masks.coco import to_coco
 from landmarks.masks.generate import generate_masks
@@ -45,10 +46,12 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
             write_json_atomic(out / f"{layout.fold(fold.index)}.json", doc)
             if fold.table is not None and len(fold.table):
                 write_csv_atomic(out / layout.names["tables"] / f"{layout.fold(fold.index)}.csv", pd.DataFrame(fold.table))
-        write_json_atomic(out / layout.names["metrics"], result.metrics)
+        metrics, seconds = split(result.metrics, MASK_TIMING_KEYS)
+        write_json_atomic(out / layout.names["metrics"], metrics)
         write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
         write_bytes_atomic(out / layout.names["gallery"], encode_png(result.gallery))
         rect.check_unchanged()  # a rectify meanwhile: publish nothing
+        write_json_atomic(layout.masks_timing(name), seconds)  # apart: the masks folder's bytes reproduce
     m = result.metrics
     quality = ", ".join(f"{k} {m[k]:.2f}" for k in ("precision", "recall", "dynamic_fraction") if m.get(k) is not None)
     print(f"{name}: {m['n_masks']} masks on {m['n_images']} images ({m['masks_per_image']:.2f}/image, "

@@ -98,14 +98,16 @@ def run(cfg: DictConfig) -> None:
     result = navigate(dataset.meta["world"], dataset.meta["camera"], settings, names, aligners, detectors, latency)
     report = navigation_report(result, configured, latency,
                                provenance(str(cfg.infer.precision), git_revision(), params_hash(cfg)),
-                               time.perf_counter() - started, cfg.dataset.name)
+                               cfg.dataset.name)
+    seconds = time.perf_counter() - started
     with atomic_dir(layout.navigation) as out:
         write_json_atomic(out / "summary.json", report.summary)
         write_csv_atomic(out / "trajectories.csv", report.steps)
         for name, data in report.files.items():
             write_bytes_atomic(out / name, data)
+    write_json_atomic(layout.navigation_timing, {"seconds": seconds})  # apart: the navigation folder reproduces
     print(report.table)
-    print(f"navigate: {len(result.runs)} runs in {report.summary['seconds']:.0f} s -> {layout.navigation}")
+    print(f"navigate: {len(result.runs)} runs in {seconds:.0f} s -> {layout.navigation}")
 
 
 main = stage_main(run)

@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 from landmarks.artifacts import require
 from landmarks.artifacts.atomic import write_json_atomic
 from landmarks.artifacts.code_digest import sha256_file
+from landmarks.artifacts.timings import read_scores
 from landmarks.navigation.combinations import combinations_to_drive, latencies
 from landmarks.navigation.experiment import REFERENCES
 from stages.cli import StageError, component, layout_of, stage_main, uses_detections
@@ -46,7 +47,7 @@ def run(cfg: DictConfig) -> None:
     picks = {"representatives", "best-fused"} & set(requested)
     stats = json.loads(require(layout.stats, "python -m stages.report").read_text()) if picks else {}
     wants_scores = "best-fused" in requested or mode == "scores"
-    scores = json.loads(require(layout.scores, "python -m stages.score").read_text()) if wants_scores else {}
+    scores = read_scores(require(layout.scores, "python -m stages.score"), layout.timings) if wants_scores else {}
     names = combinations_to_drive(requested, stats.get("representatives", []), scores, cfg.pipeline.baseline.method)
     plan = {"requested": requested, "latency_mode": mode, "combinations": names,
             "latency_s": latencies(mode, names, configured["latencies"], scores, str(layout.scores)),

@@ -8,7 +8,6 @@ size, the hash of the composed parameters and the git revision that produced it.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib
@@ -21,6 +20,7 @@ from landmarks.artifacts import Layout, require
 from landmarks.artifacts.alignments import check_scores_provenance, load_alignments, load_runs
 from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_json_atomic, write_text_atomic
 from landmarks.artifacts.rectified import Rectified
+from landmarks.artifacts.timings import read_scores
 from landmarks.evaluate.report import Report, ReportInputs, ReportSettings, build_report, unscored_report
 from landmarks.evaluate.report_inputs import detections_reader, read_method_artifacts
 from landmarks.evaluate.settings import ScoreSettings, ViewerSettings
@@ -56,13 +56,13 @@ def run(cfg: DictConfig) -> None:
     layout = layout_of(cfg)
     rect = Rectified.open(layout.rectified)
     require(layout.scores, "python -m stages.score")
-    score_dicts = json.loads(layout.scores.read_text())
+    score_dicts = read_scores(layout.scores, layout.timings)
     check_scores_provenance(score_dicts, rect, layout.scores)
     # The failure viewer shows the pairs of the first training seed (its detections and alignments).
     viewer_layout = layout.for_seed(int(cfg.pipeline.seeds[0]))
     inputs = ReportInputs(rect, score_dicts, load_alignments(viewer_layout, scored_combinations(cfg)),
                           detections_reader(viewer_layout, rect), read_method_artifacts(layout, cfg.pipeline.methods),
-                          layout.names["figures"])
+                          layout.names["figures"], layout.names["timing_report"])
     settings = report_settings(cfg, layout)
     if rect.meta.get("has_ground_truth", True):
         runs = load_runs(layout, rect, scored_combinations(cfg), cfg.pipeline.seeds)
@@ -72,6 +72,7 @@ def run(cfg: DictConfig) -> None:
     write_figures(layout.root, report)
     write_text_atomic(layout.report, report.markdown)
     write_text_atomic(layout.report_html, report.html)
+    write_text_atomic(layout.timing_report, report.timing)
     write_json_atomic(layout.stats, report.stats)
     print(f"report -> {layout.report}, {layout.report_html}: {report.message}")
 

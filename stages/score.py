@@ -3,7 +3,8 @@
 Reads the alignment CSVs of every seed of ``pipeline.seeds`` (``<results>/<dataset>/seeds/<seed>/alignment/*.csv``,
 the baseline's ``<results>/<dataset>/alignment/``) and scores each combination and the no-information reference
 (``score.reference``: a constant estimate) with the seeds' pairs pooled (``landmarks.evaluate.scoring``). Writes
-``layout.scores`` (``scores.json``, DVC metrics) and ``layout.cdf`` (``cdf.csv``, a DVC plot).
+``layout.scores`` (``scores.json``, DVC metrics), its seconds apart in ``layout.timings`` (``timings.json``: the
+scores' bytes are then the same on every run) and ``layout.cdf`` (``cdf.csv``, a DVC plot).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 from landmarks.artifacts.alignments import load_runs
 from landmarks.artifacts.atomic import write_csv_atomic, write_json_atomic
 from landmarks.artifacts.rectified import Rectified
+from landmarks.artifacts.timings import SCORE_TIMING_KEYS, split_each
 from landmarks.evaluate.scoring import score_dataset, unscored_dataset
 from landmarks.evaluate.settings import ScoreSettings
 from stages.cli import StageError, layout_of, scored_combinations, stage_main
@@ -34,7 +36,9 @@ def run(cfg: DictConfig) -> None:
         result = unscored_dataset(runs, settings, dataset=rect.meta["dataset"], **kw)
     print("\n".join(result.lines))
     rect.check_unchanged()
-    write_json_atomic(layout.scores, result.scores)
+    scores, timings = split_each(result.scores, SCORE_TIMING_KEYS)
+    write_json_atomic(layout.timings, timings)  # first: a reader never finds new scores beside old seconds
+    write_json_atomic(layout.scores, scores)
     write_csv_atomic(layout.cdf, result.cdf)
 
 

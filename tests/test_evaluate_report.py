@@ -13,7 +13,7 @@ from conftest import PROJECT_ROOT
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from landmarks.evaluate.mask_sections import MethodArtifacts, mask_sections
+from landmarks.evaluate.mask_sections import MethodArtifacts, mask_sections, stage_timing_sections
 from landmarks.evaluate.report import ReportInputs, ReportSettings, scored_runs, unscored_report
 from landmarks.evaluate.scoring import score_dataset, unscored_dataset
 from landmarks.evaluate.settings import ScoreSettings, ViewerSettings
@@ -110,9 +110,14 @@ def test_mask_sections_show_what_exists():
     assert figures == {"masks/optflow/gallery.png": b"m", "seeds/0/detections/optflow/gallery.png": b"d"}
     assert "## Generated masks" in md and "precision (static)" not in md and "temporal" not in md
     assert "![masks optflow](masks/optflow/gallery.png)" in md
-    assert "## Detector training" in md and "fold0" in md
+    assert "## Detector training" in md and "fold0" in md and "s/epoch" not in md and "| s/image" not in md
     assert "## Detections on map | query pairs" in md
     assert "![detections optflow](seeds/0/detections/optflow/gallery.png)" in md
+    timed = [MethodArtifacts("optflow", masks_timing={"seconds_per_image": 0.2},
+                             training_timing={"fold0": {"seconds_per_epoch": 3.0}}), MethodArtifacts("temporal")]
+    timing_md = "\n".join(stage_timing_sections(timed))
+    assert "masks: s/image" in timing_md and "train fold0: s/epoch" in timing_md and "temporal" not in timing_md
+    assert stage_timing_sections([MethodArtifacts("temporal")]) == []
     with_quality = "\n".join(mask_sections([MethodArtifacts("optflow", masks=_mask_metrics(0.9))], {}))
     assert "precision (static)" in with_quality and "on dynamic" in with_quality
 
@@ -156,7 +161,7 @@ def test_unscored_report_shows_the_baseline_and_each_methods_most_decided_combin
                         "detection_s": 0.1, "matching_s": 0.02, "total_s": 0.12, "fps": 1 / 0.12,
                         "ground_truth": False}
     frames = {k: _frame(rect, 3.0) for k in scores} | {"temporal-conv": _frame(rect, 1.0)}  # not scored: not shown
-    inputs = ReportInputs(rect, scores, frames, lambda method: None, [], "figures")
+    inputs = ReportInputs(rect, scores, frames, lambda method: None, [], "figures", "timing.md")
     report = unscored_report(inputs, ReportSettings(settings, ViewerSettings(4, 4, 0), study=[], baseline="none-sift",
                                                     params_hash="x", git_revision="y"))
     assert report.stats == {"ground_truth": False, "representatives": []}
@@ -166,6 +171,7 @@ def test_unscored_report_shows_the_baseline_and_each_methods_most_decided_combin
     assert report.replaced == "figures" and all(k.startswith("figures/failures/") for k in report.figures)
     assert "figures/failures/optflow-conv-typical.png" in report.figures
     assert report.html.count("data:image/png;base64,") == len(report.figures)
+    assert "8.33" in report.timing and "ms/pair" not in report.markdown  # the seconds in timing.md only
 
 
 def test_cross_dataset_summary_leaves_out_datasets_without_ground_truth(settings):

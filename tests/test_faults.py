@@ -33,7 +33,7 @@ import pytest
 import torch
 import yaml
 from conftest import PROJECT_ROOT
-from tiny import TIMING_COLUMNS, TINY
+from tiny import TINY
 
 # stage -> its kill points, in the order a run reaches them (see `reached`)
 KILL_POINTS = {
@@ -109,7 +109,7 @@ def snapshot(path: Path):
         return path.read_bytes()
     if path.suffix == ".pt":
         return torch.load(path, weights_only=True)
-    return pd.read_csv(path).drop(columns=TIMING_COLUMNS)
+    return pd.read_csv(path)
 
 
 def same_output(a, b) -> bool:

@@ -127,18 +127,17 @@ def test_method_metrics_merges_masks_and_detector_figures(tmp_path):
     (layout.masks_of("m") / "metrics.json").write_text(json.dumps(
         {"precision": 0.5, "recall": None, "n_images": 3, "n_masks": 9, "area_fraction": {"median": 0.2}}))
     (layout.model_of("m") / "metrics.json").write_text(json.dumps(
-        {"0": {"seconds_per_epoch": 2.0, "final": {"bbox_map": 0.1, "loss": 3.0}}}))
+        {"0": {"final": {"bbox_map": 0.1, "loss": 3.0}}}))
     assert method_metrics(layout, ["m"]) == {
         "masks": {"m": {"precision": 0.5, "n_images": 3, "area_fraction_median": 0.2}},
-        "detector": {"m": {"seed0": {"0": {"seconds_per_epoch": 2.0, "bbox_map": 0.1}}}},
+        "detector": {"m": {"seed0": {"0": {"bbox_map": 0.1}}}},
         "detector_over_seeds": {"m": {"bbox_map": {"mean": 0.1}}},
     }
     # a second seed, two folds, mAP per condition: each seed's fold mean, then mean and sd over the seeds
     layout.for_seed(1).model_of("m").mkdir(parents=True)
     (layout.for_seed(1).model_of("m") / "metrics.json").write_text(json.dumps(
-        {"0": {"seconds_per_epoch": 1.0, "final": {"bbox_map": 0.2},
-               "final_by_condition": {"night": {"bbox_map": 0.05, "n_images": 2}}},
-         "1": {"seconds_per_epoch": 1.0, "final": {"bbox_map": 0.4}}}))
+        {"0": {"final": {"bbox_map": 0.2}, "final_by_condition": {"night": {"bbox_map": 0.05, "n_images": 2}}},
+         "1": {"final": {"bbox_map": 0.4}}}))
     got = method_metrics(layout, ["m"], seeds=[0, 1])
     assert got["detector"]["m"]["seed1"]["0"]["by_condition"] == {"night": {"bbox_map": 0.05}}
     assert got["detector_over_seeds"]["m"]["bbox_map"] == pytest.approx({"mean": 0.2, "sd": 0.1 * 2 ** 0.5})

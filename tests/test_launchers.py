@@ -8,7 +8,7 @@ import shutil
 import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
-from tiny import TIMING_COLUMNS, run_stage
+from tiny import run_stage
 
 from stages.cli import CONFIG_DIR
 
@@ -34,6 +34,6 @@ def test_parallel_sweep_equals_serial_sweep(tiny, tmp_path):
         run_stage("align", results, "+method=optflow", f"+aligner={','.join(ALIGNERS)}", *extra,
                   f"hydra.sweep.dir={tmp_path / launcher / 'multirun'}", flags=("-m",))
         outputs[launcher] = {a: pd.read_csv(results / "synthetic" / "seeds" / "0" / "alignment" / f"optflow-{a}.csv")
-                             .drop(columns=TIMING_COLUMNS) for a in ALIGNERS}
+                             for a in ALIGNERS}
     for aligner in ALIGNERS:
         pd.testing.assert_frame_equal(outputs["parallel"][aligner], outputs["serial"][aligner])

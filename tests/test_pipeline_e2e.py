@@ -12,7 +12,7 @@ import shutil
 import pandas as pd
 import pytest
 from conftest import PROJECT_ROOT
-from tiny import TIMING_COLUMNS, TINY_METHODS, TINY_RUN, run_stage_inprocess
+from tiny import TINY_METHODS, TINY_RUN, run_stage_inprocess
 
 
 def stage(name, results, *extra):
@@ -55,14 +55,17 @@ def test_every_combination_end_to_end(tiny_run, tmp_path):
     assert all(0 <= collected["masks"][m]["precision"] <= 1 for m in methods)
     for method in methods:
         assert (root / "masks" / method / "fold0.json").is_file() and (seed0 / "models" / method / "fold0.pt").is_file()
-    # a second run with the same inputs gives the same estimates (timings aside) and byte-identical masks
-    timing = TIMING_COLUMNS + ["map_s"]  # the teach-time seconds of the map image are a timing too
-    before = pd.read_csv(seed0 / "alignment" / "optflow-template.csv").drop(columns=timing)
-    masks_before = (root / "masks" / "optflow" / "fold0.json").read_bytes()
+    # a second run with the same inputs gives byte-identical masks, mask metrics and alignments: their seconds are
+    # in timing files of their own (issue 30), which do change
+    reproduced = [root / "masks" / "optflow" / "fold0.json", root / "masks" / "optflow" / "metrics.json",
+                  seed0 / "alignment" / "optflow-template.csv"]
+    timing = [root / "timing" / "generate_masks" / "optflow.json", seed0 / "timing" / "align" / "optflow-template.csv"]
+    before = [p.read_bytes() for p in reproduced + timing]
+    assert "seconds" not in pd.read_csv(reproduced[-1]).columns and "seconds" in pd.read_csv(timing[-1]).columns
     stage("generate_masks", results, "+method=optflow")
     stage("align", results, "+method=optflow", "+aligner=template")
-    pd.testing.assert_frame_equal(pd.read_csv(seed0 / "alignment" / "optflow-template.csv").drop(columns=timing), before)
-    assert (root / "masks" / "optflow" / "fold0.json").read_bytes() == masks_before
+    assert [p.read_bytes() for p in reproduced] == before[: len(reproduced)]
+    assert [p.read_bytes() for p in timing] != before[len(reproduced):]
 
     # the robot drives the tiny loop with the representatives' trained detectors (issue 7's real detectors)
     # Six pairs carry too little evidence for the calibrated tests to pass a landmark combination as informative,

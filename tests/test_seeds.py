@@ -59,13 +59,16 @@ def _write_tree(results, rng):
         for seed, a in enumerate(rows):
             frame = pd.DataFrame({"pair_id": np.arange(n), "fold": 0, "map_image": pairs["map_id"],
                                   "query_image": pairs["query_id"], "gt_px": gt, "estimate_px": a,
-                                  "error_px": np.abs(a - gt), "ok": name != "temporal-template", "votes": 1,
-                                  "detect_s": 0.1, "match_s": 0.01 * (seed + 1), "seconds": 0.1 + 0.01 * (seed + 1)})
+                                  "error_px": np.abs(a - gt), "ok": name != "temporal-template", "votes": 1})
+            # the seconds in their own file, as the align stage writes them (issue 30)
+            timing = pd.DataFrame({"pair_id": np.arange(n), "detect_s": 0.1, "match_s": 0.01 * (seed + 1),
+                                   "seconds": 0.1 + 0.01 * (seed + 1)})
             if name != "none-sift":
-                frame["map_s"] = 0.2
-            folder = root / "alignment" if name == "none-sift" else root / "seeds" / str(seed) / "alignment"
-            folder.mkdir(parents=True, exist_ok=True)
-            frame.sample(frac=1.0, random_state=seed).to_csv(folder / f"{name}.csv", index=False)  # any row order
+                timing["map_s"] = 0.2
+            base = root if name == "none-sift" else root / "seeds" / str(seed)
+            for table, folder in ((frame, base / "alignment"), (timing, base / "timing" / "align")):
+                folder.mkdir(parents=True, exist_ok=True)
+                table.sample(frac=1.0, random_state=seed).to_csv(folder / f"{name}.csv", index=False)  # any order
     return gt, places, est
 
 
@@ -96,10 +99,13 @@ def test_score_and_report_aggregate_two_seeds(tmp_path):
         assert lo <= s["mean_error_px"] <= hi and lo < hi
     assert scores["none-constant"]["mean_error_px"] == pytest.approx(np.abs(gt).mean())
     assert scores["temporal-template"]["undecided_share"] == 1.0 and scores["optflow-conv"]["undecided_share"] == 0
-    # fair timing: per pair = mean of `seconds` over seeds; per call adds map_s where the files carry it
-    assert scores["optflow-template"]["per_pair_s"] == pytest.approx(0.115)
-    assert scores["optflow-template"]["per_call_s"] == pytest.approx(0.315)
-    assert scores["none-sift"]["per_call_s"] is None and scores["none-sift"]["per_pair_s"] == pytest.approx(0.11)
+    # fair timing, in timings.json (not scores.json, whose bytes then reproduce): per pair = mean of `seconds` over
+    # seeds; per call adds map_s where the files carry it
+    timings = json.loads((root / "timings.json").read_text())
+    assert not {"per_pair_s", "total_s", "fps"} & set(scores["optflow-template"]) and set(timings) == set(scores)
+    assert timings["optflow-template"]["per_pair_s"] == pytest.approx(0.115)
+    assert timings["optflow-template"]["per_call_s"] == pytest.approx(0.315)
+    assert timings["none-sift"]["per_call_s"] is None and timings["none-sift"]["per_pair_s"] == pytest.approx(0.11)
     cdf = pd.read_csv(root / "cdf.csv")
     assert {"cdf_low", "cdf_high"} <= set(cdf.columns)
     assert (cdf["cdf_low"] <= cdf["cdf"] + 1e-12).all() and (cdf["cdf"] <= cdf["cdf_high"] + 1e-12).all()
@@ -122,7 +128,9 @@ def test_score_and_report_aggregate_two_seeds(tmp_path):
     first = next(line for line in report.splitlines() if line.startswith("Verdict:"))
     assert "optflow-template" in first and "holds across seeds" in first and "On night pairs" in first
     assert "Seeds: 2 trainings" in report and "no-information reference" in report and "study: p" in report
-    assert "computed once at teach time" in report and (root / "report.html").is_file()
+    assert (root / "report.html").is_file() and "[timing.md](timing.md)" in report and "## Table 3" not in report
+    timing_md = (root / "timing.md").read_text()
+    assert "## Table 3" in timing_md and "computed once at teach time" in timing_md and "optflow-template" in timing_md
     # the per-condition section: a table row per condition, a CDF grid per condition, the error by query hour
     assert "## By condition" in report and "figures/cdf_grid_night.png" in report
     assert (root / "figures" / "cdf_grid_day.png").is_file() and (root / "figures" / "error_by_hour.png").is_file()
@@ -159,5 +167,5 @@ def test_analysis_with_one_seed_says_the_seeds_are_not_measured():
     from landmarks.evaluate.errors import score
 
     scores = {k: score(runs.estimate[k][0], gt, combination=k, threshold_px=70.0) for k in runs.estimate}
-    md = "\n".join(statistics_markdown(two, scores, {k: s.to_dict() for k, s in scores.items()}))
+    md = "\n".join(statistics_markdown(two, scores))
     assert "needs at least 3" in md and "Seeds:" not in md

@@ -40,7 +40,6 @@ TINY = [
 # the baseline: every stage and every aligner is exercised, at half the cost of all four methods.
 TINY_METHODS = ["optflow", "temporal"]
 TINY_RUN = [*TINY, f"pipeline.methods=[{','.join(TINY_METHODS)}]"]
-TIMING_COLUMNS = ["detect_s", "match_s", "seconds", "map_s"]
 
 
 def results_overrides(results: Path) -> list[str]:

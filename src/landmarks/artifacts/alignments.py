@@ -1,27 +1,49 @@
-"""The align stage's results: one CSV per combination and seed; read as frames, or every seed's as one ``Runs``."""
+"""The align stage's results: one CSV per combination and seed, its seconds in a CSV of their own
+(``Layout.alignment_timing_csv``: the estimates' file then has the same bytes on every run); read back together as
+frames, or every seed's as one ``Runs``."""
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 
+from landmarks.artifacts.atomic import write_csv_atomic
 from landmarks.artifacts.errors import ArtifactError
 from landmarks.artifacts.layout import Combination, Layout
 from landmarks.artifacts.rectified import PAIRS_CSV, Rectified
+from landmarks.artifacts.timings import ALIGNMENT_TIMING_COLUMNS as TIMING_COLUMNS
 from landmarks.types.runs import Runs
 
-TIMING_COLUMNS = ("detect_s", "match_s", "seconds", "map_s")
+
+def write_alignment(layout: Layout, combo: Combination, frame: pd.DataFrame) -> tuple:
+    """``frame`` (``landmarks.align.pairs.align_pairs``'s table) as the combination's alignment CSV, without the
+    timing columns, and those columns (with ``pair_id``) as its timing CSV; returns both paths. The timings are
+    written first: a reader never finds new estimates beside old seconds."""
+    timing = [c for c in TIMING_COLUMNS if c in frame.columns]
+    out, timing_out = layout.alignment_csv(combo.method, combo.aligner), layout.alignment_timing_csv(combo.method,
+                                                                                                     combo.aligner)
+    write_csv_atomic(timing_out, frame[["pair_id", *timing]])
+    write_csv_atomic(out, frame.drop(columns=timing))
+    return out, timing_out
 
 
 def load_alignments(layout: Layout, combos: list[Combination]) -> dict[str, pd.DataFrame]:
     """Alignment frames of those ``combos`` that have a file for ``layout``'s seed, keyed by combination name, in
-    the order given."""
+    the order given; each with its timing columns where its timing CSV exists (one line naming it when that
+    file does not cover the same pairs)."""
     frames = {}
     for combo in combos:
         path = layout.alignment_csv(combo.method, combo.aligner)
         if path.is_file():
-            frames[combo.name] = pd.read_csv(path, dtype={"map_image": str, "query_image": str})
-            frames[combo.name].attrs["path"] = path
+            frame = pd.read_csv(path, dtype={"map_image": str, "query_image": str})
+            timing_path = layout.alignment_timing_csv(combo.method, combo.aligner)
+            if timing_path.is_file() and not set(TIMING_COLUMNS) & set(frame.columns):
+                timing = pd.read_csv(timing_path)
+                if sorted(timing["pair_id"].tolist()) != sorted(frame["pair_id"].tolist()):
+                    raise ArtifactError(f"{timing_path}: timings of other pairs than {path}; re-run align")
+                frame = frame.merge(timing, on="pair_id", how="left", sort=False)
+            frame.attrs["path"] = path
+            frames[combo.name] = frame
     return frames
 
 

@@ -3,28 +3,45 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
-from landmarks.artifacts.errors import require
+from landmarks.artifacts.errors import ArtifactError, require
 from landmarks.artifacts.rectified import Rectified, read_provenance
+from landmarks.artifacts.timings import read_timing
 from landmarks.data.records import DataError
 from landmarks.types.detections import Detections
 from landmarks.types.rle import detections_from_dict
 
 
-def load_detections(folder: Path, rect: Rectified) -> dict[str, dict[str, tuple[Detections, float]]]:
-    """fold index -> image id -> (Detections, seconds of inference) for every evaluation image."""
+def load_detections(folder: Path, rect: Rectified, timing: Path | None = None
+                    ) -> dict[str, dict[str, tuple[Detections, float]]]:
+    """fold index -> image id -> (Detections, seconds of inference) for every evaluation image.
+
+    The seconds come from the infer stage's ``timing`` file (``Layout.detections_timing``); where it is not given
+    they are NaN. Given but missing, or without an image's seconds, it is refused in one line (the align stage's
+    per-pair seconds would otherwise hide the network's)."""
     if folder.is_dir():
         rect.check_made_from(folder, read_provenance(folder), "python -m stages.infer")
+    seconds = None
+    if timing is not None:
+        seconds = read_timing(require(timing, "python -m stages.infer"))
     out = {}
     for fold in rect.folds:
         path = require(folder / f"fold{fold.index}.json", "python -m stages.infer")
         try:
             raw = json.loads(path.read_text())
-            out[fold.index] = {k: (detections_from_dict(v), float(v["seconds"])) for k, v in raw.items()}
+            out[fold.index] = {k: (detections_from_dict(v), math.nan) for k, v in raw.items()}
         except (ValueError, KeyError, TypeError) as exc:
             raise DataError(f"{path}: unreadable detections ({type(exc).__name__}: {exc})") from None
         check_matches_images(path, out[fold.index], fold, rect)
+        if seconds is not None:
+            fold_seconds = seconds.get(str(fold.index), {})
+            missing = sorted(set(out[fold.index]) - set(fold_seconds))
+            if missing:
+                raise ArtifactError(f"{timing}: no seconds for {len(missing)} images of {path} (e.g. {missing[0]}); "
+                                    "re-run `python -m stages.infer`")
+            out[fold.index] = {k: (d, float(fold_seconds[k])) for k, (d, _) in out[fold.index].items()}
     return out
 
 

@@ -77,5 +77,28 @@ class Layout:
 
     def alignment_csv(self, method: str, aligner: str) -> Path:
         """The baseline method's alignments use no detections, so no seed: they stay under ``<dataset>/``."""
-        base = self.root if method == self.baseline_method else self.seed_root
-        return base / self.names["alignment"] / f"{method}-{aligner}.csv"
+        return self._combination_root(method) / self.names["alignment"] / f"{method}-{aligner}.csv"
+
+    def alignment_timing_csv(self, method: str, aligner: str) -> Path:
+        """The seconds of :meth:`alignment_csv`'s pairs (``pair_id`` and the timing columns), in a file of their own."""
+        return self._combination_root(method) / self.names["timing"] / "align" / f"{method}-{aligner}.csv"
+
+    def masks_timing(self, method: str) -> Path:
+        """The generate_masks stage's seconds for ``method`` (seed-independent, as the masks)."""
+        return self.root / self.names["timing"] / "generate_masks" / f"{method}.json"
+
+    def training_timing(self, method: str) -> Path:
+        """The train stage's seconds per epoch of each fold of ``method``."""
+        return self.seed_root / self.names["timing"] / "train" / f"{method}.json"
+
+    def detections_timing(self, method: str) -> Path:
+        """The infer stage's seconds per evaluation image of each fold of ``method``."""
+        return self.seed_root / self.names["timing"] / "infer" / f"{method}.json"
+
+    @property
+    def navigation_timing(self) -> Path:
+        """The navigate stage's wall-clock seconds."""
+        return self.root / self.names["timing"] / "navigate.json"
+
+    def _combination_root(self, method: str) -> Path:
+        return self.root if method == self.baseline_method else self.seed_root

@@ -1,6 +1,7 @@
 """The per-method figures in one file (``pipeline.layout.method_metrics``, a DVC metrics file): mask quality from
 each method's masks folder, detector training results from its models folder, so that `dvc metrics show` and
-`dvc metrics diff` compare mask precision/recall and validation mAP between experiments like the scores."""
+`dvc metrics diff` compare mask precision/recall and validation mAP between experiments like the scores. No seconds:
+they are the stages' timing files', so this file's hash changes only when a figure does."""
 
 from __future__ import annotations
 
@@ -11,8 +12,7 @@ from pathlib import Path
 from landmarks.artifacts.errors import ArtifactError, require
 from landmarks.artifacts.layout import Layout
 
-MASK_KEYS = ("precision", "recall", "dynamic_fraction", "masks_per_image", "seconds_per_image",
-             "area_fraction_over_third", "n_images")
+MASK_KEYS = ("precision", "recall", "dynamic_fraction", "masks_per_image", "area_fraction_over_third", "n_images")
 TRAIN_KEYS = ("bbox_map", "segm_map", "bbox_map_50", "segm_map_50")
 
 
@@ -27,12 +27,12 @@ def read_metrics(path: Path, produced_by: str) -> dict:
 
 
 def fold_metrics(doc: dict) -> dict:
-    """A models folder's ``metrics.json`` reduced to what is compared: per fold the seconds per epoch, the final
-    validation mAP (``TRAIN_KEYS``) and, where training recorded it, the same per condition of the validation
+    """A models folder's ``metrics.json`` reduced to what is compared: per fold the final validation mAP
+    (``TRAIN_KEYS``) and, where training recorded it, the same per condition of the validation
     images (``by_condition``)."""
     out = {}
     for fold, m in doc.items():
-        row = {"seconds_per_epoch": m["seconds_per_epoch"], **{k: m["final"][k] for k in TRAIN_KEYS if k in m["final"]}}
+        row = {k: m["final"][k] for k in TRAIN_KEYS if k in m["final"]}
         by_condition = {c: {k: v[k] for k in TRAIN_KEYS if k in v} for c, v in m.get("final_by_condition", {}).items()}
         if by_condition:
             row["by_condition"] = by_condition

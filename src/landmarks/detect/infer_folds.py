@@ -1,8 +1,9 @@
 """Detections of a mask method: each fold's detector on the evaluation images of that fold's pairs.
 
 ``detect_method`` writes ``<detections>/<method>/<fold>.json`` (image id -> scores, boxes, RLE masks at the
-evaluation resolution, and the seconds the network took on that one image), filtered as in the study, the
-provenance, and ``gallery.png``: map | query pairs with their detections.
+evaluation resolution), filtered as in the study, the provenance, and ``gallery.png``: map | query pairs with their
+detections; the seconds the network took on each image go to a file of their own (``Layout.detections_timing``), so
+the detections' bytes are the same on every run.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ def detect_method(layout: Layout, rect: Rectified, method: str, detector: Detect
     if models.is_dir():
         rect.check_made_from(models, read_provenance(models), f"python -m stages.train +method={method}")
     seconds, counts = [], []
+    timing: dict[str, dict[str, float]] = {}
     with atomic_dir(layout.detections_of(method)) as out:
         gallery_rows = []
         for fold in rect.folds:
@@ -70,13 +72,15 @@ def detect_method(layout: Layout, rect: Rectified, method: str, detector: Detect
                 dt = time.perf_counter() - t0
                 seconds.append(dt)
                 counts.append(len(det))
-                found[image_id] = {**detections_to_dict(det), "seconds": dt}
+                found[image_id] = detections_to_dict(det)
+                timing.setdefault(str(fold.index), {})[image_id] = dt
             write_json_atomic(out / f"{stem}.json", found)
             for p in fold_pairs[:: max(1, len(fold_pairs) // GALLERY_PAIRS)][: GALLERY_PAIRS // len(rect.folds) + 1]:
                 gallery_rows.append([overlay(rect, p.map_id, found, "map"), overlay(rect, p.query_id, found, "query")])
         write_bytes_atomic(out / layout.names["gallery"], encode_png(tile(gallery_rows[:GALLERY_PAIRS])))
         write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
         rect.check_unchanged()  # a rectify meanwhile: publish nothing
+        write_json_atomic(layout.detections_timing(method), timing)  # first: never new detections beside old seconds
     return InferenceSummary(counts, seconds)
 
 

@@ -1,9 +1,10 @@
 """Training a mask method's detectors: one Mask R-CNN per fold, on that fold's generated masks.
 
 ``train_method`` writes ``<models>/<method>/<fold>.pt`` (weights), ``metrics.json`` (per fold: images, epochs,
-seconds per epoch, the saved model's validation box/mask mAP, overall and per condition label of the validation
+the saved model's validation box/mask mAP, overall and per condition label of the validation
 images, and the best epoch) and the provenance, and logs every epoch (losses, learning rate, validation mAP: the
-curves) with DVCLive under ``<training>/<method>/<fold>/``. The training samples go ``rect.meta["pyramid_levels"]``
+curves) with DVCLive under ``<training>/<method>/<fold>/``; the seconds per epoch go to ``Layout.training_timing``
+(a file of their own: the models folder's bytes are then the same on every run). The training samples go ``rect.meta["pyramid_levels"]``
 steps down the pyramid, the very size ``Rectified.eval_image`` gives the detector at inference. Interrupted
 training resumes from its last epoch (``checkpoint``).
 """
@@ -20,6 +21,7 @@ from landmarks.artifacts.atomic import atomic_dir, write_json_atomic
 from landmarks.artifacts.errors import require
 from landmarks.artifacts.layout import Layout
 from landmarks.artifacts.rectified import PROVENANCE_JSON, Rectified
+from landmarks.artifacts.timings import TRAINING_TIMING_KEYS, split_each
 from landmarks.data.records import DataError
 from landmarks.detect.augment import PhotometricAugmentation
 from landmarks.detect.checkpoint import checkpoint_path, load_checkpoint, save_torch, training_key
@@ -119,17 +121,20 @@ def training_samples(rect: Rectified, masks: dict) -> list[tuple]:
 
 def train_method(layout: Layout, rect: Rectified, method: str, detector: DetectorSpec,
                  settings: TrainingSettings) -> dict:
-    """Train and publish every fold's detector of ``method``; returns the metrics written (fold stem -> dict).
-    The finished models are the artifact: their checkpoints are removed once it is published."""
+    """Train and publish every fold's detector of ``method``; returns the metrics (fold stem -> dict, the seconds
+    per epoch included, which go to their own file). The finished models are the artifact: their checkpoints are
+    removed once it is published."""
     results, checkpoints = {}, []
     with atomic_dir(layout.model_of(method)) as out:
         for fold in rect.folds:
             stem = layout.fold(fold.index)
             results[stem], ckpt = train_fold(layout, rect, method, fold.index, detector, settings, out)
             checkpoints.append(ckpt)
-        write_json_atomic(out / layout.names["metrics"], results)
+        kept, seconds = split_each(results, TRAINING_TIMING_KEYS)
+        write_json_atomic(out / layout.names["metrics"], kept)
         write_json_atomic(out / PROVENANCE_JSON, {"rectified": rect.identity})
         rect.check_unchanged()  # a rectify meanwhile: publish nothing
+        write_json_atomic(layout.training_timing(method), seconds)
     for ckpt in checkpoints:
         ckpt.unlink(missing_ok=True)
     return results

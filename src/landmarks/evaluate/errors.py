@@ -247,6 +247,9 @@ def json_record(record) -> dict:
     return {k: _json_float(v) if isinstance(v, float) else v for k, v in asdict(record).items()}
 
 
+TIMING_FIELDS = ("detection_s", "matching_s", "total_s", "fps")  # Scores' seconds (seconds_per_pair)
+
+
 @dataclass(frozen=True)
 class Scores:
     """The scores of one combination on one dataset.
@@ -304,10 +307,11 @@ class Scores:
     @classmethod
     def from_dict(cls, d: Mapping) -> "Scores":
         """Inverse of :meth:`to_dict`. ``None`` becomes NaN, except ``fps``, where it was either: a ``total_s``
-        of 0 restores ``inf``."""
+        of 0 restores ``inf``. The timings (``detection_s``, ``matching_s``, ``total_s``, ``fps``) may be absent:
+        ``scores.json`` keeps them in a file of its own; they are then NaN."""
         kw = {}
         for f in fields(cls):
-            v = d[f.name]
+            v = d.get(f.name) if f.name in TIMING_FIELDS else d[f.name]
             if f.type in ("float", float):
                 v = math.nan if v is None else float(v)
             kw[f.name] = v

@@ -22,12 +22,13 @@ from landmarks.evaluate.analysis import Analysis, analyse, cdf_bands
 from landmarks.evaluate.errors import Scores
 from landmarks.evaluate.figures import figure_png, plot_cdf_grid, plot_error_by_hour, plot_error_distribution
 from landmarks.evaluate.html import markdown_to_html
-from landmarks.evaluate.mask_sections import MethodArtifacts, mask_sections
+from landmarks.evaluate.mask_sections import MethodArtifacts, mask_sections, stage_timing_sections
 from landmarks.evaluate.settings import ScoreSettings, ViewerSettings
 from landmarks.evaluate.tables import (
     condition_table,
     scores_table,
     statistics_markdown,
+    timing_markdown,
     to_markdown,
     verdict_markdown,
 )
@@ -60,8 +61,8 @@ class ReportSettings:
 @dataclass(frozen=True)
 class ReportInputs:
     """The data of one dataset: the rectified artifact (``rect``: meta, pairs, images), ``scores.json`` as read,
-    the viewer seed's alignment frames, its detections, the mask methods' artifacts, and the figures folder's name
-    (``pipeline.layout.figures``)."""
+    the viewer seed's alignment frames, its detections, the mask methods' artifacts, the figures folder's name
+    (``pipeline.layout.figures``) and the timing file's (``pipeline.layout.timing_report``, which the report links)."""
 
     rect: Rectified
     score_dicts: Mapping[str, Mapping]
@@ -69,13 +70,15 @@ class ReportInputs:
     detections_of: DetectionsOf
     methods: list[MethodArtifacts]
     figures_dir: str
+    timing_file: str
 
 
 @dataclass(frozen=True)
 class Report:
-    """What the report stage writes: ``markdown``, ``html``, ``stats`` (``stats.json``) and ``figures`` (PNG bytes by
-    path under the dataset folder). Every figure under ``replaced`` belongs to this report: that folder is written
-    whole, so no stale panel of an earlier report survives. ``message`` is the stage's last line."""
+    """What the report stage writes: ``markdown``, ``html``, ``stats`` (``stats.json``), ``figures`` (PNG bytes by
+    path under the dataset folder) and ``timing`` (``timing.md``: the seconds, apart so that the rest reproduces
+    byte for byte). Every figure under ``replaced`` belongs to this report: that folder is written whole, so no stale
+    panel of an earlier report survives. ``message`` is the stage's last line."""
 
     markdown: str
     html: str
@@ -83,6 +86,7 @@ class Report:
     figures: dict[str, bytes]
     replaced: str
     message: str
+    timing: str
 
 
 def scored_runs(runs: Runs, settings: ScoreSettings, scored) -> Runs:
@@ -199,14 +203,18 @@ def build_report(inputs: ReportInputs, runs: Runs, settings: ReportSettings) -> 
         "",
         f"![error CDFs]({fig_dir}/cdf_grid.png)",
         "",
-        *statistics_markdown(analysis, scores, inputs.score_dicts),
+        *statistics_markdown(analysis, scores),
+        f"Seconds (Table 3, every combination's per pair, mask generation, training): "
+        f"[{inputs.timing_file}]({inputs.timing_file}), a file of its own (they differ on every run, so they stay "
+        "out of this one).",
+        "",
         *by_condition,
         f"![errors per representative]({fig_dir}/errors_representatives.png)",
         "",
         "## All combinations",
         "",
         to_markdown(scores_table(scores)[["n_pairs", "n_undecided", "mean_error_px", "median_error_px", "failure_rate",
-                                          "auc_at_threshold", "total_s"]]),
+                                          "auc_at_threshold"]]),
         "",
     ]
     embedded = dict(figures)  # the galleries are the mask and infer stages' files: embedded, not rewritten
@@ -225,8 +233,10 @@ def build_report(inputs: ReportInputs, runs: Runs, settings: ReportSettings) -> 
                   f"(and best-fused); it runs after this report. Its table and figures: [{md_path}]({md_path}) "
                   f"(self-contained: {html_path}).", ""]
     md = "\n".join(lines)
+    timing = "\n".join([f"# Seconds: {meta['dataset']}", "", *timing_markdown(reps, inputs.score_dicts),
+                        *stage_timing_sections(inputs.methods)])
     return Report(md, markdown_to_html(md, embedded, f"report {meta['dataset']}"), analysis.to_dict(), figures,
-                  f"{fig_dir}/{FAILURES}", f"representatives: {', '.join(reps)}")
+                  f"{fig_dir}/{FAILURES}", f"representatives: {', '.join(reps)}", timing)
 
 
 def unscored_report(inputs: ReportInputs, settings: ReportSettings) -> Report:
@@ -234,8 +244,9 @@ def unscored_report(inputs: ReportInputs, settings: ReportSettings) -> Report:
     their estimates (per method, the combination that decided most pairs, and the baseline)."""
     rect, meta = inputs.rect, inputs.rect.meta
     scores = {k: Scores.from_dict(v) for k, v in inputs.score_dicts.items()}
-    table = pd.DataFrame([{"combination": k, "pairs": s.n_pairs, "undecided": s.n_undecided,
-                           "ms/pair": round(1e3 * s.total_s, 1), "pairs/s": round(s.fps, 2)}
+    table = pd.DataFrame([{"combination": k, "pairs": s.n_pairs, "undecided": s.n_undecided}
+                          for k, s in scores.items()]).set_index("combination")
+    times = pd.DataFrame([{"combination": k, "ms/pair": round(1e3 * s.total_s, 1), "pairs/s": round(s.fps, 2)}
                           for k, s in scores.items()]).set_index("combination")
     best: dict[str, str] = {}
     for k, s in scores.items():
@@ -249,10 +260,13 @@ def unscored_report(inputs: ReportInputs, settings: ReportSettings) -> Report:
              f"{meta['n_eval_pairs']} evaluation pairs, aligned at {int(meta['eval_width'])} px wide",
              "- no ground truth was given: the pairs were aligned, not scored (no errors, failures or statistics; "
              "add a ground-truth file to score them)", "",
-             "## Pairs aligned per combination", "", to_markdown(table), ""]
+             "## Pairs aligned per combination", "", to_markdown(table), "",
+             f"Seconds per pair: [{inputs.timing_file}]({inputs.timing_file}).", ""]
     lines += failure_sections(rect, frames, shown, settings.viewer, inputs.detections_of, inputs.figures_dir,
                               figures)
     md = "\n".join(lines)
+    timing = "\n".join([f"# Seconds: {meta['dataset']}", "", "## Seconds per pair", "", to_markdown(times), "",
+                        *stage_timing_sections(inputs.methods)])
     return Report(md, markdown_to_html(md, figures, f"report {meta['dataset']}"),
                   {"ground_truth": False, "representatives": []}, figures, inputs.figures_dir,
-                  f"no ground truth was given, {len(shown)} combinations shown")
+                  f"no ground truth was given, {len(shown)} combinations shown", timing)

@@ -10,6 +10,7 @@ from pathlib import Path
 from landmarks.artifacts import Layout
 from landmarks.artifacts.detections import load_detections
 from landmarks.artifacts.rectified import Rectified
+from landmarks.artifacts.timings import read_timing
 from landmarks.evaluate.mask_sections import MethodArtifacts
 from landmarks.evaluate.viewer_sections import DetectionsOf
 
@@ -23,7 +24,8 @@ def _png_or_none(path: Path, root: Path) -> tuple[str, bytes] | None:
 
 
 def read_method_artifacts(layout: Layout, methods: list[str]) -> list[MethodArtifacts]:
-    """Per mask method: the masks folder's and the models folder's metrics (``layout.names["metrics"]``) and the
+    """Per mask method: the masks folder's and the models folder's metrics (``layout.names["metrics"]``), the two
+    stages' timing files, and the
     masks' and detections' galleries, each None where the stage has not run (models and detections of
     ``layout``'s seed)."""
     metrics = layout.names["metrics"]
@@ -34,6 +36,8 @@ def read_method_artifacts(layout: Layout, methods: list[str]) -> list[MethodArti
             method=method,
             masks=_json_or_none(masks / metrics),
             training=_json_or_none(layout.model_of(method) / metrics),
+            masks_timing=read_timing(layout.masks_timing(method)),
+            training_timing=read_timing(layout.training_timing(method)),
             mask_gallery=_png_or_none(masks / layout.names["gallery"], layout.root),
             detection_gallery=_png_or_none(layout.detections_of(method) / layout.names["gallery"], layout.root),
         ))

@@ -293,6 +293,31 @@ def fair_timing_table(scores: Mapping[str, Mapping], representatives: Iterable[s
     return pd.DataFrame(rows, columns=cols).set_index("combination")
 
 
+def timing_markdown(representatives: Iterable[str], score_dicts: Mapping[str, Mapping]) -> list[str]:
+    """Table 3 (``timing.md``, beside the report: seconds differ on every run, so they stay out of ``report.md``)
+    and every combination's seconds per pair, from the score entries with their timings merged
+    (``landmarks.artifacts.timings.read_scores``)."""
+    every = pd.DataFrame([{"combination": k, "per pair [s]": d.get("per_pair_s", d.get("total_s")),
+                           "FPS": d.get("fps"), "map side [s]": d.get("map_s")} for k, d in score_dicts.items()],
+                         columns=["combination", "per pair [s]", "FPS", "map side [s]"]).set_index("combination")
+    return [
+        "## Table 3: seconds per pair and frames per second per representative",
+        "",
+        "Every method's map side (landmark detections, and SIFT's keypoints and descriptors too) is computed once "
+        "at teach time, as a robot stores it: `per pair` is the query side only (the `seconds` column of the "
+        "alignment timing files: the query's network and the matching), and FPS is its inverse. `per call` adds the "
+        "map image's teach-time seconds (`map_s`), the cost of one aligner call with nothing stored (n/a when the "
+        "timing files carry no `map_s`).",
+        "",
+        to_markdown(fair_timing_table(score_dicts, representatives)),
+        "",
+        "## Every combination",
+        "",
+        to_markdown(every),
+        "",
+    ]
+
+
 def verdict_markdown(analysis) -> str:
     """The report's opening paragraph: the best combination, its difference from the baseline with the interval and
     the paired test's p-value, per condition when the pairs carry one, and whether it holds across seeds."""
@@ -325,11 +350,12 @@ def verdict_markdown(analysis) -> str:
     return text
 
 
-def statistics_markdown(analysis, scores: Mapping[str, Scores], score_dicts: Mapping[str, Mapping]) -> list[str]:
+def statistics_markdown(analysis, scores: Mapping[str, Scores]) -> list[str]:
     """The report's statistics sections as markdown lines: Table 1 (both meaningfulness tests), the tests of
-    difference, Table 2 with intervals, Table 3 (fair timing), and the seeds.
+    difference, Table 2 with intervals, and the seeds (Table 3, the timing, is :func:`timing_markdown`'s: a file of
+    its own).
 
-    ``scores`` are the :class:`Scores` of ``scores.json`` and ``score_dicts`` its raw entries (timings).
+    ``scores`` are the :class:`Scores` of ``scores.json``.
     """
     a = analysis
     level = next(iter(a.intervals.values()))["mean_error_px"].level if a.intervals else 0.95
@@ -371,16 +397,6 @@ def statistics_markdown(analysis, scores: Mapping[str, Scores], score_dicts: Map
         f"## Table 2: mean absolute error per representative ({pct} bootstrap intervals, places resampled)",
         "",
         to_markdown(interval_error_table(a, scores)),
-        "",
-        "## Table 3: seconds per pair and frames per second per representative",
-        "",
-        "Every method's map side (landmark detections, and SIFT's keypoints and descriptors too) is computed once "
-        "at teach time, as a robot stores it: `per pair` is the query side only (the `seconds` column of the "
-        "alignment files: the query's network and the matching), and FPS is its inverse. `per call` adds the map "
-        "image's teach-time seconds (`map_s`), the cost of one aligner call with nothing stored (n/a when the "
-        "alignment files carry no `map_s`).",
-        "",
-        to_markdown(fair_timing_table(score_dicts, a.representatives)),
         "",
     ]
     if len(a.seeds) > 1:

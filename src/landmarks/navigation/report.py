@@ -112,11 +112,11 @@ def figure_png(fig) -> bytes:
 
 
 def navigation_report(result: NavigationRun, configured: Mapping, latency: Mapping[str, float | None],
-                      provenance: dict, seconds: float, dataset: str) -> NavigationReport:
+                      provenance: dict, dataset: str) -> NavigationReport:
     """The outputs of one experiment. configured: the settings as configured (written as they are, with the
     evaluation camera and the path's facts added; the report reads its teach_time, conditions, odometry, repeat,
-    speed, spacing, corridor and perfect depth); latency: per combination, None when measured; seconds: the run's
-    wall time; dataset: its name, for the titles."""
+    speed, spacing, corridor and perfect depth); latency: per combination, None when measured; dataset: its name, for
+    the titles. The run's wall time is not among them: the navigate stage writes it to a timing file of its own."""
     path, small = result.path, result.camera
     summary = finite({
         "settings": {**configured, "px_per_rad": small.px_per_rad, "eval_size": [small.width, small.height],
@@ -124,7 +124,6 @@ def navigation_report(result: NavigationRun, configured: Mapping, latency: Mappi
         "runs": result.runs,
         "latencies": {k: v for k, v in latency.items() if v is not None},
         "provenance": provenance,
-        "seconds": seconds,
     })
     table = to_markdown(summary_table(finite(result.runs)), index=False, floatfmt=".3g")
     title = f"{dataset}: teach {configured['teach_time']}, {path.length:.0f} m {'loop' if path.closed else 'path'}"
