@@ -317,4 +317,4 @@ stages:
       - seed
     outs:
       - ${pipeline.results}/synthetic/${pipeline.layout.navigation}
-      - ${pipeline.results}/synthetic/${pipeline.layout.timing}/navigate.json
+      - ${pipeline.results}/${pipeline.layout.timing}/navigate/synthetic.json

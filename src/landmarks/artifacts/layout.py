@@ -97,8 +97,9 @@ class Layout:
 
     @property
     def navigation_timing(self) -> Path:
-        """The navigate stage's wall-clock seconds."""
-        return self.root / self.names["timing"] / "navigate.json"
+        """The navigate stage's wall-clock seconds, under ``<results>/timing/`` (outside the dataset's timing folder,
+        which score and report read: navigate runs after them)."""
+        return self.results_root / self.names["timing"] / "navigate" / f"{self.root.name}.json"
 
     def _combination_root(self, method: str) -> Path:
         return self.root if method == self.baseline_method else self.seed_root
