@@ -79,10 +79,21 @@ def test_dvc_outputs_are_the_layouts_paths(hydra_ctx, dvc_index):
             assert rel(layout.alignment_csv(combo.method, combo.aligner)) in produced or combo.method != baseline.method
         assert rel(layout.alignment_csv(baseline.method, baseline.aligner)) in produced
         for path in (layout.scores, layout.cdf, layout.stats, layout.report, layout.report_html, layout.figures,
-                     layout.method_metrics):
+                     layout.method_metrics, layout.timings, layout.timing_report):
             assert rel(path) in produced, f"no dvc.yaml stage outputs {rel(path)}"
+        # every stage's seconds are an output of that stage (issue 30: apart from its results)
+        assert rel(layout.alignment_timing_csv(baseline.method, baseline.aligner)) in outs[f"align_baseline@{dataset}"]
+        for seed in cfg.pipeline.seeds:
+            seeded = layout.for_seed(seed)
+            for method in cfg.pipeline.methods:
+                key = f"{dataset}-{method}-{seed}"
+                assert rel(layout.masks_timing(method)) in outs[f"generate_masks@{dataset}-{method}"]
+                assert rel(seeded.training_timing(method)) in outs[f"train@{key}"]
+                assert rel(seeded.detections_timing(method)) in outs[f"infer@{key}"]
+                for aligner in cfg.pipeline.method_aligners:
+                    assert rel(seeded.alignment_timing_csv(method, aligner)) in outs[f"align@{dataset}-{method}-{aligner}-{seed}"]
     synthetic = layout_of(cfg, "synthetic")
-    assert rel(synthetic.navigation) in outs["navigate"]
+    assert rel(synthetic.navigation) in outs["navigate"] and rel(synthetic.navigation_timing) in outs["navigate"]
     assert rel(synthetic.results_root / cfg.pipeline.layout.summary) in outs["summary"]
 
 

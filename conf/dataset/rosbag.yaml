@@ -13,6 +13,7 @@ loader:
   place_spacing_m: 1.0                     # one place per metre of odometry, as the study
   ground_truth_file: ground_truth.csv      # optional: traversal,place,shift_px (place in metres); without it: aligned, not scored
   map_traversal: null                      # a bag's name; null: the earliest traversal
+  min_step_m: 0.01                         # odometry distance grows once the pose moved this far (noise at a stop is not distance)
 split:
   _target_: landmarks.data.split.TemporalCut
   n_eval_traversals: 1

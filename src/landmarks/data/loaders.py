@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from landmarks.data.ground_truth import pairs_of, read_shifts
 from landmarks.data.imageio import read_rgb
 from landmarks.data.records import DataError, Dataset, ImageRecord, Pair, dataset_name_of
 
@@ -307,32 +308,11 @@ def _folder_pairs(gt_path: Path, ids: dict, order: list[str], map_trav: str) -> 
         return []
     if map_trav not in order:
         raise DataError(f"{gt_path}: map traversal {map_trav!r} is not in the times file")
-    shifts, line_of = {}, {}
+    return pairs_of(gt_path, read_shifts(gt_path, _ground_truth_place, ids), ids, order, map_trav)
+
+
+def _ground_truth_place(text: str) -> float:
     try:
-        gt_lines = gt_path.read_text(encoding="utf-8-sig").splitlines()
-    except UnicodeDecodeError:
-        raise DataError(f"{gt_path}: not a text file (expected columns traversal,place,shift_px)") from None
-    for lineno, row in enumerate(csv.DictReader(gt_lines), start=2):
-        try:
-            key = (row["traversal"].strip(), _place_key(row["place"].strip()))
-            shift = float(row["shift_px"])
-        except (KeyError, AttributeError, ValueError, TypeError, DataError):
-            raise DataError(f"{gt_path}:{lineno}: expected 'traversal,place,shift_px' with numbers") from None
-        if not np.isfinite(shift):
-            raise DataError(f"{gt_path}:{lineno}: non-finite shift")
-        if key not in ids:
-            raise DataError(f"{gt_path}:{lineno}: no image for traversal {key[0]!r} at place {row['place']}")
-        if key in shifts:
-            raise DataError(f"{gt_path}:{lineno}: traversal {key[0]!r} at place {row['place'].strip()} listed "
-                            f"twice (first on line {line_of[key]})")
-        shifts[key], line_of[key] = shift, lineno
-    pairs = []
-    for (trav, place), shift in sorted(shifts.items(), key=lambda kv: (order.index(kv[0][0]), kv[0][1])):
-        if trav == map_trav or (map_trav, place) not in ids:
-            continue
-        pairs.append(Pair(len(pairs), ids[(map_trav, place)], ids[(trav, place)], shift - shifts.get((map_trav, place), 0.0)))
-    if not pairs:
-        # Ground truth was given but scores nothing: never a silent "mean error nan".
-        raise DataError(f"{gt_path}: no evaluation pair (ground truth was given, but no listed image of a traversal "
-                        f"other than the map {map_trav!r} has a map image at its place)")
-    return pairs
+        return _place_key(text)
+    except DataError:  # its line speaks of image names: a ground-truth row's place is a number that is not one
+        raise ValueError(text) from None

@@ -4,10 +4,16 @@ Built on the pure-Python ``rosbags`` library (no ROS installation) and ``rosbags
 (``sensor_msgs/Image`` and ``sensor_msgs/CompressedImage``). The user names the image topic, the odometry topic
 (``nav_msgs/Odometry``) and, optionally, a ``sensor_msgs/CameraInfo`` topic whose calibration undistorts the images.
 
-Places: the odometry of each traversal gives its cumulative travelled distance (in the odometry's x-y plane); each
+A split ROS 1 recording (``rosbag record --split``: ``run_0.bag``, ``run_1.bag``, ...) is one traversal, named
+after the parts' prefix (:func:`traversal_parts`); an unfinished ``*.bag.active`` is left out with a warning.
+
+Places: the odometry of each traversal gives its cumulative travelled distance (in the odometry's x-y plane, from
+anchor to anchor ``min_step_m`` apart, so that pose noise while standing still is not distance); each
 image gets the distance at its stamp (linear between odometry messages), and place k is the image nearest to
 ``k * place_spacing_m``, so place k of every traversal is k spacings from its start. A place whose nearest image
-is more than half a spacing away is kept, with a warning naming the bag and the places. Times are the images'
+is more than half a spacing away is kept, with a warning naming the bag and the places; so are images outside the
+odometry's time span, which are left out with a warning (``meta["odometry_coverage"]``: the share covered, per
+traversal). Times are the images'
 header stamps (UNIX seconds). Traversals are ordered by the stamp of their first image; the first (or
 ``map_traversal``, by bag name) is the map.
 
@@ -22,8 +28,8 @@ Bad input raises :class:`~landmarks.data.records.DataError` with one line naming
 
 from __future__ import annotations
 
-import csv
 import math
+import re
 import warnings
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -33,6 +39,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from landmarks.data.ground_truth import pairs_of, read_shifts
 from landmarks.data.records import DataError, Dataset, ImageRecord, Pair
 
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
@@ -58,12 +65,19 @@ class FrameRef:
 
 
 def bag_paths(root: str | Path) -> list[Path]:
-    """The traversals under ``root``: ``*.bag`` files (ROS 1) and folders with a ``metadata.yaml`` (ROS 2)."""
+    """The bags under ``root``: ``*.bag`` files (ROS 1) and folders with a ``metadata.yaml`` (ROS 2). An unfinished
+    recording (``*.bag.active``: rosbag record was stopped before it closed the bag) is left out with a warning
+    naming it (``rosbag reindex`` then renaming it repairs it)."""
     root = Path(root)
     if not root.is_dir():
         raise DataError(f"{root}: rosbag dataset folder is missing")
     found = [p for p in sorted(root.iterdir())
              if (p.is_file() and p.suffix == ".bag") or (p.is_dir() and (p / "metadata.yaml").is_file())]
+    active = [p.name for p in sorted(root.glob("*.bag.active"))]
+    if active:
+        warnings.warn(f"{root}: {len(active)} unfinished recording(s) left out ({', '.join(active[:5])}"
+                      f"{', ...' if len(active) > 5 else ''}): `rosbag reindex` them and drop the .active suffix to "
+                      "use them", BagWarning, stacklevel=2)
     for p in sorted(root.iterdir()):  # a ROS 2 recording that lost its index is refused, not silently left out
         storage = p.is_dir() and (any(p.glob("*.db3")) or any(p.glob("*.mcap")))
         if storage and not (p / "metadata.yaml").is_file():
@@ -76,6 +90,56 @@ def bag_paths(root: str | Path) -> list[Path]:
 
 def bag_name(path: Path) -> str:
     return path.stem if path.suffix == ".bag" else path.name
+
+
+_SPLIT_PART = re.compile(r"^(?P<prefix>.+)_(?P<index>0|[1-9]\d*)\.bag$")  # rosbag's _%d: never zero-padded
+SPLIT_GAP_S = 60.0  # a split recording's next part starts at once; an hour later it is another drive
+
+
+def traversal_parts(bags: list[Path]) -> list[list[Path]]:
+    """The bags grouped into traversals: the parts of a split ROS 1 recording (``rosbag record --split`` writes
+    ``<prefix>_0.bag``, ``<prefix>_1.bag``, ...: two or more files whose indices, never zero-padded, run 0, 1, 2,
+    ... without a gap) are one traversal, in index order; every other bag (``traversal_000.bag``) is a traversal of
+    its own. (A split ROS 2 recording is one folder already.) Loading then checks that each part starts where the
+    previous one ended, within ``SPLIT_GAP_S``."""
+    groups: dict[str, dict[int, Path]] = {}
+    for p in bags:
+        m = _SPLIT_PART.match(p.name) if p.is_file() else None
+        if m:
+            groups.setdefault(m["prefix"], {})[int(m["index"])] = p
+    split = {prefix: [parts[i] for i in sorted(parts)] for prefix, parts in groups.items()
+             if len(parts) > 1 and sorted(parts) == list(range(len(parts)))}
+    member = {p: prefix for prefix, parts in split.items() for p in parts}
+    out, seen = [], set()
+    for p in bags:
+        if p not in member:
+            out.append([p])
+        elif member[p] not in seen:
+            seen.add(member[p])
+            out.append(split[member[p]])
+    return out
+
+
+def traversal_name(parts: list[Path]) -> str:
+    """A traversal's name: its bag's (file stem or ROS 2 folder name), or a split recording's common prefix."""
+    return bag_name(parts[0]) if len(parts) == 1 else _SPLIT_PART.match(parts[0].name)["prefix"]
+
+
+def travelled_distance(xy: np.ndarray, min_step_m: float) -> np.ndarray:
+    """Cumulative distance along poses ``xy`` (N x 2) that does not grow while the robot stands still: the path is
+    followed from anchor to anchor, a new anchor where the pose has moved more than ``min_step_m`` from the last
+    one, and each pose gets the distance of the last anchor (pose noise below the step is never summed).
+    ``min_step_m`` 0: every pose is an anchor, the plain sum of the steps."""
+    out = np.zeros(len(xy))
+    if len(xy) == 0:
+        return out
+    anchor, base = xy[0], 0.0
+    for i in range(1, len(xy)):
+        step = float(np.hypot(*(xy[i] - anchor)))
+        if step > min_step_m:
+            base, anchor = base + step, xy[i]
+        out[i] = base
+    return out
 
 
 def _open_reader(path: Path):
@@ -128,18 +192,21 @@ class _Traversal:
     distances: list  # odometry distance of the chosen frame, per place
     calibration: tuple | None  # (camera_matrix 3x3, distortion) or None
     compressed: bool
+    odometry_coverage: float  # the share of its images that lie within the odometry's time span
+    parts: tuple  # the bag files it was read from (several: a split recording)
 
 
-def _scan_bag(path: Path, image_topic: str, odometry_topic: str, camera_info_topic: str | None,
-              place_spacing_m: float, progress: bool) -> _Traversal:
+def _read_part(path: Path, image_topic: str, odometry_topic: str, camera_info_topic: str | None,
+               progress: bool) -> dict:
+    """One bag's image stamps and references, odometry stamps and positions, first CameraInfo (streamed)."""
     reader = _open_reader(path)
     try:
         image_conns = _topic(reader, path, image_topic, IMAGE_TYPES, "image")
         odom_conns = _topic(reader, path, odometry_topic, (ODOMETRY_TYPE,), "odometry")
         info_conns = (_topic(reader, path, camera_info_topic, (CAMERA_INFO_TYPE,), "camera info")
                       if camera_info_topic else [])
-        compressed = image_conns[0].msgtype.endswith("CompressedImage")
-        img_stamps, img_refs, odom_stamps, odom_xy, info = [], [], [], [], None
+        part = {"compressed": image_conns[0].msgtype.endswith("CompressedImage"), "img_t": [], "refs": [],
+                "odom_t": [], "xy": [], "info": None}
         last_ts, same = None, 0
         conns = image_conns + odom_conns + info_conns
         n_total = sum(reader.topics[t].msgcount for t in {c.topic for c in conns})
@@ -151,21 +218,44 @@ def _scan_bag(path: Path, image_topic: str, odometry_topic: str, camera_info_top
                         same = same + 1 if timestamp == last_ts else 0
                         last_ts = timestamp
                         msg = reader.deserialize(raw, conn.msgtype)
-                        img_stamps.append(_stamp(msg))
-                        img_refs.append(FrameRef(str(path), image_topic, int(timestamp), same))
+                        part["img_t"].append(_stamp(msg))
+                        part["refs"].append(FrameRef(str(path), image_topic, int(timestamp), same))
                     elif conn.topic == odometry_topic:
                         msg = reader.deserialize(raw, conn.msgtype)
-                        odom_stamps.append(_stamp(msg))
+                        part["odom_t"].append(_stamp(msg))
                         p = msg.pose.pose.position
-                        odom_xy.append((float(p.x), float(p.y)))
-                    elif info is None:
-                        info = reader.deserialize(raw, conn.msgtype)
+                        part["xy"].append((float(p.x), float(p.y)))
+                    elif part["info"] is None:
+                        part["info"] = reader.deserialize(raw, conn.msgtype)
         except DataError:
             raise
         except Exception as exc:  # noqa: BLE001 - a chunk or message that cannot be read: the bag is damaged
             raise DataError(f"{path}: truncated or unreadable bag ({_reason(exc)})") from None
     finally:
         reader.close()
+    return part
+
+
+def _scan_bag(parts: list[Path], image_topic: str, odometry_topic: str, camera_info_topic: str | None,
+              place_spacing_m: float, progress: bool, min_step_m: float = 0.0) -> _Traversal:
+    """One traversal from its bag, or from the parts of a split recording in order (their stamps must run on:
+    a part that starts before the previous one ended is refused in one line naming both)."""
+    path = parts[0]
+    read = [_read_part(p, image_topic, odometry_topic, camera_info_topic, progress) for p in parts]
+    for prev, cur, a, b in zip(parts, parts[1:], read, read[1:]):
+        if a["img_t"] and b["img_t"] and b["img_t"][0] < a["img_t"][-1]:
+            raise DataError(f"{cur}: a part of the split recording {traversal_name(parts)!r} "
+                            f"that starts before {prev.name} ends ({b['img_t'][0]:.3f} s < {a['img_t'][-1]:.3f} s)")
+        if a["img_t"] and b["img_t"] and b["img_t"][0] - a["img_t"][-1] > SPLIT_GAP_S:
+            raise DataError(f"{cur}: named as the next part of the split recording {traversal_name(parts)!r}, but it "
+                            f"starts {b['img_t'][0] - a['img_t'][-1]:.0f} s after {prev.name} ends (a split's parts "
+                            f"follow within {SPLIT_GAP_S:g} s); rename one to keep them as traversals of their own")
+    img_stamps = [t for r in read for t in r["img_t"]]
+    img_refs = [f for r in read for f in r["refs"]]
+    odom_stamps = [t for r in read for t in r["odom_t"]]
+    odom_xy = [xy for r in read for xy in r["xy"]]
+    info = next((r["info"] for r in read if r["info"] is not None), None)
+    compressed = read[0]["compressed"]
     if not img_stamps:
         raise DataError(f"{path}: topic {image_topic!r} holds no messages")
     if len(odom_stamps) < 2:
@@ -173,12 +263,17 @@ def _scan_bag(path: Path, image_topic: str, odometry_topic: str, camera_info_top
     img_t, odom_t = np.asarray(img_stamps), np.asarray(odom_stamps)
     _check_monotonic(path, img_t, f"image ({image_topic})")
     _check_monotonic(path, odom_t, f"odometry ({odometry_topic})")
-    xy = np.asarray(odom_xy)
-    dist = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    dist = travelled_distance(np.asarray(odom_xy), min_step_m)
     inside = (img_t >= odom_t[0]) & (img_t <= odom_t[-1])
     if not inside.any():
         raise DataError(f"{path}: no image stamp lies within the odometry's time span "
                         f"({odom_t[0]:.3f}-{odom_t[-1]:.3f} s)")
+    before, after = int((img_t < odom_t[0]).sum()), int((img_t > odom_t[-1]).sum())
+    if before or after:
+        warnings.warn(f"{path}: the odometry covers {odom_t[0] - img_t[0]:.2f}-{odom_t[-1] - img_t[0]:.2f} s of the "
+                      f"images' {img_t[-1] - img_t[0]:.2f} s: {before} image(s) before it starts and {after} after it "
+                      "ends are left out (places count from the first image the odometry covers)",
+                      BagWarning, stacklevel=3)
     idx = np.flatnonzero(inside)
     img_d = np.interp(img_t[idx], odom_t, dist)
     first, travelled = float(img_d[0]), float(img_d[-1] - img_d[0])
@@ -196,8 +291,9 @@ def _scan_bag(path: Path, image_topic: str, odometry_topic: str, camera_info_top
                       f"the farthest is {gaps.max():.2f} m away)", BagWarning, stacklevel=3)
     chosen = idx[nearest]
     calibration = _calibration(path, info, camera_info_topic) if camera_info_topic else None
-    return _Traversal(bag_name(path), path, [img_refs[i] for i in chosen], [float(img_t[i]) for i in chosen],
-                      [float(d - first) for d in img_d[nearest]], calibration, compressed)
+    return _Traversal(traversal_name(parts), path, [img_refs[i] for i in chosen], [float(img_t[i]) for i in chosen],
+                      [float(d - first) for d in img_d[nearest]], calibration, compressed,
+                      float(inside.mean()), tuple(str(p) for p in parts))
 
 
 def _calibration(path: Path, info, topic: str):
@@ -216,28 +312,16 @@ def _calibration(path: Path, info, topic: str):
 
 
 def decode_image(msg) -> np.ndarray:
-    """An Image or CompressedImage message as H x W x 3 uint8 RGB (grayscale replicated, alpha dropped)."""
+    """An Image or CompressedImage message as H x W x 3 uint8 RGB, converted by ``rosbags-image`` from the
+    message's own encoding: rgb8, bgr8, rgba8, bgra8 (alpha dropped), mono8 (grey replicated), mono16 and 16-bit
+    PNG (the high byte: the format's range, never the image's own maximum), the four 8-bit Bayer patterns
+    (demosaiced), yuv422 / uyvy / yuyv, and JPEG or PNG compressed images."""
     from rosbags.image import message_to_cvimage
 
-    img = message_to_cvimage(msg)
+    img = message_to_cvimage(msg, "rgb8")
     if img is None or img.size == 0:
         raise ValueError("empty image")
-    fmt = getattr(msg, "format", None)
-    encoding = "bgr8" if fmt is not None else msg.encoding
-    if img.ndim == 3 and img.shape[2] == 4:
-        encoding = {"rgba8": "rgb8", "bgra8": "bgr8"}.get(encoding, "bgr8")
-        img = img[:, :, :3]
-    if img.dtype != np.uint8:
-        img = (img.astype(np.float32) * (255.0 / max(float(img.max()), 1.0))).astype(np.uint8)
-    if img.ndim == 2:
-        return np.repeat(img[:, :, None], 3, axis=2)
-    if img.shape[2] == 1:
-        return np.repeat(img, 3, axis=2)
-    if encoding.startswith(("bayer", "yuv", "uyvy", "yuyv", "nv")):
-        from rosbags.image import convert_color
-
-        return np.ascontiguousarray(convert_color(img, encoding, "rgb8"))
-    return np.ascontiguousarray(img if encoding.startswith("rgb") else img[:, :, ::-1])
+    return np.ascontiguousarray(img)
 
 
 class BagImageReader:
@@ -317,16 +401,24 @@ def load_rosbag(
     ground_truth_file: str = "ground_truth.csv",
     map_traversal: str | None = None,
     progress: bool = True,
+    min_step_m: float = 0.01,
 ) -> Dataset:
-    """One bag per traversal under ``root`` (see the module docstring); images are read lazily from the bags."""
+    """One bag per traversal under ``root`` (see the module docstring), or one split recording's parts
+    (:func:`traversal_parts`); images are read lazily from the bags. ``min_step_m``: the odometry's distance grows
+    only once the pose has moved that far (:func:`travelled_distance`: pose noise while standing still is not
+    distance)."""
     root = Path(root)
     if not place_spacing_m > 0:
         raise DataError(f"{root}: place_spacing_m must be positive, got {place_spacing_m}")
-    bags = bag_paths(root)
+    if not (math.isfinite(min_step_m) and 0 <= min_step_m < place_spacing_m):
+        raise DataError(f"{root}: min_step_m must be at least 0 and less than place_spacing_m ({place_spacing_m:g}), "
+                        f"got {min_step_m}")
+    groups = traversal_parts(bag_paths(root))
     travs = []
-    with tqdm(total=len(bags), desc=f"{name}: bags", unit="bag", disable=not progress or len(bags) < 2) as bar:
-        for p in bags:
-            travs.append(_scan_bag(p, image_topic, odometry_topic, camera_info_topic, place_spacing_m, progress))
+    with tqdm(total=len(groups), desc=f"{name}: bags", unit="bag", disable=not progress or len(groups) < 2) as bar:
+        for parts in groups:
+            travs.append(_scan_bag(parts, image_topic, odometry_topic, camera_info_topic, place_spacing_m, progress,
+                                   min_step_m))
             bar.update()
     names = [t.name for t in travs]
     if len(set(names)) != len(names):
@@ -352,7 +444,7 @@ def load_rosbag(
         pairs = _pairs_with_ground_truth(gt_path, ids, order, map_name, place_spacing_m)
     else:
         pairs = _pairs_without_ground_truth(ids, order, map_name)
-    calibrations = {str(t.path): t.calibration for t in travs}
+    calibrations = {part: t.calibration for t in travs for part in t.parts}
     probe = BagImageReader(frames, calibrations)(records[0].image_id)
     size = (probe.shape[1], probe.shape[0])
     return Dataset(name, tuple(records), tuple(pairs), size[0], size[1], BagImageReader(frames, calibrations, size),
@@ -360,7 +452,9 @@ def load_rosbag(
                          "place_spacing_m": float(place_spacing_m), "ground_truth": gt_path.is_file(),
                          "compressed": any(t.compressed for t in travs),
                          "calibrated": any(t.calibration is not None for t in travs),
-                         "place_distances_m": {t.name: t.distances for t in travs}})
+                         "place_distances_m": {t.name: t.distances for t in travs},
+                         "odometry_coverage": {t.name: t.odometry_coverage for t in travs},
+                         "bag_parts": {t.name: [Path(p).name for p in t.parts] for t in travs}})
 
 
 def _pairs_without_ground_truth(ids: dict, order: list[str], map_name: str) -> list[Pair]:
@@ -376,41 +470,71 @@ def _pairs_without_ground_truth(ids: dict, order: list[str], map_name: str) -> l
 
 def _pairs_with_ground_truth(gt_path: Path, ids: dict, order: list[str], map_name: str,
                              spacing: float) -> list[Pair]:
-    shifts = {}
-    with gt_path.open(newline="") as fh:
-        for lineno, row in enumerate(csv.DictReader(fh), start=2):
-            try:
-                trav, place_m, shift = row["traversal"].strip(), float(row["place"]), float(row["shift_px"])
-            except (KeyError, AttributeError, ValueError, TypeError):
-                raise DataError(f"{gt_path}:{lineno}: expected 'traversal,place,shift_px' with numbers") from None
-            if not (np.isfinite(shift) and np.isfinite(place_m)):
-                raise DataError(f"{gt_path}:{lineno}: non-finite place or shift")
-            k = round(place_m / spacing)
-            if abs(place_m / spacing - k) > _PLACE_TOL:
-                raise DataError(f"{gt_path}:{lineno}: place {row['place'].strip()} m is not a multiple of the "
-                                f"place spacing ({spacing:g} m)")
-            if (trav, k) not in ids:
-                raise DataError(f"{gt_path}:{lineno}: no image for traversal {trav!r} at place {row['place'].strip()} m")
-            shifts[(trav, k)] = shift
-    pairs = []
-    for (trav, k), shift in sorted(shifts.items(), key=lambda kv: (order.index(kv[0][0]), kv[0][1])):
-        if trav == map_name or (map_name, k) not in ids:
-            continue
-        pairs.append(Pair(len(pairs), ids[(map_name, k)], ids[(trav, k)], shift - shifts.get((map_name, k), 0.0)))
-    return pairs
+    def place_of(text: str) -> int:
+        place_m = float(text)
+        if not math.isfinite(place_m):
+            raise ValueError(text)
+        k = round(place_m / spacing)
+        if abs(place_m / spacing - k) > _PLACE_TOL:
+            raise DataError(f"place {text} m is not a multiple of the place spacing ({spacing:g} m)")
+        return k
+
+    return pairs_of(gt_path, read_shifts(gt_path, place_of, ids), ids, order, map_name)
 
 
 def _quaternion_z(yaw: float):
     return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
 
 
+_BAYER_OFFSETS = {"rggb": ((0, 0), (0, 1), (1, 1)), "bggr": ((1, 1), (0, 1), (0, 0)),
+                  "gbrg": ((1, 0), (0, 0), (0, 1)), "grbg": ((0, 1), (0, 0), (1, 0))}  # (row, col) of R, G, B
+
+
+def encode_raw(rgb: np.ndarray, encoding: str) -> tuple[np.ndarray, int]:
+    """An H x W x 3 uint8 RGB image as a raw ``sensor_msgs/Image``'s bytes and step in ``encoding``, as a camera
+    driver writes it: rgb8, bgr8, rgba8, bgra8 (opaque alpha), mono8, mono16 (grey x 257, little-endian),
+    bayer_rggb8 / bggr8 / gbrg8 / grbg8 (the mosaic of one sample per pixel), yuv422 (UYVY, BT.601 studio range)."""
+    h, w = rgb.shape[:2]
+    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    if encoding in ("rgb8", "bgr8", "rgba8", "bgra8"):
+        img = rgb if encoding.startswith("rgb") else rgb[:, :, ::-1]
+        if encoding.endswith("a8"):
+            img = np.dstack([img, np.full((h, w), 255, np.uint8)])
+        return np.ascontiguousarray(img).reshape(-1), img.shape[2] * w
+    if encoding == "mono8":
+        return grey.reshape(-1), w
+    if encoding == "mono16":
+        return (grey.astype("<u2") * 257).view(np.uint8).reshape(-1), 2 * w
+    if encoding.startswith("bayer_") and encoding[6:10] in _BAYER_OFFSETS:
+        mosaic = np.empty((h, w), np.uint8)
+        for channel, (r, c) in enumerate(_BAYER_OFFSETS[encoding[6:10]]):
+            mosaic[r::2, c::2] = rgb[r::2, c::2, channel]
+        g_other = {"rggb": (1, 0), "bggr": (1, 0), "gbrg": (1, 1), "grbg": (1, 1)}[encoding[6:10]]
+        mosaic[g_other[0]::2, g_other[1]::2] = rgb[g_other[0]::2, g_other[1]::2, 1]  # the second green site
+        return mosaic.reshape(-1), w
+    if encoding in ("yuv422", "uyvy"):
+        if w % 2:
+            raise ValueError("yuv422 needs an even width")
+        # BT.601 studio range (Y 16-235), what OpenCV's UYVY decoding and camera drivers assume
+        yuv = rgb.astype(np.float32) @ np.array([[0.257, -0.148, 0.439], [0.504, -0.291, -0.368],
+                                                 [0.098, 0.439, -0.071]], np.float32) + np.float32([16, 128, 128])
+        u = (yuv[:, 0::2, 1] + yuv[:, 1::2, 1]) / 2
+        v = (yuv[:, 0::2, 2] + yuv[:, 1::2, 2]) / 2
+        packed = np.empty((h, w, 2), np.uint8)
+        packed[:, 0::2, 0], packed[:, 1::2, 0] = np.clip(np.round(u), 0, 255), np.clip(np.round(v), 0, 255)
+        packed[:, :, 1] = np.clip(np.round(yuv[:, :, 0]), 0, 255)
+        return packed.reshape(-1), 2 * w
+    raise ValueError(f"encoding {encoding!r} is not one encode_raw writes")
+
+
 def write_bag(path: str | Path, images, odometry, *, image_topic: str = "/camera/image_raw",
               odometry_topic: str = "/odom", camera_info_topic: str | None = None, camera_info=None,
-              compressed: bool = False, jpeg_quality: int = 95, ros2: bool = False, frame_id: str = "camera") -> Path:
+              compressed: bool | str = False, jpeg_quality: int = 95, ros2: bool = False, frame_id: str = "camera",
+              encoding: str = "rgb8") -> Path:
     """Write a traversal as a ROS 1 ``.bag`` (``ros2=False``) or a ROS 2 folder with rosbags' own writers.
 
-    ``images``: iterable of (stamp_ns, H x W x 3 uint8 RGB) or (stamp_ns, image, receive_ns); raw messages are
-    ``rgb8``, compressed ones JPEG.
+    ``images``: iterable of (stamp_ns, H x W x 3 uint8 RGB) or (stamp_ns, image, receive_ns); raw messages in
+    ``encoding`` (:func:`encode_raw`), compressed ones (``compressed``: True or "jpeg", or "png") in that format.
     ``odometry``: iterable of (stamp_ns, x, y, yaw) or (stamp_ns, x, y, yaw, receive_ns). ``camera_info``: (camera_matrix 3x3, distortion, (w, h)),
     published once at the first image's stamp on ``camera_info_topic``. Messages go in stamp order; the bag's
     receive time is the stamp unless given.
@@ -434,16 +558,19 @@ def write_bag(path: str | Path, images, odometry, *, image_topic: str = "/camera
     for stamp, img, *received in images:
         receive = int(received[0]) if received else int(stamp)
         if compressed:
-            ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(img[:, :, ::-1]), [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
+            fmt = "png" if compressed == "png" else "jpeg"
+            params = [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality] if fmt == "jpeg" else []
+            ok, buf = cv2.imencode(".png" if fmt == "png" else ".jpg", np.ascontiguousarray(img[:, :, ::-1]), params)
             if not ok:
-                raise ValueError("JPEG encoding failed")
-            msg = T["sensor_msgs/msg/CompressedImage"](header=header(stamp, frame_id), format="jpeg",
+                raise ValueError(f"{fmt} encoding failed")
+            msg = T["sensor_msgs/msg/CompressedImage"](header=header(stamp, frame_id), format=fmt,
                                                         data=buf.reshape(-1))
             events.append((receive, 1, image_topic, msg, "sensor_msgs/msg/CompressedImage"))
         else:
             h, w = img.shape[:2]
-            msg = T["sensor_msgs/msg/Image"](header=header(stamp, frame_id), height=h, width=w, encoding="rgb8",
-                                              is_bigendian=0, step=3 * w, data=np.ascontiguousarray(img).reshape(-1))
+            data, step = encode_raw(img, encoding)
+            msg = T["sensor_msgs/msg/Image"](header=header(stamp, frame_id), height=h, width=w, encoding=encoding,
+                                              is_bigendian=0, step=step, data=data)
             events.append((receive, 1, image_topic, msg, "sensor_msgs/msg/Image"))
     for stamp, x, y, yaw, *received in odometry:
         qx, qy, qz, qw = _quaternion_z(float(yaw))
