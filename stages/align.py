@@ -18,6 +18,7 @@ from landmarks.artifacts.detections import load_detections
 from landmarks.artifacts.rectified import Rectified
 from stages.cli import (
     StageError,
+    aligner_settings_hash,
     build_component,
     component,
     layout_of,
@@ -37,6 +38,7 @@ def run_combination(cfg: DictConfig, layout: Layout, rect: Rectified, combo: Com
         detections = load_detections(layout.detections_of(combo.method), rect,
                                      layout.detections_timing(combo.method))
     frame = align_pairs(rect, aligner, detections, desc=combo.name)
+    frame["settings"] = aligner_settings_hash(cfg, combo.aligner)  # which settings made these rows (score checks)
     out = layout.alignment_csv(combo.method, combo.aligner)
     if rect.eval_pairs and frame.empty:
         raise StageError(f"{combo.name}: no pair aligned; the earlier {out} is kept")

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import errno
 import functools
-import hashlib
-import json
 import math
 import os
 import subprocess
@@ -26,6 +24,7 @@ from hydra.utils import get_class
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from landmarks.artifacts import Combination, Layout
+from landmarks.artifacts.settings import settings_hash
 from landmarks.data.records import DataError, dataset_name_of
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
@@ -319,9 +318,14 @@ def selected_methods(cfg: DictConfig) -> list[str]:
 # What produced a result (report headers).
 
 def params_hash(cfg: DictConfig) -> str:
-    """sha256 of the composed, resolved configuration (minus Hydra's own settings), first 12 hex digits."""
-    text = json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:12]
+    """``settings_hash`` of the composed, resolved configuration (minus Hydra's own settings)."""
+    return settings_hash(OmegaConf.to_container(cfg, resolve=True))
+
+
+def aligner_settings_hash(cfg: DictConfig, aligner: str) -> str:
+    """``settings_hash`` of what builds ``aligner`` (its composed ``impl``, paths as configured): what its
+    alignment CSVs record, and what score checks them against."""
+    return settings_hash(OmegaConf.to_container(component(cfg, "aligner", aligner).impl, resolve=True))
 
 
 def git_revision() -> str:

@@ -17,7 +17,7 @@ from landmarks.artifacts.rectified import Rectified
 from landmarks.artifacts.timings import SCORE_TIMING_KEYS, split_each
 from landmarks.evaluate.scoring import score_dataset, unscored_dataset
 from landmarks.evaluate.settings import ScoreSettings
-from stages.cli import StageError, layout_of, scored_combinations, stage_main
+from stages.cli import StageError, aligner_settings_hash, layout_of, scored_combinations, stage_main
 
 
 def run(cfg: DictConfig) -> None:
@@ -27,7 +27,9 @@ def run(cfg: DictConfig) -> None:
     if has_ground_truth and not rect.eval_pairs:
         raise StageError(f"{layout.rectified}: ground truth was given but no pair is evaluated; nothing to score "
                          f"(check dataset.split and the map traversal, then re-run rectify)")
-    runs = load_runs(layout, rect, scored_combinations(cfg), cfg.pipeline.seeds)
+    combos = scored_combinations(cfg)
+    settings = {c.name: aligner_settings_hash(cfg, c.aligner) for c in combos}
+    runs = load_runs(layout, rect, combos, cfg.pipeline.seeds, settings)
     settings = ScoreSettings.from_dict(OmegaConf.to_container(cfg.score, resolve=True))
     kw = dict(width=float(rect.meta["eval_width"]), rectified=rect.identity)
     if has_ground_truth:

@@ -79,3 +79,26 @@ def test_each_stage_has_its_own_timing_file(tmp_path):
              a0.alignment_timing_csv("m", "sift"), a1.training_timing("m")]
     assert len(set(paths)) == len(paths)
     assert all("timing" in p.parts for p in paths)
+
+
+def test_score_refuses_an_alignment_made_with_other_aligner_settings(tmp_path, capsys):
+    """Issue 33: each alignment CSV records its aligner's settings hash; scoring it under other settings is one line
+    naming the file, both hashes and the command that rebuilds it."""
+    from landmarks.artifacts.alignments import check_settings
+    from landmarks.artifacts.settings import settings_hash
+
+    layout, combo = layout_at(tmp_path / "synthetic"), Combination("optflow", "template")
+    made_with = settings_hash({"vertical_slack_px": 4})
+    frame = _frame()
+    frame["settings"] = made_with
+    write_alignment(layout, combo, frame)
+    frames = load_alignments(layout, [combo])
+    check_settings(frames, {combo.name: made_with}, lambda name: "python -m stages.align ...")  # the same: fine
+    now = settings_hash({"vertical_slack_px": 8})
+    assert now != made_with and settings_hash({"vertical_slack_px": 4}) == made_with
+    with pytest.raises(ArtifactError, match=rf"optflow-template.csv: aligned with other settings of its aligner "
+                                            rf"\({made_with}\) than conf/ composes now \({now}\); re-run `python"):
+        check_settings(frames, {combo.name: now}, lambda name: "python -m stages.align ...")
+    del frames[combo.name]["settings"]
+    check_settings(frames, {combo.name: now}, lambda name: "python -m stages.align ...")
+    assert "records no aligner settings" in capsys.readouterr().out

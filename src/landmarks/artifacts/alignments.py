@@ -4,6 +4,8 @@ frames, or every seed's as one ``Runs``."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 import pandas as pd
 
@@ -13,6 +15,12 @@ from landmarks.artifacts.layout import Combination, Layout
 from landmarks.artifacts.rectified import PAIRS_CSV, Rectified
 from landmarks.artifacts.timings import ALIGNMENT_TIMING_COLUMNS as TIMING_COLUMNS
 from landmarks.types.runs import Runs
+
+
+def _align_command(layout: Layout, name: str, seed: int) -> str:
+    method, aligner = name.split("-", 1)
+    seeded = "" if method == layout.baseline_method else f" seed={seed}"
+    return f"python -m stages.align +method={method} +aligner={aligner}{seeded}` (with the dataset's overrides"
 
 
 def write_alignment(layout: Layout, combo: Combination, frame: pd.DataFrame) -> tuple:
@@ -67,6 +75,24 @@ def check_scores_provenance(scores: dict[str, dict], rect: Rectified, path) -> N
         rect.check_made_from(f"{path} ({name})", entry.get("rectified"), "python -m stages.score")
 
 
+def check_settings(frames: dict[str, pd.DataFrame], expected: Mapping[str, str], command_of) -> None:
+    """Every alignment must have been made with the aligner settings composed now (``expected``: combination ->
+    ``settings_hash`` of its aligner's ``impl``; the ``settings`` column the align stage records): otherwise one
+    line naming the file, both hashes and ``command_of(name)``, the command that rebuilds it. A file that records
+    no settings (written before they were recorded) gets a note."""
+    for name, frame in frames.items():
+        if name not in expected:
+            continue
+        path = frame.attrs.get("path", name)
+        if "settings" not in frame:
+            print(f"note: {path} records no aligner settings; `{command_of(name)}) rebuilds it with them")
+            continue
+        recorded = frame["settings"].dropna().astype(str).unique().tolist()
+        if recorded != [expected[name]]:
+            raise ArtifactError(f"{path}: aligned with other settings of its aligner ({', '.join(recorded) or 'none'})"
+                                f" than conf/ composes now ({expected[name]}); re-run `{command_of(name)})")
+
+
 def check_same_pairs(frames: dict[str, pd.DataFrame], expected: list[int]) -> None:
     """Every combination must be scored on exactly the dataset's evaluation pairs (no silently partial file)."""
     for name, frame in frames.items():
@@ -74,8 +100,12 @@ def check_same_pairs(frames: dict[str, pd.DataFrame], expected: list[int]) -> No
             raise ArtifactError(f"alignment of {name}: {len(frame)} rows for {len(expected)} evaluation pairs; re-run align")
 
 
-def load_runs(layout: Layout, rect: Rectified, combos: list[Combination], seeds: list[int]) -> Runs:
+def load_runs(layout: Layout, rect: Rectified, combos: list[Combination], seeds: list[int],
+              settings: Mapping[str, str] | None = None) -> Runs:
     """Every one of ``combos`` aligned for every one of ``seeds``, rows in seed order, pairs in pair order.
+
+    ``settings`` (combination -> the ``settings_hash`` of its aligner now): every file must record those
+    (:func:`check_settings`).
 
     A pair's place is its map image's place (``Rectified.records``). A combination missing for some seed is left
     out (with a note). Per-pair ``condition`` labels are taken from ``pairs.csv`` or, failing that, from the
@@ -88,6 +118,8 @@ def load_runs(layout: Layout, rect: Rectified, combos: list[Combination], seeds:
     for seed in seeds:
         frames = load_alignments(layout.for_seed(seed), combos)
         check_provenance(frames, rect)
+        if settings is not None:
+            check_settings(frames, settings, lambda name: _align_command(layout, name, seed))
         check_same_pairs(frames, ids)
         per_seed.append({k: f.set_index("pair_id").loc[ids] for k, f in frames.items()})
     names = [n for n in per_seed[0] if all(n in f for f in per_seed)] if per_seed else []
