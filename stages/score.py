@@ -9,15 +9,33 @@ scores' bytes are then the same on every run) and ``layout.cdf`` (``cdf.csv``, a
 
 from __future__ import annotations
 
+from hydra import compose
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from landmarks.artifacts.alignments import load_runs
 from landmarks.artifacts.atomic import write_csv_atomic, write_json_atomic
 from landmarks.artifacts.rectified import Rectified
+from landmarks.artifacts.settings import settings_hash
 from landmarks.artifacts.timings import SCORE_TIMING_KEYS, split_each
 from landmarks.evaluate.scoring import score_dataset, unscored_dataset
 from landmarks.evaluate.settings import ScoreSettings
-from stages.cli import StageError, aligner_settings_hash, layout_of, scored_combinations, stage_main
+from stages.cli import StageError, layout_of, scored_combinations, stage_main
+
+
+def aligner_settings(cfg: DictConfig, aligners: list[str]) -> dict[str, str]:
+    """Each aligner's ``settings_hash`` as the align stage records it: the picked one (``+aligner=``) with the
+    command line's overrides of it (``aligner.impl.x=...``), every other one composed with the rest of the command
+    line (those overrides address the picked aligner only)."""
+    picked = cfg.get("aligner")
+    task = HydraConfig.get().overrides.task if HydraConfig.initialized() else []
+    rest = [o for o in task if o.lstrip("+~").split("=", 1)[0].split(".", 1)[0] not in ("aligner", "method")]
+    out = {}
+    for name in aligners:
+        composed = picked if picked is not None and picked.name == name else \
+            compose(config_name="config", overrides=[*rest, f"+aligner={name}"]).aligner
+        out[name] = settings_hash(OmegaConf.to_container(composed.impl, resolve=True))
+    return out
 
 
 def run(cfg: DictConfig) -> None:
@@ -28,7 +46,8 @@ def run(cfg: DictConfig) -> None:
         raise StageError(f"{layout.rectified}: ground truth was given but no pair is evaluated; nothing to score "
                          f"(check dataset.split and the map traversal, then re-run rectify)")
     combos = scored_combinations(cfg)
-    settings = {c.name: aligner_settings_hash(cfg, c.aligner) for c in combos}
+    hashes = aligner_settings(cfg, list(dict.fromkeys(c.aligner for c in combos)))
+    settings = {c.name: hashes[c.aligner] for c in combos}
     runs = load_runs(layout, rect, combos, cfg.pipeline.seeds, settings)
     settings = ScoreSettings.from_dict(OmegaConf.to_container(cfg.score, resolve=True))
     kw = dict(width=float(rect.meta["eval_width"]), rectified=rect.identity)

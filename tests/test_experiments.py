@@ -33,7 +33,7 @@ def make_project(root: Path, tiny: Path) -> Path:
     sh(project, "git", "config", "user.email", "ci@example.org")
     sh(project, "git", "config", "user.name", "ci")
     sh(project, "dvc", "init", "-q")
-    for part in ("rectified", "seeds/0/detections/optflow"):
+    for part in ("rectified",):
         shutil.copytree(tiny / "synthetic" / part, project / R / part)
 
     def cmd(stage: str, *extra: str) -> str:
@@ -42,19 +42,23 @@ def make_project(root: Path, tiny: Path) -> Path:
         return f'RESULTS="$(pwd)/results" && cd {shlex.quote(str(PROJECT_ROOT))} && {args} pipeline.results="$RESULTS"'
 
     stages = {
-        "align": {"cmd": cmd("align", "+method=optflow", "+aligner=template",
-                             "aligner.impl.vertical_slack_px=${template.vertical_slack_px}"),
-                  "deps": [f"{R}/rectified", f"{R}/seeds/0/detections/optflow"],
-                  "params": ["template.vertical_slack_px"],
-                  "outs": [f"{R}/seeds/0/alignment/optflow-template.csv"]},
-        "score": {"cmd": cmd("score", "+method=optflow", "+aligner=template"),
-                  "deps": [f"{R}/seeds/0/alignment"],
+        # the SIFT baseline: on the tiny world its estimates move with the vertical matching limit (a landmark
+        # aligner's do not: the tiny detectors decide no pair, whatever the setting)
+        "align": {"cmd": cmd("align", "+method=none", "+aligner=sift", "aligner.impl.max_dy_px=${sift.max_dy_px}"),
+                  "deps": [f"{R}/rectified"],
+                  "params": ["sift.max_dy_px"],
+                  "outs": [f"{R}/alignment/none-sift.csv", f"{R}/timing/align/none-sift.csv"]},
+        # score checks each alignment against the aligner settings it composes: the same override as align's
+        "score": {"cmd": cmd("score", "+method=none", "+aligner=sift", "aligner.impl.max_dy_px=${sift.max_dy_px}"),
+                  "deps": [f"{R}/alignment"],
+                  "params": ["sift.max_dy_px"],
                   "metrics": [{f"{R}/scores.json": {"cache": False}}],
+                  "outs": [{f"{R}/timings.json": {"cache": False}}],
                   "plots": [{f"{R}/cdf.csv": {"cache": False, "x": "error_px", "y": "cdf"}}]},
     }
     (project / "dvc.yaml").write_text(yaml.safe_dump({"stages": stages}, sort_keys=False))
-    (project / "params.yaml").write_text("template:\n  vertical_slack_px: 30.0\n")
-    sh(project, "dvc", "add", "-q", f"{R}/rectified", f"{R}/seeds/0/detections/optflow")
+    (project / "params.yaml").write_text("sift:\n  max_dy_px: 30.0\n")
+    sh(project, "dvc", "add", "-q", f"{R}/rectified")
     sh(project, "dvc", "repro", "-q")
     sh(project, "git", "add", "-A")
     sh(project, "git", "commit", "-q", "-m", "baseline")
@@ -65,16 +69,17 @@ def make_project(root: Path, tiny: Path) -> Path:
 def test_experiments_compare_and_queue(tiny, tmp_path):
     project = make_project(tmp_path, tiny)
     # one experiment in the workspace, with one value changed
-    sh(project, "dvc", "exp", "run", "-n", "narrow", "-S", "template.vertical_slack_px=2")
+    sh(project, "dvc", "exp", "run", "-n", "narrow", "-S", "sift.max_dy_px=2")
     params = json.loads(sh(project, "dvc", "params", "diff", "--json"))
-    change = params["params.yaml"]["template.vertical_slack_px"]
+    change = params["params.yaml"]["sift.max_dy_px"]
     assert (change["old"], change["new"]) == (30.0, 2.0)
     metrics = json.loads(sh(project, "dvc", "metrics", "diff", "--json"))
-    assert f"{R}/scores.json" in metrics  # the estimates moved with the narrower search band
+    # the estimates moved with the narrower matching band (scores.json holds no seconds: a difference is a score's)
+    assert "none-sift.mean_error_px" in metrics[f"{R}/scores.json"], metrics
     plots = sh(project, "dvc", "plots", "diff", "HEAD", "-o", str(tmp_path / "plots"))
     assert (tmp_path / "plots" / "index.html").is_file(), plots
     # two more from the queue, two workers; then every experiment side by side
-    sh(project, "dvc", "exp", "run", "--queue", "-S", "template.vertical_slack_px=10,60")
+    sh(project, "dvc", "exp", "run", "--queue", "-S", "sift.max_dy_px=10,60")
     sh(project, "dvc", "queue", "start", "-j", "2")
     sh(project, "dvc", "exp", "run", "--run-all")  # waits for the queue to drain (a no-op once it is empty)
     shown = json.loads(sh(project, "dvc", "exp", "show", "--json"))
@@ -83,8 +88,8 @@ def test_experiments_compare_and_queue(tiny, tmp_path):
     def walk(node):
         nonlocal scored
         if isinstance(node, dict):
-            if "vertical_slack_px" in node:
-                slacks.add(float(node["vertical_slack_px"]))
+            if "max_dy_px" in node:
+                slacks.add(float(node["max_dy_px"]))
             scored += f"{R}/scores.json" in node
             for value in node.values():
                 walk(value)

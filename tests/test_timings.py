@@ -102,3 +102,25 @@ def test_score_refuses_an_alignment_made_with_other_aligner_settings(tmp_path, c
     del frames[combo.name]["settings"]
     check_settings(frames, {combo.name: now}, lambda name: "python -m stages.align ...")
     assert "records no aligner settings" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_score_checks_the_settings_align_was_run_with(tiny, tmp_path):
+    """The align stage records its aligner's settings; score, with the same overrides, scores the alignment (the
+    baseline's settings composed without them: they address the picked aligner only); without them it refuses in
+    one line naming the command that rebuilds the file."""
+    import shutil
+
+    from tiny import run_stage_inprocess
+
+    results = tmp_path / "results"
+    shutil.copytree(tiny, results)
+    narrow = ["+method=optflow", "+aligner=template", "aligner.impl.vertical_slack_px=2"]
+    run_stage_inprocess("align", results, *narrow)
+    run_stage_inprocess("align", results, "+method=none", "+aligner=sift")
+    frame = pd.read_csv(results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-template.csv")
+    assert frame["settings"].nunique() == 1
+    run_stage_inprocess("score", results, *narrow)
+    refused = run_stage_inprocess("score", results, "+method=optflow", "+aligner=template", check=False)
+    assert refused.returncode == 2 and "optflow-template.csv: aligned with other settings of its aligner" in \
+        refused.error and "re-run `python -m stages.align +method=optflow +aligner=template seed=0`" in refused.error
