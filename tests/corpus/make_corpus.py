@@ -239,6 +239,12 @@ def cases() -> dict[str, dict]:
                                            "error no image for traversal 'run1' at place 9", "ground_truth.csv:11")
     c["ground_truth_wrong_header"] = case({"ground_truth.csv": "trav,place,dx\n" + gt_csv(GT).split("\n", 1)[1]},
                                           "error expected 'traversal,place,shift_px'", "ground_truth.csv:2")
+    # one ground-truth reader for every loader (issue 33): a decimal comma is refused; a spaced header is read as the
+    # file means it
+    c["ground_truth_decimal_comma"] = case({"ground_truth.csv": gt_csv(GT[:4]) + "run1,1,5,5\n" + gt_csv(GT[5:]).split(
+        "\n", 1)[1]}, "error more values than the header", "ground_truth.csv:6")
+    c["ground_truth_spaced_header"] = case({"ground_truth.csv": "traversal, place, shift_px\n" + gt_csv(GT).split(
+        "\n", 1)[1]}, "ok pairs 6")
     c["ground_truth_binary"] = case({"ground_truth.csv": b"\xff\xfe\x00\x81"}, "error not a text file", "ground_truth.csv")
     c["ground_truth_header_only"] = case({"ground_truth.csv": "traversal,place,shift_px\n"}, "error no evaluation pair",
                                          "ground_truth.csv")
