@@ -89,7 +89,10 @@ def test_with_two_pyramid_levels_training_and_detection_run_at_the_evaluation_si
     assert all(set(m) == {"bbox_map", "bbox_map_50", "segm_map", "segm_map_50", "n_val"} for m in by.values())
     assert results["fold0"]["best_epoch"] == results["fold0"]["model_epoch"] == results["fold0"]["stopped_epoch"] == 1
     models = layout.model_of("optflow")
+    # the seconds per epoch go to the train stage's timing file, the rest to metrics.json (issue 30)
+    seconds = {fold: {"seconds_per_epoch": r.pop("seconds_per_epoch")} for fold, r in results.items()}
     assert json.loads((models / "metrics.json").read_text()) == json.loads(json.dumps(results))
+    assert json.loads(layout.training_timing("optflow").read_text()) == seconds
     assert (layout.training_of("optflow") / "fold0").is_dir()  # the DVCLive curves
     assert not list((tmp_path / "ckpt").rglob("*.pt"))  # the finished model replaces its checkpoints
 
