@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import pytest
 from conftest import require_shared
+from test_rosbag import frame, odometry_line
 
 from landmarks.data.imageio import read_rgb
 from landmarks.data.records import DataError
@@ -25,16 +26,6 @@ BAYER = ["bayer_rggb8", "bayer_bggr8", "bayer_gbrg8", "bayer_grbg8"]
 
 def load(root, **kw):
     return load_rosbag(root, **{**TOPICS, **kw}, progress=False)
-
-
-def odometry_line(t0_ns, n, step_m=0.1, dt_ns=100_000_000):
-    return [(t0_ns + m * dt_ns, m * step_m, 0.0, 0.0) for m in range(n)]
-
-
-def frame(value, w=32, h=16):
-    img = np.zeros((h, w, 3), np.uint8)
-    img[..., 0] = value
-    return img
 
 
 @pytest.fixture(scope="module")
