@@ -61,19 +61,28 @@ stages:
         - ${pipeline.results}/${item}/${pipeline.layout.rectified}
 
   align_baseline:
-    foreach: ${pipeline.datasets}
-    do:
-      cmd: python -m stages.align dataset=${item} +method=${pipeline.baseline.method} +aligner=${pipeline.baseline.aligner}
-      deps:
-        - ${pipeline.results}/${item}/${pipeline.layout.rectified}
-        - ${pipeline.results}/${pipeline.layout.code}/align/${pipeline.baseline.aligner}.json
-      params:
-        # an aligner's key holds everything it is built from (composed parts and interpolated values included)
-        - aligners.${pipeline.baseline.aligner}
-        - rectify.reference_width
-      outs:
-        - ${pipeline.results}/${item}/${pipeline.layout.alignment}/${pipeline.baseline.method}-${pipeline.baseline.aligner}.csv
-        - ${pipeline.results}/${item}/${pipeline.layout.timing}/align/${pipeline.baseline.method}-${pipeline.baseline.aligner}.csv
+    # each baseline (pipeline.baselines: the aligners whose role is baseline, the strongest first) with the baseline
+    # method, once per dataset: a baseline is not trained, so it has no seed
+    matrix:
+      dataset: ${pipeline.datasets}
+      aligner: ${pipeline.baselines}
+    cmd: python -m stages.align dataset=${item.dataset} +method=${pipeline.baseline.method} +aligner=${item.aligner}
+    deps:
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${pipeline.results}/${pipeline.layout.code}/align/${item.aligner}.json
+      # the learned baselines' weights (fetch_weights runs first; a pinned file never changes, so it re-runs nothing)
+      - ${feature_weights.xfeat}
+      - ${feature_weights.aliked_n16}
+      - ${feature_weights.aliked_lightglue}
+      - ${feature_weights.disk_depth}
+      - ${feature_weights.disk_lightglue}
+    params:
+      # an aligner's key holds everything it is built from (composed parts and interpolated values included)
+      - aligners.${item.aligner}
+      - rectify.reference_width
+    outs:
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.alignment}/${pipeline.baseline.method}-${item.aligner}.csv
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.timing}/align/${pipeline.baseline.method}-${item.aligner}.csv
 
   fetch_weights:
     cmd: python -m stages.fetch_weights
@@ -85,6 +94,11 @@ stages:
     outs:
       - ${weights_file}
       - ${feature_weights.xfeat}
+      - ${feature_weights.xfeat_lighterglue}
+      - ${feature_weights.aliked_n16}
+      - ${feature_weights.aliked_lightglue}
+      - ${feature_weights.disk_depth}
+      - ${feature_weights.disk_lightglue}
 
   generate_masks:
     matrix:

@@ -61,9 +61,14 @@ pipeline:
   - masked_xfeat
   - steered
   - steered_xfeat
+  baselines:
+  - xfeat
+  - aliked_lightglue
+  - disk_lightglue
+  - sift
   baseline:
     method: none
-    aligner: sift
+    aligner: xfeat
 rectify:
   width: 640
   height: null
@@ -210,6 +215,11 @@ n_jobs: 2
 weights_file: weights/mobilenet_v2-b0353104.pth
 feature_weights:
   xfeat: weights/xfeat-0f5187fd.pt
+  xfeat_lighterglue: weights/xfeat_lighterglue-766102df.pt
+  aliked_n16: weights/aliked_n16-5be87048.pth
+  aliked_lightglue: weights/aliked_lightglue-d975e965.pth
+  disk_depth: weights/disk_depth-9c2ee4de.pth
+  disk_lightglue: weights/disk_lightglue-b5b21d47.pth
 datasets:
   planetarium:
     name: planetarium
@@ -401,6 +411,32 @@ methods:
     role: study
     label: TM
 aligners:
+  aliked_lightglue:
+    name: aliked_lightglue
+    role: baseline
+    label: ALIKED+LG
+    impl:
+      _target_: landmarks.align.glued_features.GluedFeatureAligner
+      backend:
+        _target_: landmarks.align.features.aliked.AlikedBackend
+        weights: weights/aliked_n16-5be87048.pth
+        max_keypoints: 2048
+        detection_threshold: 0.2
+        nms_radius: 2
+        threads: 1
+      glue:
+        _target_: landmarks.align.features.lightglue.LightGlueMatcher
+        weights: weights/aliked_lightglue-d975e965.pth
+        features: aliked
+        filter_threshold: 0.1
+        depth_confidence: 0.95
+        width_confidence: 0.99
+        threads: 1
+      max_dy_px: 30.0
+      bin_px: 1.0
+      window_px: 12.0
+      min_votes: 1
+      reference_width: 320
   colour_hist:
     name: colour_hist
     role: study
@@ -432,6 +468,32 @@ aligners:
       _target_: landmarks.align.conv_colour.ConvColourAligner
       max_shift_px: 160.0
       min_overlap: 0.25
+      reference_width: 320
+  disk_lightglue:
+    name: disk_lightglue
+    role: baseline
+    label: DISK+LG
+    impl:
+      _target_: landmarks.align.glued_features.GluedFeatureAligner
+      backend:
+        _target_: landmarks.align.features.disk.DiskBackend
+        weights: weights/disk_depth-9c2ee4de.pth
+        max_keypoints: 2048
+        window_size: 5
+        score_threshold: 0.0
+        threads: 1
+      glue:
+        _target_: landmarks.align.features.lightglue.LightGlueMatcher
+        weights: weights/disk_lightglue-b5b21d47.pth
+        features: disk
+        filter_threshold: 0.1
+        depth_confidence: 0.95
+        width_confidence: 0.99
+        threads: 1
+      max_dy_px: 30.0
+      bin_px: 1.0
+      window_px: 12.0
+      min_votes: 1
       reference_width: 320
   fused:
     coarse:
@@ -502,7 +564,8 @@ aligners:
   masked_xfeat:
     fine:
       name: xfeat
-      role: manual
+      role: baseline
+      strongest: true
       label: XFeat
       impl:
         _target_: landmarks.align.local_features.LocalFeatureAligner
@@ -680,7 +743,8 @@ aligners:
   steered_xfeat:
     fine:
       name: xfeat
-      role: manual
+      role: baseline
+      strongest: true
       label: XFeat
       impl:
         _target_: landmarks.align.local_features.LocalFeatureAligner
@@ -735,7 +799,8 @@ aligners:
       reference_width: 320
   xfeat:
     name: xfeat
-    role: manual
+    role: baseline
+    strongest: true
     label: XFeat
     impl:
       _target_: landmarks.align.local_features.LocalFeatureAligner
@@ -749,6 +814,52 @@ aligners:
       ratio: 0.8
       max_dy_px: 30.0
       vertical: guided
+      bin_px: 1.0
+      window_px: 12.0
+      min_votes: 1
+      reference_width: 320
+  xfeat_lighterglue:
+    fine:
+      name: xfeat
+      role: baseline
+      strongest: true
+      label: XFeat
+      impl:
+        _target_: landmarks.align.local_features.LocalFeatureAligner
+        backend:
+          _target_: landmarks.align.features.xfeat.XFeatBackend
+          weights: weights/xfeat-0f5187fd.pt
+          top_k: 4096
+          detection_threshold: 0.05
+          threads: 1
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+    name: xfeat_lighterglue
+    role: manual
+    label: XFeat+LG
+    impl:
+      _target_: landmarks.align.glued_features.GluedFeatureAligner
+      backend:
+        _target_: landmarks.align.features.xfeat.XFeatBackend
+        weights: weights/xfeat-0f5187fd.pt
+        top_k: 4096
+        detection_threshold: 0.05
+        threads: 1
+      glue:
+        _target_: landmarks.align.features.lightglue.LightGlueMatcher
+        weights: weights/xfeat_lighterglue-766102df.pt
+        features: xfeat
+        filter_threshold: 0.1
+        depth_confidence: -1.0
+        width_confidence: 0.95
+        threads: 1
+      max_dy_px: 30.0
       bin_px: 1.0
       window_px: 12.0
       min_votes: 1

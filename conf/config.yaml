@@ -28,6 +28,11 @@ weights_file: weights/mobilenet_v2-b0353104.pth
 # The learned local features' weights (`python -m stages.fetch_weights` fetches them too; each name is its pin's).
 feature_weights:
   xfeat: weights/xfeat-0f5187fd.pt
+  xfeat_lighterglue: weights/xfeat_lighterglue-766102df.pt
+  aliked_n16: weights/aliked_n16-5be87048.pth
+  aliked_lightglue: weights/aliked_lightglue-d975e965.pth
+  disk_depth: weights/disk_depth-9c2ee4de.pth
+  disk_lightglue: weights/disk_lightglue-b5b21d47.pth
 
 hydra:
   # No timestamped output folders: stages write only under pipeline.results, the layout DVC caches.

@@ -31,6 +31,11 @@ method_aligners:
 - masked_xfeat
 - steered
 - steered_xfeat
+baselines:
+- xfeat
+- aliked_lightglue
+- disk_lightglue
+- sift
 baseline:
   method: none
-  aligner: sift
+  aligner: xfeat

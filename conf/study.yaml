@@ -14,9 +14,11 @@ defaults:
   - method@methods.none: none
   - method@methods.optflow: optflow
   - method@methods.temporal: temporal
+  - aligner@aligners.aliked_lightglue: aliked_lightglue
   - aligner@aligners.colour_hist: colour_hist
   - aligner@aligners.conv: conv
   - aligner@aligners.conv_colour: conv_colour
+  - aligner@aligners.disk_lightglue: disk_lightglue
   - aligner@aligners.fused: fused
   - aligner@aligners.masked_xfeat: masked_xfeat
   - aligner@aligners.mean_colour: mean_colour
@@ -28,6 +30,7 @@ defaults:
   - aligner@aligners.steered_xfeat: steered_xfeat
   - aligner@aligners.template: template
   - aligner@aligners.xfeat: xfeat
+  - aligner@aligners.xfeat_lighterglue: xfeat_lighterglue
   # The run's one dataset is config.yaml's default: here every dataset has its key, and an
   # interpolation into `dataset.` (which would read the default's values under another key) fails.
   - override dataset: null

@@ -151,7 +151,7 @@ def check_names(cfg: DictConfig) -> None:
     named = [("dataset.name", cfg.dataset.name, True)]
     named += [(f"pipeline.datasets[{i}]", d, True) for i, d in enumerate(p.get("datasets") or [])]
     named += [(f"pipeline.layout.{k}", v, True) for k, v in OmegaConf.to_container(p.layout, resolve=True).items()]
-    for key in ("methods", "aligners", "extra_aligners"):
+    for key in ("methods", "aligners", "extra_aligners", "baselines"):
         named += [(f"pipeline.{key}[{i}]", n, False) for i, n in enumerate(p.get(key) or [])]
     named += [(f"pipeline.baseline.{k}", p.baseline[k], False) for k in ("method", "aligner")]
     named += [(f"{group}.name", cfg[group].name, False) for group in SELECTION_GROUPS if cfg.get(group) is not None]
@@ -237,9 +237,10 @@ def layout_of(cfg: DictConfig, dataset: str | None = None, seed: int | None = No
 # sees exactly the same parameters, whichever way it was started.
 
 def all_combinations(cfg: DictConfig, extras: bool = True) -> list[Combination]:
-    """The study's methods x aligners, the baseline, then (``extras``) the extra aligners for every method."""
+    """The baselines (the strongest first), the study's methods x aligners, then (``extras``) the extra aligners
+    for every method."""
     p = cfg.pipeline
-    combos = [Combination(p.baseline.method, p.baseline.aligner)]
+    combos = [Combination(p.baseline.method, a) for a in p.baselines]  # the strongest first
     combos += [Combination(m, a) for m in p.methods for a in p.aligners]
     if extras:
         combos += [Combination(m, a) for m in p.methods for a in p.extra_aligners]
@@ -365,26 +366,34 @@ def _roles(group: str, conf: Path = CONFIG_PATH) -> dict[str, dict]:
             raise StageError(f"{path}: role={role!r}: must be one of {', '.join(ROLES[group])}")
         if group == "aligner" and role == "study" and not _int(column):
             raise StageError(f"{path}: a study aligner needs `column:` (its place in the study's tables, an integer)")
-        found[path.stem] = {"role": role, "column": column}
+        strongest = node.get("strongest", False)
+        if strongest not in (True, False) or (strongest and role != "baseline"):
+            raise StageError(f"{path}: strongest={strongest!r}: only a baseline aligner says `strongest: true`")
+        found[path.stem] = {"role": role, "column": column, "strongest": strongest}
     return found
 
 
 def roster(conf: Path = CONFIG_PATH) -> dict:
     """The pipeline's lists from the roles: study methods, study aligners (by column), extra aligners, both
-    aligner lists in one (dvc.yaml's align matrix), the baseline's method and aligner (exactly one each)."""
+    aligner lists in one (dvc.yaml's align matrix), the baseline aligners (each run with the baseline method, the
+    strongest first) and the baseline every comparison is made against: the baseline method (exactly one) with the
+    strongest baseline aligner (exactly one says `strongest: true`: chosen once on the tune places)."""
     methods, aligners = _roles("method", conf), _roles("aligner", conf)
-    baseline = {}
-    for group, found in (("method", methods), ("aligner", aligners)):
-        names = [n for n, r in found.items() if r["role"] == "baseline"]
-        if len(names) != 1:
-            raise StageError(f"conf/{group}/: exactly one {group} must say `role: baseline`, found {names or 'none'}")
-        baseline[group] = names[0]
+    names = [n for n, r in methods.items() if r["role"] == "baseline"]
+    if len(names) != 1:
+        raise StageError(f"conf/method/: exactly one method must say `role: baseline`, found {names or 'none'}")
+    strongest = [n for n, r in aligners.items() if r["strongest"]]
+    if len(strongest) != 1:
+        raise StageError("conf/aligner/: exactly one baseline aligner must say `strongest: true`, found "
+                         f"{strongest or 'none'}")
+    baseline = {"method": names[0], "aligner": strongest[0]}
+    baselines = strongest + [n for n, r in aligners.items() if r["role"] == "baseline" and n != strongest[0]]
     study = sorted((n for n, r in aligners.items() if r["role"] == "study"), key=lambda n: (aligners[n]["column"], n))
     extra = [n for n, r in aligners.items() if r["role"] == "extra"]
     # method_aligners: both lists in one, what dvc.yaml's align matrix runs with every mask method (a DVC matrix
     # cannot join two lists); the stages read `aligners` and `extra_aligners`.
     return {"methods": [n for n, r in methods.items() if r["role"] == "study"], "aligners": study,
-            "extra_aligners": extra, "method_aligners": study + extra, "baseline": baseline}
+            "extra_aligners": extra, "method_aligners": study + extra, "baselines": baselines, "baseline": baseline}
 
 
 def _composable_without_command_line(path: Path) -> bool:

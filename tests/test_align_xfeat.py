@@ -53,20 +53,8 @@ def test_the_same_pair_gives_the_same_answer(xfeat_weights):
     assert first == second and a(scene[:, :320], scene[:, 7:327]) == first
 
 
-def test_no_socket_is_opened(xfeat_weights, monkeypatch):
+def test_no_socket_is_opened(xfeat_weights, no_network):
     """The network is built from the local file: kornia's downloads (torch.hub, urllib) and any socket fail here."""
-    import socket
-    import urllib.request
-
-    import torch.hub
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("a network access")
-
-    monkeypatch.setattr(socket.socket, "connect", refuse)
-    monkeypatch.setattr(urllib.request, "urlopen", refuse)
-    monkeypatch.setattr(torch.hub, "load_state_dict_from_url", refuse)
-    monkeypatch.setattr(torch.hub, "download_url_to_file", refuse)
     scene = textured(3)
     assert aligner(xfeat_weights)(scene[:, :320], scene[:, 5:325]).ok
 

@@ -22,7 +22,11 @@ def hydra_ctx():
 def test_default_config_composes(hydra_ctx):
     cfg = compose(config_name="config")
     assert cfg.dataset.name == "synthetic" and "method" not in cfg and "aligner" not in cfg
-    assert len([c for c in all_combinations(cfg, extras=False)]) == 29
+    # 4 mask methods x 7 aligners + the baselines (SIFT and the learned local features), the strongest first
+    combos = all_combinations(cfg, extras=False)
+    assert len(combos) == 28 + len(cfg.pipeline.baselines) and len(cfg.pipeline.baselines) >= 4
+    assert combos[0].name == f"{cfg.pipeline.baseline.method}-{cfg.pipeline.baseline.aligner}"
+    assert {"sift", "xfeat", "aliked_lightglue", "disk_lightglue"} <= set(cfg.pipeline.baselines)
 
 
 @pytest.mark.parametrize("dataset", GROUPS["dataset"])
@@ -82,7 +86,8 @@ def test_dvc_outputs_are_the_layouts_paths(hydra_ctx, dvc_index):
                      layout.method_metrics, layout.timings, layout.timing_report):
             assert rel(path) in produced, f"no dvc.yaml stage outputs {rel(path)}"
         # every stage's seconds are an output of that stage (issue 30: apart from its results)
-        assert rel(layout.alignment_timing_csv(baseline.method, baseline.aligner)) in outs[f"align_baseline@{dataset}"]
+        for aligner in cfg.pipeline.baselines:  # each baseline its own stage, once per dataset (no seed)
+            assert rel(layout.alignment_timing_csv(baseline.method, aligner)) in outs[f"align_baseline@{dataset}-{aligner}"]
         for seed in cfg.pipeline.seeds:
             seeded = layout.for_seed(seed)
             for method in cfg.pipeline.methods:
@@ -350,7 +355,11 @@ def test_the_roles_make_the_lists():
         assert OmegaConf.load(Path(CONFIG_DIR) / "aligner" / f"{name}.yaml").role == "study"
     columns = [OmegaConf.load(Path(CONFIG_DIR) / "aligner" / f"{n}.yaml").column for n in lists["aligners"]]
     assert columns == sorted(columns)
-    listed = {*lists["aligners"], *lists["extra_aligners"], lists["baseline"]["aligner"]}
+    for name in lists["baselines"]:
+        assert OmegaConf.load(Path(CONFIG_DIR) / "aligner" / f"{name}.yaml").role == "baseline"
+    assert lists["baselines"][0] == lists["baseline"]["aligner"]  # the strongest, which the comparisons are against
+    assert OmegaConf.load(Path(CONFIG_DIR) / "aligner" / f"{lists['baselines'][0]}.yaml").strongest is True
+    listed = {*lists["aligners"], *lists["extra_aligners"], *lists["baselines"]}
     manual = set(GROUPS["aligner"]) - listed
     assert all(OmegaConf.load(Path(CONFIG_DIR) / "aligner" / f"{n}.yaml").role == "manual" for n in manual)
 
@@ -360,7 +369,9 @@ def test_the_roles_make_the_lists():
     ("odd", "name: odd\nrole: off\n", "role=False: must be one of study, extra, baseline, manual"),
     ("odd", "name: odd\n", "role=None: must be one of study, extra, baseline, manual"),
     ("odd", "name: odd\nrole: study\n", "a study aligner needs `column:`"),
-    ("odd", "name: odd\nrole: baseline\n", "exactly one aligner must say `role: baseline`, found ['odd', 'sift']"),
+    ("odd", "name: odd\nrole: baseline\nstrongest: true\n",
+     "exactly one baseline aligner must say `strongest: true`, found ['odd', 'xfeat']"),
+    ("odd", "name: odd\nrole: extra\nstrongest: true\n", "only a baseline aligner says `strongest: true`"),
 ])
 def test_a_bad_role_or_name_stops_in_one_line(tmp_path, name, text, expected):
     import shutil

@@ -7,19 +7,19 @@ downloads, is never called. The network is built once per backend, on first use,
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from landmarks.align.features.base import Features
+from landmarks.align.features.network import LazyNetwork, image_tensor, keep_inside, torch_threads
 from landmarks.detect.weights import XFEAT, load_state_dict
 
 DESCRIPTOR_DIM = 64
 
 
 @dataclass(frozen=True, kw_only=True)
-class XFeatBackend:
+class XFeatBackend(LazyNetwork):
     """``features(img, mask)``: XFeat keypoints of an H x W x 3 RGB (or H x W gray) uint8 image.
 
     weights: the ``xfeat.pt`` file (checked against its pinned sha256 when loaded).
@@ -32,39 +32,21 @@ class XFeatBackend:
     top_k: int
     detection_threshold: float
     threads: int
-    _model: list = field(default_factory=list, init=False, repr=False, compare=False)
 
-    def model(self):
-        if not self._model:  # built lazily, so an aligner pickles (parallel launchers) without its network
-            from kornia.feature import XFeat
+    def build(self):
+        from kornia.feature import XFeat
 
-            net = XFeat(top_k=self.top_k, detection_threshold=self.detection_threshold)
-            net.net.load_state_dict(load_state_dict(self.weights, XFEAT.sha256), strict=True)
-            self._model.append(net.eval())
-        return self._model[0]
-
-    def __getstate__(self):
-        state = dict(self.__dict__)
-        state["_model"] = []
-        return state
+        net = XFeat(top_k=self.top_k, detection_threshold=self.detection_threshold)
+        net.net.load_state_dict(load_state_dict(self.weights, XFEAT.sha256), strict=True)
+        return net
 
     def features(self, img: np.ndarray, mask: np.ndarray | None = None) -> Features:
         if mask is not None and not np.asarray(mask).any():
             return Features.empty(DESCRIPTOR_DIM)
-        image = torch.from_numpy(np.ascontiguousarray(img, np.float32) / 255.0)
-        image = image.permute(2, 0, 1)[None] if image.ndim == 3 else image[None, None]
-        saved = torch.get_num_threads()
-        torch.set_num_threads(self.threads)
-        try:
-            out = self.model().detectAndCompute(image)[0]
-        finally:
-            torch.set_num_threads(saved)
+        with torch_threads(self.threads):
+            out = self.model().detectAndCompute(image_tensor(img))[0]
         xy = out["keypoints"].float().numpy().astype(np.float32)
         desc = out["descriptors"].float().numpy().astype(np.float32)
-        if mask is not None:
-            h, w = mask.shape
-            col = np.clip(np.round(xy[:, 0]).astype(int), 0, w - 1)
-            row = np.clip(np.round(xy[:, 1]).astype(int), 0, h - 1)
-            keep = np.asarray(mask, bool)[row, col]
-            xy, desc = xy[keep], desc[keep]
+        keep = keep_inside(xy, mask)
+        xy, desc = xy[keep], desc[keep]
         return Features(xy, desc)
