@@ -62,13 +62,15 @@ pipeline:
   - steered
   - steered_xfeat
   baselines:
-  - xfeat
+  - aliked
   - aliked_lightglue
+  - disk
   - disk_lightglue
   - sift
+  - xfeat
   baseline:
     method: none
-    aligner: xfeat
+    aligner: aliked
 rectify:
   width: 640
   height: null
@@ -411,7 +413,51 @@ methods:
     role: study
     label: TM
 aligners:
+  aliked:
+    name: aliked
+    role: baseline
+    strongest: true
+    label: ALIKED
+    impl:
+      _target_: landmarks.align.local_features.LocalFeatureAligner
+      backend:
+        _target_: landmarks.align.features.aliked.AlikedBackend
+        weights: weights/aliked_n16-5be87048.pth
+        max_keypoints: 2048
+        detection_threshold: 0.2
+        nms_radius: 2
+        threads: 1
+      matcher: mutual
+      ratio: 0.8
+      max_dy_px: 30.0
+      vertical: guided
+      bin_px: 1.0
+      window_px: 12.0
+      min_votes: 1
+      reference_width: 320
   aliked_lightglue:
+    fine:
+      name: aliked
+      role: baseline
+      strongest: true
+      label: ALIKED
+      impl:
+        _target_: landmarks.align.local_features.LocalFeatureAligner
+        backend:
+          _target_: landmarks.align.features.aliked.AlikedBackend
+          weights: weights/aliked_n16-5be87048.pth
+          max_keypoints: 2048
+          detection_threshold: 0.2
+          nms_radius: 2
+          threads: 1
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
     name: aliked_lightglue
     role: baseline
     label: ALIKED+LG
@@ -469,7 +515,49 @@ aligners:
       max_shift_px: 160.0
       min_overlap: 0.25
       reference_width: 320
+  disk:
+    name: disk
+    role: baseline
+    label: DISK
+    impl:
+      _target_: landmarks.align.local_features.LocalFeatureAligner
+      backend:
+        _target_: landmarks.align.features.disk.DiskBackend
+        weights: weights/disk_depth-9c2ee4de.pth
+        max_keypoints: 2048
+        window_size: 5
+        score_threshold: 0.0
+        threads: 1
+      matcher: mutual
+      ratio: 0.8
+      max_dy_px: 30.0
+      vertical: guided
+      bin_px: 1.0
+      window_px: 12.0
+      min_votes: 1
+      reference_width: 320
   disk_lightglue:
+    fine:
+      name: disk
+      role: baseline
+      label: DISK
+      impl:
+        _target_: landmarks.align.local_features.LocalFeatureAligner
+        backend:
+          _target_: landmarks.align.features.disk.DiskBackend
+          weights: weights/disk_depth-9c2ee4de.pth
+          max_keypoints: 2048
+          window_size: 5
+          score_threshold: 0.0
+          threads: 1
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
     name: disk_lightglue
     role: baseline
     label: DISK+LG
@@ -565,7 +653,6 @@ aligners:
     fine:
       name: xfeat
       role: baseline
-      strongest: true
       label: XFeat
       impl:
         _target_: landmarks.align.local_features.LocalFeatureAligner
@@ -744,7 +831,6 @@ aligners:
     fine:
       name: xfeat
       role: baseline
-      strongest: true
       label: XFeat
       impl:
         _target_: landmarks.align.local_features.LocalFeatureAligner
@@ -800,7 +886,6 @@ aligners:
   xfeat:
     name: xfeat
     role: baseline
-    strongest: true
     label: XFeat
     impl:
       _target_: landmarks.align.local_features.LocalFeatureAligner
@@ -822,7 +907,6 @@ aligners:
     fine:
       name: xfeat
       role: baseline
-      strongest: true
       label: XFeat
       impl:
         _target_: landmarks.align.local_features.LocalFeatureAligner

@@ -5,7 +5,8 @@ on planetarium places 1-3 and stromovka places 0-50, the places SIFT's default w
     PYTHONPATH=src:. python benchmarks/tune_learned.py --aligner aliked_lightglue \
         --grid 'backend.detection_threshold=0.2,0.05' --grid 'glue.filter_threshold=0.1,0.3' [--data ../shared/data]
 
-Each ``--grid`` is ``<key under aligner.impl>=<v1>,<v2>,...``; every combination of the grids runs (the first value
+Each ``--grid`` is ``<key under aligner.impl>=<v1>,<v2>,...`` (or a whole key from ``aligner.``, for a value
+that the aligner's conf interpolates from a part it composes); every combination of the grids runs (the first value
 of each is conf's, so the first row is the aligner as conf has it). Prints per variant: mean / median absolute error
 (px at 320 wide) and failures (error > 70 px) on each set's tune pairs and on both pooled (the objective: the
 lowest pooled mean wins), and the mean ms of a repeat with the map side at teach time.
@@ -68,7 +69,7 @@ def main() -> None:
     print("| variant | " + " | ".join(f"{g.name} tune" for g in groups) + " | pooled | ms per repeat |")
     print("|---|" + "---|" * (len(groups) + 2))
     for combo in itertools.product(*values) if keys else [()]:
-        overrides = [f"aligner.impl.{k}={v}" for k, v in zip(keys, combo)]
+        overrides = [f"{k if k.startswith('aligner.') else 'aligner.impl.' + k}={v}" for k, v in zip(keys, combo)]
         aligner = build(args.aligner, overrides)
         errs, secs = zip(*(tune_errors(aligner, g) for g in groups))
         cells = [f"{e.mean():.2f} / {np.median(e):.2f}, {100 * np.mean(e > FAIL_PX):.1f} %" for e in errs]

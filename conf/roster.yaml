@@ -32,10 +32,12 @@ method_aligners:
 - steered
 - steered_xfeat
 baselines:
-- xfeat
+- aliked
 - aliked_lightglue
+- disk
 - disk_lightglue
 - sift
+- xfeat
 baseline:
   method: none
-  aligner: xfeat
+  aligner: aliked

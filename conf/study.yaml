@@ -14,10 +14,12 @@ defaults:
   - method@methods.none: none
   - method@methods.optflow: optflow
   - method@methods.temporal: temporal
+  - aligner@aligners.aliked: aliked
   - aligner@aligners.aliked_lightglue: aliked_lightglue
   - aligner@aligners.colour_hist: colour_hist
   - aligner@aligners.conv: conv
   - aligner@aligners.conv_colour: conv_colour
+  - aligner@aligners.disk: disk
   - aligner@aligners.disk_lightglue: disk_lightglue
   - aligner@aligners.fused: fused
   - aligner@aligners.masked_xfeat: masked_xfeat
