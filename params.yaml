@@ -46,9 +46,9 @@ pipeline:
   - colour_hist
   extra_aligners:
   - fused
-  - masked_xfeat
+  - masked_aliked
   - steered
-  - steered_xfeat
+  - steered_aliked
   method_aligners:
   - template
   - conv
@@ -58,13 +58,12 @@ pipeline:
   - mean_colour
   - colour_hist
   - fused
-  - masked_xfeat
+  - masked_aliked
   - steered
-  - steered_xfeat
+  - steered_aliked
   baselines:
   - aliked
   - aliked_lightglue
-  - disk
   - disk_lightglue
   - sift
   - xfeat
@@ -515,49 +514,7 @@ aligners:
       max_shift_px: 160.0
       min_overlap: 0.25
       reference_width: 320
-  disk:
-    name: disk
-    role: baseline
-    label: DISK
-    impl:
-      _target_: landmarks.align.local_features.LocalFeatureAligner
-      backend:
-        _target_: landmarks.align.features.disk.DiskBackend
-        weights: weights/disk_depth-9c2ee4de.pth
-        max_keypoints: 2048
-        window_size: 5
-        score_threshold: 0.0
-        threads: 1
-      matcher: mutual
-      ratio: 0.8
-      max_dy_px: 30.0
-      vertical: guided
-      bin_px: 1.0
-      window_px: 12.0
-      min_votes: 1
-      reference_width: 320
   disk_lightglue:
-    fine:
-      name: disk
-      role: baseline
-      label: DISK
-      impl:
-        _target_: landmarks.align.local_features.LocalFeatureAligner
-        backend:
-          _target_: landmarks.align.features.disk.DiskBackend
-          weights: weights/disk_depth-9c2ee4de.pth
-          max_keypoints: 2048
-          window_size: 5
-          score_threshold: 0.0
-          threads: 1
-        matcher: mutual
-        ratio: 0.8
-        max_dy_px: 30.0
-        vertical: guided
-        bin_px: 1.0
-        window_px: 12.0
-        min_votes: 1
-        reference_width: 320
     name: disk_lightglue
     role: baseline
     label: DISK+LG
@@ -649,6 +606,51 @@ aligners:
       window_px: 20.0
       min_votes: 3
       reference_width: 320
+  masked_aliked:
+    fine:
+      name: aliked
+      role: baseline
+      strongest: true
+      label: ALIKED
+      impl:
+        _target_: landmarks.align.local_features.LocalFeatureAligner
+        backend:
+          _target_: landmarks.align.features.aliked.AlikedBackend
+          weights: weights/aliked_n16-5be87048.pth
+          max_keypoints: 2048
+          detection_threshold: 0.2
+          nms_radius: 2
+          threads: 1
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+    name: masked_aliked
+    role: extra
+    label: F-AL
+    impl:
+      _target_: landmarks.align.masked_features.MaskedFeatureAligner
+      fine:
+        _target_: landmarks.align.local_features.LocalFeatureAligner
+        backend:
+          _target_: landmarks.align.features.aliked.AlikedBackend
+          weights: weights/aliked_n16-5be87048.pth
+          max_keypoints: 2048
+          detection_threshold: 0.2
+          nms_radius: 2
+          threads: 1
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
   masked_xfeat:
     fine:
       name: xfeat
@@ -671,7 +673,7 @@ aligners:
         min_votes: 1
         reference_width: 320
     name: masked_xfeat
-    role: extra
+    role: manual
     label: F-XF
     impl:
       _target_: landmarks.align.masked_features.MaskedFeatureAligner
@@ -827,6 +829,54 @@ aligners:
       landmark_weight: 4.0
       background_weight: 0.5
       min_shared: 2
+  steered_aliked:
+    fine:
+      name: aliked
+      role: baseline
+      strongest: true
+      label: ALIKED
+      impl:
+        _target_: landmarks.align.local_features.LocalFeatureAligner
+        backend:
+          _target_: landmarks.align.features.aliked.AlikedBackend
+          weights: weights/aliked_n16-5be87048.pth
+          max_keypoints: 2048
+          detection_threshold: 0.2
+          nms_radius: 2
+          threads: 1
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+    name: steered_aliked
+    role: extra
+    label: ST-AL
+    impl:
+      _target_: landmarks.align.steered.SteeredAligner
+      fine:
+        _target_: landmarks.align.local_features.LocalFeatureAligner
+        backend:
+          _target_: landmarks.align.features.aliked.AlikedBackend
+          weights: weights/aliked_n16-5be87048.pth
+          max_keypoints: 2048
+          detection_threshold: 0.2
+          nms_radius: 2
+          threads: 1
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+      landmark_weight: 4.0
+      background_weight: 0.5
+      min_shared: 2
   steered_xfeat:
     fine:
       name: xfeat
@@ -849,7 +899,7 @@ aligners:
         min_votes: 1
         reference_width: 320
     name: steered_xfeat
-    role: extra
+    role: manual
     label: ST-XF
     impl:
       _target_: landmarks.align.steered.SteeredAligner

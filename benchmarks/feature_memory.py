@@ -2,7 +2,8 @@
 process that builds it and aligns the first pairs of stromovka, each baseline in a process of its own (as
 ``benchmarks/sift_memory.py`` measures SIFT: ``ru_maxrss``).
 
-    PYTHONPATH=src:. python benchmarks/feature_memory.py [--aligners sift,xfeat,...] [--data ../shared/data] [--pairs 20]
+    PYTHONPATH=src:. python benchmarks/feature_memory.py [--aligners sift,xfeat,...] [--data ../shared/data] \
+        [--pairs 20]
 
 Prints per aligner: its weights files' megabytes, the process's peak resident memory before the aligner is built
 (Python, torch, OpenCV, the images) and after it aligned ``--pairs`` pairs, and their difference.
@@ -18,7 +19,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-BASELINES = "sift,xfeat,aliked_lightglue,disk_lightglue,xfeat_lighterglue"
+BASELINES = "sift,xfeat,aliked,aliked_lightglue,disk_lightglue,xfeat_lighterglue"
 
 
 def weights_of(node) -> list[str]:

@@ -16,9 +16,9 @@ aligners:
 - colour_hist
 extra_aligners:
 - fused
-- masked_xfeat
+- masked_aliked
 - steered
-- steered_xfeat
+- steered_aliked
 method_aligners:
 - template
 - conv
@@ -28,13 +28,12 @@ method_aligners:
 - mean_colour
 - colour_hist
 - fused
-- masked_xfeat
+- masked_aliked
 - steered
-- steered_xfeat
+- steered_aliked
 baselines:
 - aliked
 - aliked_lightglue
-- disk
 - disk_lightglue
 - sift
 - xfeat

@@ -19,9 +19,9 @@ defaults:
   - aligner@aligners.colour_hist: colour_hist
   - aligner@aligners.conv: conv
   - aligner@aligners.conv_colour: conv_colour
-  - aligner@aligners.disk: disk
   - aligner@aligners.disk_lightglue: disk_lightglue
   - aligner@aligners.fused: fused
+  - aligner@aligners.masked_aliked: masked_aliked
   - aligner@aligners.masked_xfeat: masked_xfeat
   - aligner@aligners.mean_colour: mean_colour
   - aligner@aligners.position: position
@@ -29,6 +29,7 @@ defaults:
   - aligner@aligners.sift_masked: sift_masked
   - aligner@aligners.sift_study: sift_study
   - aligner@aligners.steered: steered
+  - aligner@aligners.steered_aliked: steered_aliked
   - aligner@aligners.steered_xfeat: steered_xfeat
   - aligner@aligners.template: template
   - aligner@aligners.xfeat: xfeat

@@ -8,6 +8,7 @@ import pytest
 from confs import component, composed
 from test_align_aligners import K, make_pair
 
+from landmarks.align.features.aliked import AlikedBackend
 from landmarks.align.features.xfeat import XFeatBackend
 from landmarks.align.local_features import LocalFeatureAligner
 from landmarks.align.masked_features import MaskedFeatureAligner
@@ -25,13 +26,16 @@ def test_over_sift_the_masked_feature_aligner_is_the_studys_sift_masked():
             assert masked(*pair) == study(*pair), (k, keep)
 
 
-@pytest.mark.parametrize("name", ["steered", "steered_xfeat", "masked_xfeat", "sift_masked"])
-def test_the_backend_is_a_conf_choice(name, xfeat_weights):
-    """Each composes with its backend from conf (SIFT or XFeat) and recovers the planted shift in both directions."""
-    node = composed(f"+aligner={name}", f"feature_weights.xfeat={xfeat_weights}").aligner
+@pytest.mark.parametrize("name", ["steered", "steered_xfeat", "masked_xfeat", "steered_aliked", "masked_aliked",
+                                  "sift_masked"])
+def test_the_backend_is_a_conf_choice(name, learned_weights):
+    """Each composes with its backend from conf (SIFT, XFeat or ALIKED) and recovers the planted shift in both
+    directions."""
+    paths = [f"feature_weights.{key}={path}" for key, path in learned_weights.items()]
+    node = composed(f"+aligner={name}", *paths).aligner
     aligner = build_component(node.impl)
     fine = getattr(aligner, "fine", aligner)
-    expected = XFeatBackend if "xfeat" in name else None
+    expected = XFeatBackend if "xfeat" in name else AlikedBackend if "aliked" in name else None
     if expected is None:
         assert isinstance(fine, SiftAligner)
     else:

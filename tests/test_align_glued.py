@@ -1,5 +1,5 @@
-"""Learned local features matched by LightGlue (issue 31): ALIKED and DISK with their LightGlue, XFeat with
-LighterGlue, on the real, verified weights of the pinned wheels: a planted shift recovered in both directions, a
+"""Learned local features (issue 31): ALIKED and DISK with SIFT's matching rules and with their LightGlue, XFeat
+with LighterGlue, on the real, verified weights of the pinned wheels: a planted shift recovered in both directions, a
 blank image undecided, the same answer twice, no socket opened, and a wrong or unknown file refused in one line."""
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from landmarks.align.features.lightglue import LightGlueMatcher, renamed
 from landmarks.detect.weights import WeightsError
 
 GLUED = ["aliked_lightglue", "disk_lightglue", "xfeat_lighterglue"]
+LEARNED = ["aliked", *GLUED]
 
 
 def aligner(name: str, weights: dict[str, str]):
@@ -24,7 +25,7 @@ def aligner(name: str, weights: dict[str, str]):
     return build_component(composed(f"+aligner={name}", *paths).aligner.impl)
 
 
-@pytest.mark.parametrize("name", GLUED)
+@pytest.mark.parametrize("name", LEARNED)
 @pytest.mark.parametrize("shift", [-12, 9])
 def test_recovers_a_planted_shift_in_both_directions(learned_weights, name, shift):
     """gt = x(query) - x(map): the query is the scene moved right by ``shift`` pixels (a 320-wide crop of both)."""
@@ -34,13 +35,13 @@ def test_recovers_a_planted_shift_in_both_directions(learned_weights, name, shif
     assert result.ok and abs(result.shift_px - shift) <= 1.0, (name, result)
 
 
-@pytest.mark.parametrize("name", GLUED)
+@pytest.mark.parametrize("name", LEARNED)
 def test_a_blank_image_is_undecided(learned_weights, name):
     blank = np.full((120, 320, 3), 128, np.uint8)
     assert not aligner(name, learned_weights)(textured(1)[:, :320], blank).ok
 
 
-@pytest.mark.parametrize("name", GLUED)
+@pytest.mark.parametrize("name", LEARNED)
 def test_the_same_pair_gives_the_same_answer_and_teach_repeat_is_a_call(learned_weights, name):
     scene = textured(2)
     a, b = aligner(name, learned_weights), aligner(name, learned_weights)
@@ -52,7 +53,7 @@ def test_the_same_pair_gives_the_same_answer_and_teach_repeat_is_a_call(learned_
 def test_no_socket_is_opened(learned_weights, no_network):
     """Every network is built from the local files: kornia's downloads (torch.hub, urllib) and any socket fail."""
     scene = textured(3)
-    for name in GLUED:
+    for name in LEARNED:
         assert aligner(name, learned_weights)(scene[:, :320], scene[:, 5:325]).ok, name
 
 

@@ -25,8 +25,8 @@ class AlikedBackend(LazyNetwork):
     """``features(img, mask)``: ALIKED-n16 keypoints of an H x W x 3 RGB (or H x W gray) uint8 image.
 
     weights: the ``aliked-n16.pth`` file (checked against its pinned sha256 when loaded).
-    max_keypoints: the keypoint budget; detection_threshold: the score a local maximum must exceed (> 0: kornia's
-    threshold mode; an image with none above it keeps the maxima above its mean score); nms_radius: the
+    max_keypoints: the keypoint budget; detection_threshold: the score a local maximum must exceed (> 0, kornia's
+    threshold mode; an image with none above it has no keypoints); nms_radius: the
     suppression window's radius in pixels. threads: torch's intra-op threads while extracting.
     mask: optional H x W bool; only keypoints inside it are kept (their descriptors still see the neighbourhood).
     """
@@ -52,5 +52,7 @@ class AlikedBackend(LazyNetwork):
             out = self.model()(image_tensor(img))[0]
         xy = out.keypoints.float().numpy().astype(np.float32)
         desc = out.descriptors.float().numpy().astype(np.float32)
-        keep = keep_inside(xy, mask)
+        # kornia keeps the maxima above the image's mean score where none exceeds the threshold (a blank or dark
+        # image): those are noise, so the threshold holds here too
+        keep = keep_inside(xy, mask) & (out.keypoint_scores.float().numpy() > self.detection_threshold)
         return Features(xy[keep], desc[keep])

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import torch.nn.functional as F
 
 from landmarks.align.features.base import Features
 from landmarks.align.features.network import LazyNetwork, image_tensor, keep_inside, torch_threads
@@ -26,7 +27,8 @@ class DiskBackend(LazyNetwork):
     weights: the ``disk-depth-save.pth`` file (checked against its pinned sha256 when loaded).
     max_keypoints: the strongest maxima kept; window_size: the non-maximum suppression window in pixels;
     score_threshold: the heatmap score a keypoint must exceed. threads: torch's intra-op threads while extracting.
-    The image is zero-padded at the bottom and right to multiples of 16 (DISK's U-Net), which moves no keypoint.
+    The image is padded at the bottom and right to multiples of 16 (DISK's U-Net) by replicating its border, which
+    moves no keypoint; keypoints in the padding are dropped.
     mask: optional H x W bool; only keypoints inside it are kept (their descriptors still see the neighbourhood).
     """
 
@@ -46,10 +48,14 @@ class DiskBackend(LazyNetwork):
     def features(self, img: np.ndarray, mask: np.ndarray | None = None) -> Features:
         if mask is not None and not np.asarray(mask).any():
             return Features.empty(DESCRIPTOR_DIM)
+        h, w = img.shape[:2]
+        # DISK's U-Net needs sides that are multiples of 16; kornia's own padding is zeros, whose edge makes keypoints
+        # (36 on a blank image), so the border is replicated and keypoints in the padding are dropped
+        image = F.pad(image_tensor(img), (0, -w % 16, 0, -h % 16), mode="replicate")
         with torch_threads(self.threads):
-            out = self.model()(image_tensor(img), n=self.max_keypoints, window_size=self.window_size,
-                               score_threshold=self.score_threshold, pad_if_not_divisible=True)[0]
+            out = self.model()(image, n=self.max_keypoints, window_size=self.window_size,
+                               score_threshold=self.score_threshold)[0]
         xy = out.keypoints.float().numpy().astype(np.float32)
         desc = out.descriptors.float().numpy().astype(np.float32)
-        keep = keep_inside(xy, mask)
+        keep = keep_inside(xy, mask) & (xy[:, 0] < w) & (xy[:, 1] < h)
         return Features(xy[keep], desc[keep])
