@@ -52,7 +52,10 @@ class AlikedBackend(LazyNetwork):
             out = self.model()(image_tensor(img))[0]
         xy = out.keypoints.float().numpy().astype(np.float32)
         desc = out.descriptors.float().numpy().astype(np.float32)
-        # kornia keeps the maxima above the image's mean score where none exceeds the threshold (a blank or dark
-        # image): those are noise, so the threshold holds here too
-        keep = keep_inside(xy, mask) & (out.keypoint_scores.float().numpy() > self.detection_threshold)
+        # Where no maximum exceeds the threshold (a blank image) kornia keeps those above the image's mean score
+        # instead: noise, so none is kept. Those keypoints are the ones whose scores (read at the refined positions,
+        # at most their peaks) all lie at or below the threshold; a real image's keypoints keep theirs, some of
+        # which the refinement moved below it.
+        fallback = bool((out.keypoint_scores.float().numpy() <= self.detection_threshold).all())
+        keep = keep_inside(xy, mask) & (not fallback)
         return Features(xy[keep], desc[keep])
