@@ -370,7 +370,7 @@ def test_the_roles_make_the_lists():
     ("odd", "name: odd\n", "role=None: must be one of study, extra, baseline, manual"),
     ("odd", "name: odd\nrole: study\n", "a study aligner needs `column:`"),
     ("odd", "name: odd\nrole: baseline\nstrongest: true\n",
-     "exactly one baseline aligner must say `strongest: true`, found ['odd', 'xfeat']"),
+     "exactly one baseline aligner must say `strongest: true`, found ['aliked', 'odd']"),
     ("odd", "name: odd\nrole: extra\nstrongest: true\n", "only a baseline aligner says `strongest: true`"),
 ])
 def test_a_bad_role_or_name_stops_in_one_line(tmp_path, name, text, expected):

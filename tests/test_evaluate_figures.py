@@ -80,6 +80,14 @@ def test_error_distribution(kind):
     assert len(_threshold_lines(ax)) == 1 and "px" in ax.get_ylabel()
 
 
+@pytest.mark.parametrize("kind", ["box", "violin"])
+def test_error_distribution_of_combinations_without_errors_is_an_empty_axes(kind):
+    """A report whose chosen combinations were not aligned (e.g. the strongest baseline not run yet) still draws."""
+    fig = plot_error_distribution({"none-aliked": np.array([])}, kind=kind, threshold_px=70.0)
+    labels = [t.get_text() for t in fig.axes[0].get_xticklabels()]
+    assert "none-aliked" not in labels and len(_threshold_lines(fig.axes[0])) == 1
+
+
 def test_error_distribution_rejects_unknown_kind():
     with pytest.raises(ValueError):
         plot_error_distribution(ERRS, kind="bar", threshold_px=70.0)

@@ -226,7 +226,8 @@ def test_rectify_stage_on_bags(tmp_path, bags):
 def stage(name: str, root: Path, results: Path, *extra: str):
     """A stage's ``run`` in this process on the bags under ``root`` (the command line is rectify's, above)."""
     world = ["dataset=rosbag", f"dataset.loader.root={root}", "dataset.name=rosbag", "dataset.max_train_images=10",
-             "rectify.width=320", "train.epochs=1", "train.warmup_iters=2", "model.weights=null", "n_jobs=1"]
+             "rectify.width=320", "train.epochs=1", "train.warmup_iters=2", "model.weights=null", "n_jobs=1",
+             "pipeline.baselines=[sift]", "pipeline.baseline.aligner=sift"]  # the one baseline it aligns
     return run_stage_inprocess(name, results, *extra, world=world)
 
 

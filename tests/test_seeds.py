@@ -75,7 +75,8 @@ def _write_tree(results, rng):
 def _stage(name, results):
     cmd = [sys.executable, "-m", f"stages.{name}", f"pipeline.results={results}", "pipeline.seeds=[0,1]",
            f"pipeline.methods=[{','.join(METHODS)}]", f"pipeline.aligners=[{','.join(ALIGNERS)}]",
-           "pipeline.extra_aligners=[]", "score.permutations=499", "score.bootstrap.resamples=500"]
+           "pipeline.extra_aligners=[]", "pipeline.baselines=[sift]", "pipeline.baseline.aligner=sift",
+           "score.permutations=499", "score.bootstrap.resamples=500"]
     proc = subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
     return proc.stdout

@@ -277,7 +277,8 @@ def plot_error_distribution(
     ax = fig.add_subplot()
     positions = np.arange(1, len(names) + 1)
     if kind == "box":
-        ax.boxplot(data, positions=positions, tick_labels=names, showmeans=True)
+        if data:  # matplotlib refuses an empty list of series with no labels
+            ax.boxplot(data, positions=positions, tick_labels=names, showmeans=True)
     elif kind == "violin":
         if data:
             ax.violinplot(data, positions=positions, showmedians=True)
