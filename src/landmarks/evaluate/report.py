@@ -136,13 +136,17 @@ def _dataset_line(meta: Mapping, width: float) -> str:
 def _condition_sections(rect: Rectified, runs: Runs, reps: list[str], baseline: str, s: ScoreSettings, width: float,
                         figures_dir: str, figures: dict) -> list[str]:
     """The "By condition" section (pairs labelled by rectify: "<map>-<query>" conditions): errors and failure
-    rates per condition of the representatives and the baseline, a CDF grid per condition, and the error against
+    rates per condition of the representatives and every baseline, a CDF grid per condition, and the error against
     the query's hour per representative. Adds its figures to ``figures``; [] without labels."""
     if runs.conditions is None:
         return []
     scaling = s.scaling(width)
     cond = np.asarray(runs.conditions).astype(str)
-    shown = [k for k in dict.fromkeys(reps + [baseline]) if k in runs.estimate]
+    # every baseline too (the combinations of the baseline's method: SIFT and each learned local feature), so that
+    # each is compared condition by condition with the strongest
+    method = baseline.split("-", 1)[0]
+    baselines = [k for k in runs.estimate if k.split("-", 1)[0] == method and k != s.reference_name]
+    shown = [k for k in dict.fromkeys(reps + [baseline] + baselines) if k in runs.estimate]
     lines = ["## By condition", "",
              "Pairs labelled by the conditions of their map and query (`<map>-<query>`; day / twilight / night by the "
              "sun's elevation, seasons on the real sets); representatives and the baseline:", "",
