@@ -426,6 +426,7 @@ aligners:
         detection_threshold: 0.2
         nms_radius: 2
         threads: 1
+        channels_last: true
       matcher: mutual
       ratio: 0.8
       max_dy_px: 30.0
@@ -449,6 +450,7 @@ aligners:
           detection_threshold: 0.2
           nms_radius: 2
           threads: 1
+          channels_last: true
         matcher: mutual
         ratio: 0.8
         max_dy_px: 30.0
@@ -469,6 +471,7 @@ aligners:
         detection_threshold: 0.2
         nms_radius: 2
         threads: 1
+        channels_last: true
       glue:
         _target_: landmarks.align.features.lightglue.LightGlueMatcher
         weights: weights/aliked_lightglue-d975e965.pth
@@ -621,6 +624,7 @@ aligners:
           detection_threshold: 0.2
           nms_radius: 2
           threads: 1
+          channels_last: true
         matcher: mutual
         ratio: 0.8
         max_dy_px: 30.0
@@ -643,6 +647,7 @@ aligners:
           detection_threshold: 0.2
           nms_radius: 2
           threads: 1
+          channels_last: true
         matcher: mutual
         ratio: 0.8
         max_dy_px: 30.0
@@ -844,6 +849,7 @@ aligners:
           detection_threshold: 0.2
           nms_radius: 2
           threads: 1
+          channels_last: true
         matcher: mutual
         ratio: 0.8
         max_dy_px: 30.0
@@ -866,6 +872,7 @@ aligners:
           detection_threshold: 0.2
           nms_radius: 2
           threads: 1
+          channels_last: true
         matcher: mutual
         ratio: 0.8
         max_dy_px: 30.0

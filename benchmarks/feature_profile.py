@@ -40,9 +40,8 @@ class Variant:
 
     def __init__(self, name: str, aligner, dtype: torch.dtype, channels_last: bool):
         self.name, self.aligner, self.dtype, self.channels_last = name, aligner, dtype, channels_last
-        self.net = aligner.backend.build().eval().to(dtype)
-        if channels_last:
-            self.net = self.net.to(memory_format=torch.channels_last)
+        layout = torch.channels_last if channels_last else torch.contiguous_format  # whatever conf's backend says
+        self.net = aligner.backend.build().eval().to(dtype).to(memory_format=layout)
         self.net_s = self.select_s = self.match_s = 0.0
 
     def tensor(self, img: np.ndarray) -> torch.Tensor:

@@ -62,7 +62,8 @@ def test_a_wrong_file_is_one_line_naming_it(tmp_path):
 
     bad = tmp_path / pins.ALIKED_N16.filename
     bad.write_bytes(b"not the weights")
-    backend = AlikedBackend(weights=str(bad), max_keypoints=64, detection_threshold=0.2, nms_radius=2, threads=1)
+    backend = AlikedBackend(weights=str(bad), max_keypoints=64, detection_threshold=0.2, nms_radius=2, threads=1,
+                            channels_last=False)
     with pytest.raises(WeightsError) as caught:
         backend.features(textured(4))
     assert str(bad) in str(caught.value) and "sha256 mismatch" in str(caught.value) and "\n" not in str(caught.value)

@@ -15,6 +15,7 @@ impl:
     detection_threshold: 0.2
     nms_radius: 2
     threads: 1
+    channels_last: true   # the same errors to 1e-5 px, 1.5x faster on this CPU (docs/features.md)
   matcher: mutual
   ratio: 0.8
   max_dy_px: 30.0

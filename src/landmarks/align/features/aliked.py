@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 
 from landmarks.align.features.base import Features
 from landmarks.align.features.network import LazyNetwork, image_tensor, keep_inside, torch_threads
@@ -27,7 +28,8 @@ class AlikedBackend(LazyNetwork):
     weights: the ``aliked-n16.pth`` file (checked against its pinned sha256 when loaded).
     max_keypoints: the keypoint budget; detection_threshold: the score a local maximum must exceed (> 0, kornia's
     threshold mode; an image with none above it has no keypoints); nms_radius: the
-    suppression window's radius in pixels. threads: torch's intra-op threads while extracting.
+    suppression window's radius in pixels. threads: torch's intra-op threads while extracting. channels_last: the
+    network's weights and the image in torch's channels-last memory format (the same keypoints, faster on a CPU).
     mask: optional H x W bool; only keypoints inside it are kept (their descriptors still see the neighbourhood).
     """
 
@@ -36,6 +38,7 @@ class AlikedBackend(LazyNetwork):
     detection_threshold: float
     nms_radius: int
     threads: int
+    channels_last: bool
 
     def build(self):
         from kornia.feature import ALIKED
@@ -43,13 +46,14 @@ class AlikedBackend(LazyNetwork):
         net = ALIKED(MODEL_NAME, max_num_keypoints=self.max_keypoints,
                      detection_threshold=self.detection_threshold, nms_radius=self.nms_radius)
         net.load_state_dict(load_pinned_state(self.weights, ALIKED_N16), strict=True)
-        return net
+        return net.to(memory_format=torch.channels_last) if self.channels_last else net
 
     def features(self, img: np.ndarray, mask: np.ndarray | None = None) -> Features:
         if mask is not None and not np.asarray(mask).any():
             return Features.empty(DESCRIPTOR_DIM)
         with torch_threads(self.threads):
-            out = self.model()(image_tensor(img))[0]
+            image = image_tensor(img)
+            out = self.model()(image.contiguous(memory_format=torch.channels_last) if self.channels_last else image)[0]
         xy = out.keypoints.float().numpy().astype(np.float32)
         desc = out.descriptors.float().numpy().astype(np.float32)
         # Where no maximum exceeds the threshold (a blank image) kornia keeps those above the image's mean score
