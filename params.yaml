@@ -194,6 +194,9 @@ navigate:
     sift: 0.08
     landmark: 0.16
     none-xfeat: 0.016
+    none-aliked: 0.094
+    none-aliked_lightglue: 0.62
+    none-disk_lightglue: 0.9
   odometry:
     gyro_bias_rad_s: 0.005
     slip_std: 0.05

@@ -34,8 +34,13 @@ repeat:
 latencies:
   sift: 0.08
   landmark: 0.16
-  # XFeat's own (issue 31): 14.6-16.2 ms a pair with teach-time map features, 1 thread (docs/features.md)
+  # The learned baselines' own (issue 31, docs/features.md), a pair with teach-time map features, 1 thread: XFeat
+  # 14.6-16.2 ms; ALIKED (the strongest, driven as the baseline representative) 93-94 ms channels-last, idle; the
+  # LightGlue ones (driven only when named) 616 and 903 ms on a loaded machine: upper bounds
   none-xfeat: 0.016
+  none-aliked: 0.094
+  none-aliked_lightglue: 0.62
+  none-disk_lightglue: 0.9
 odometry:
   gyro_bias_rad_s: 0.005    # 0.29 deg/s: uncorrected, 0.3 rad of heading error per minute
   slip_std: 0.05            # multiplicative error on v and omega (Gauss-Markov, correlation time slip_tau_s)
