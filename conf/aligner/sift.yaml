@@ -1,4 +1,4 @@
-# The SIFT baseline (whole image, no detections): the study's classic baseline, tuned by benchmarks/tune_sift.py:
+# The SIFT baseline (whole image, no detections): the first baseline of the study, tuned by tune_sift.py:
 # RootSIFT, 5 octave layers, contrast threshold 0 (the study), mutual nearest neighbours compared only within the
 # 30 px vertical limit ("guided"), a 12 px voting window.
 name: sift
