@@ -28,7 +28,7 @@ import torch
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from local_features import build  # noqa: E402
+from local_features import build, loop_ms  # noqa: E402
 from sift_speed import real_groups  # noqa: E402
 
 from landmarks.align.features.base import Features  # noqa: E402
@@ -84,16 +84,6 @@ class Variant:
         return result
 
 
-def best_ms(step, items, runs: int) -> float:
-    best = float("inf")
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        for item in items:
-            step(*item)
-        best = min(best, (time.perf_counter() - t0) / len(items))
-    return 1e3 * best
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--backends", default="aliked,xfeat", help="conf aligners over XFeat or ALIKED")
@@ -121,8 +111,8 @@ def main() -> None:
             for group in groups:
                 taught = {m: v.features(group.images[m]) for m in {m for m, _, _ in group.pairs}}
                 frames = [(m, q) for m, q, _ in group.pairs[:args.timed_pairs]]
-                teach = best_ms(lambda m, q: v.repeat(taught[m], group.images[q]), frames, args.runs)
-                call = best_ms(lambda m, q: v.repeat(v.features(group.images[m]), group.images[q]), frames,
+                teach = loop_ms(lambda m, q: v.repeat(taught[m], group.images[q]), frames, args.runs)
+                call = loop_ms(lambda m, q: v.repeat(v.features(group.images[m]), group.images[q]), frames,
                                args.runs)
                 v.net_s = v.select_s = v.match_s = 0.0
                 for m, q in frames:

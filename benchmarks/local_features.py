@@ -60,14 +60,16 @@ class XFeatStar:
         return self.fine.vote((q[keep, 0] - m[keep, 0]).astype(np.float64), width)
 
 
-def build(name: str):
+def build(name: str, overrides: tuple[str, ...] = ()):
+    """The aligner conf/aligner/<name>.yaml builds (with Hydra ``overrides``), or the ``xfeat_star`` candidate."""
     from hydra import compose, initialize_config_dir
 
     from stages.cli import CONFIG_DIR, build_component
 
     conf_name = "xfeat" if name == "xfeat_star" else name
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        aligner = build_component(compose(config_name="config", overrides=[f"+aligner={conf_name}"]).aligner.impl)
+        cfg = compose(config_name="config", overrides=[f"+aligner={conf_name}", *overrides])
+    aligner = build_component(cfg.aligner.impl)
     return XFeatStar(aligner) if name == "xfeat_star" else aligner
 
 

@@ -26,18 +26,9 @@ import torch
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from local_features import build  # noqa: E402
 from sift_speed import real_groups  # noqa: E402
 from tune_sift import FAIL_PX  # noqa: E402
-
-
-def build(name: str, overrides: list[str]):
-    from hydra import compose, initialize_config_dir
-
-    from stages.cli import CONFIG_DIR, build_component
-
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"+aligner={name}", *overrides])
-    return build_component(cfg.aligner.impl)
 
 
 def tune_errors(aligner, group) -> tuple[np.ndarray, float]:

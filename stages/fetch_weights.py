@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from omegaconf import DictConfig
 
-from landmarks.align.features.pins import LEARNED_WEIGHTS, fetch_all
-from landmarks.detect.weights import MOBILENET_V2, PinnedWeights, WeightsError
+from landmarks.align.features.pins import LEARNED_WEIGHTS
+from landmarks.detect.weights import MOBILENET_V2, PinnedWeights, WeightsError, fetch_all
 from stages.cli import StageError, resolve_path, stage_main
 
 

@@ -105,13 +105,13 @@ def learned_weights() -> dict[str, str]:
     that fails the tests that need them skip, except in CI, where they fail."""
     from omegaconf import OmegaConf
 
-    from landmarks.align.features.pins import LEARNED_WEIGHTS, fetch_all
+    from landmarks.align.features.pins import LEARNED_WEIGHTS
     from landmarks.detect import weights as W
 
     paths = OmegaConf.load(PROJECT_ROOT / "conf" / "config.yaml").feature_weights
     targets = [(LEARNED_WEIGHTS[name], PROJECT_ROOT / path) for name, path in paths.items()]
     try:
-        fetch_all(targets)
+        W.fetch_all(targets)
     except W.WeightsError as exc:
         if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
             raise

@@ -15,7 +15,8 @@ import torch
 
 from landmarks.align.features.base import Features
 from landmarks.align.features.network import LazyNetwork, image_tensor, keep_inside, torch_threads
-from landmarks.align.features.pins import ALIKED_N16, load_pinned_state
+from landmarks.align.features.pins import ALIKED_N16
+from landmarks.detect.weights import load_state_dict
 
 DESCRIPTOR_DIM = 128
 MODEL_NAME = "aliked-n16"  # the configuration of the pinned weights
@@ -45,7 +46,7 @@ class AlikedBackend(LazyNetwork):
 
         net = ALIKED(MODEL_NAME, max_num_keypoints=self.max_keypoints,
                      detection_threshold=self.detection_threshold, nms_radius=self.nms_radius)
-        net.load_state_dict(load_pinned_state(self.weights, ALIKED_N16), strict=True)
+        net.load_state_dict(load_state_dict(self.weights, ALIKED_N16.sha256), strict=True)
         return net.to(memory_format=torch.channels_last) if self.channels_last else net
 
     def features(self, img: np.ndarray, mask: np.ndarray | None = None) -> Features:

@@ -15,7 +15,8 @@ import torch.nn.functional as F
 
 from landmarks.align.features.base import Features
 from landmarks.align.features.network import LazyNetwork, image_tensor, keep_inside, torch_threads
-from landmarks.align.features.pins import DISK_DEPTH, load_pinned_state
+from landmarks.align.features.pins import DISK_DEPTH
+from landmarks.detect.weights import load_state_dict
 
 DESCRIPTOR_DIM = 128
 
@@ -42,7 +43,7 @@ class DiskBackend(LazyNetwork):
         from kornia.feature import DISK
 
         net = DISK()
-        net.load_state_dict(load_pinned_state(self.weights, DISK_DEPTH, section="extractor"), strict=True)
+        net.load_state_dict(load_state_dict(self.weights, DISK_DEPTH.sha256, section="extractor"), strict=True)
         return net
 
     def features(self, img: np.ndarray, mask: np.ndarray | None = None) -> Features:

@@ -15,14 +15,8 @@ import numpy as np
 import torch
 
 from landmarks.align.features.network import LazyNetwork, SizedFeatures, torch_threads
-from landmarks.align.features.pins import (
-    ALIKED_LIGHTGLUE,
-    DISK_LIGHTGLUE,
-    XFEAT_LIGHTERGLUE,
-    PinnedWeights,
-    WeightsError,
-    load_pinned_state,
-)
+from landmarks.align.features.pins import ALIKED_LIGHTGLUE, DISK_LIGHTGLUE, XFEAT_LIGHTERGLUE
+from landmarks.detect.weights import PinnedWeights, WeightsError, load_state_dict
 
 MATCHER_OF_FEATURES: dict[str, tuple[PinnedWeights, str]] = {
     "aliked": (ALIKED_LIGHTGLUE, ""),
@@ -77,7 +71,7 @@ class LightGlueMatcher(LazyNetwork):
         net = LightGlue(None, **{**preset, "flash": False, "filter_threshold": self.filter_threshold,
                                  "depth_confidence": self.depth_confidence,
                                  "width_confidence": self.width_confidence})
-        state = renamed(load_pinned_state(self.weights, pin, prefix=prefix), net.conf.n_layers)
+        state = renamed(load_state_dict(self.weights, pin.sha256, prefix=prefix), net.conf.n_layers)
         wanted = set(net.state_dict())
         missing, extra = wanted - DERIVED - set(state), set(state) - wanted
         # older checkpoints also carry log_assignment.<i>.r, buffers that kornia's LightGlue no longer has
