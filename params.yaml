@@ -35,6 +35,7 @@ pipeline:
   - autodidact32
   - autodidact64
   - optflow
+  - persistent
   - temporal
   aligners:
   - template
@@ -387,6 +388,67 @@ methods:
     name: optflow
     role: study
     label: OF
+  persistent:
+    features:
+      name: sift
+      role: baseline
+      label: SIFT
+      impl:
+        _target_: landmarks.align.sift.SiftAligner
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+        keypoints_per_kpx: 0.0
+        contrast_threshold: 0.0
+        edge_threshold: 10.0
+        sigma: 1.6
+        n_octave_layers: 5
+        upsample: 1.0
+        clahe_clip: 0.0
+        root_sift: true
+    name: persistent
+    role: study
+    label: PL
+    impl:
+      _target_: landmarks.masks.persistent.PersistentMasks
+      matcher:
+        _target_: landmarks.align.sift.SiftAligner
+        matcher: mutual
+        ratio: 0.8
+        max_dy_px: 30.0
+        vertical: guided
+        bin_px: 1.0
+        window_px: 12.0
+        min_votes: 1
+        reference_width: 320
+        keypoints_per_kpx: 0.0
+        contrast_threshold: 0.0
+        edge_threshold: 10.0
+        sigma: 1.6
+        n_octave_layers: 5
+        upsample: 1.0
+        clahe_clip: 0.0
+        root_sift: true
+      feature_width: 320
+      keep_top: 0.5
+      inlier_px: 12.0
+      min_pair_votes: 8
+      min_refound: 0.5
+      min_conditions: 2
+      superpixel_size: 24.0
+      superpixel_ruler: 10.0
+      min_seeds: 1
+      colour_tolerance: 20.0
+      grow_steps: 3
+      min_area: 600
+      grabcut_iterations: 3
+      grabcut_band: 10
+      seed: 0
   temporal:
     impl:
       refine:

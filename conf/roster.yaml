@@ -5,6 +5,7 @@ methods:
 - autodidact32
 - autodidact64
 - optflow
+- persistent
 - temporal
 aligners:
 - template

@@ -13,6 +13,7 @@ defaults:
   - method@methods.autodidact64: autodidact64
   - method@methods.none: none
   - method@methods.optflow: optflow
+  - method@methods.persistent: persistent
   - method@methods.temporal: temporal
   - aligner@aligners.aliked: aliked
   - aligner@aligners.aliked_lightglue: aliked_lightglue

@@ -10,7 +10,6 @@ precision / recall / dynamic fraction) and ``gallery.png``.
 from __future__ import annotations
 
 import pandas as pd
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from landmarks.artifacts import Layout
@@ -20,7 +19,7 @@ from landmarks.artifacts.timings import MASK_TIMING_KEYS, split
 from landmarks.data.imageio import encode_png
 from landmarks.masks.coco import to_coco
 from landmarks.masks.generate import generate_masks
-from stages.cli import StageError, component, layout_of, selected_methods, stage_main
+from stages.cli import StageError, build_component, component, layout_of, selected_methods, stage_main
 
 
 def method_config(cfg: DictConfig, name: str) -> DictConfig:
@@ -36,7 +35,7 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
     method_cfg = method_config(cfg, name)
     if method_cfg.impl is None:
         raise StageError(f"method {name!r} generates no masks")
-    method = instantiate(method_cfg.impl, _convert_="all")
+    method = build_component(method_cfg.impl)
     with atomic_dir(layout.masks_of(name)) as out:
         result = generate_masks(method, rect, name, cfg.dataset.get("max_train_images"), cfg.n_jobs)
         for fold in result.folds:

@@ -22,9 +22,11 @@ def hydra_ctx():
 def test_default_config_composes(hydra_ctx):
     cfg = compose(config_name="config")
     assert cfg.dataset.name == "synthetic" and "method" not in cfg and "aligner" not in cfg
-    # 4 mask methods x 7 aligners + the baselines (SIFT and the learned local features), the strongest first
+    # the study's 4 mask methods and the persistent one x 7 aligners + the baselines (SIFT and the learned local
+    # features), the strongest first
     combos = all_combinations(cfg, extras=False)
-    assert len(combos) == 28 + len(cfg.pipeline.baselines) and len(cfg.pipeline.baselines) >= 4
+    assert len(combos) == 5 * 7 + len(cfg.pipeline.baselines) and len(cfg.pipeline.baselines) >= 4
+    assert "persistent" in cfg.pipeline.methods
     assert combos[0].name == f"{cfg.pipeline.baseline.method}-{cfg.pipeline.baseline.aligner}"
     assert {"sift", "xfeat", "aliked_lightglue", "disk_lightglue"} <= set(cfg.pipeline.baselines)
 

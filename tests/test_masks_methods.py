@@ -90,6 +90,7 @@ def test_methods_are_deterministic_and_picklable(method):
 
 def test_conf_settings_run_on_the_route():
     records, images = route()
-    for method in (component("method", name) for name in ("autodidact32", "autodidact64", "optflow", "temporal")):
+    for method in (component("method", name) for name in ("autodidact32", "autodidact64", "optflow", "temporal",
+                                                          "persistent")):
         _, (masks, _) = run_all(method, records, images)
         assert set(masks) == set(images)

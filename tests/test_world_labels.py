@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from landmarks.data.synthetic import is_dynamic, is_static
-from landmarks.detect.world_labels import labels_at, mask_iou, matched_instances, score_against_labels, static_instances
+from landmarks.detect.world_labels import labels_at, score_against_labels, static_instances
+from landmarks.masks.quality import mask_iou, matched_instances
 from landmarks.types.detections import Detections
 
 
@@ -69,3 +70,46 @@ def test_score_refuses_mismatched_lengths():
     labels = planted_labels()
     with pytest.raises(ValueError, match="1 detections, 0 truths"):
         score_against_labels([Detections.empty(40, 80)], [], [is_static(labels)], [is_dynamic(labels)])
+
+
+def test_scores_by_condition_split_the_images_by_their_label():
+    """Two images of one world: by day the building is found exactly, at night nothing is: recall 1/2 by day (the
+    tree is missed), 0 at night, 1/4 over both."""
+    from landmarks.detect.world_labels import scores_by_condition
+
+    labels = planted_labels()
+    building = np.zeros((1, 40, 80), bool)
+    building[0, 4:20, 4:24] = True
+    found = {"day": Detections.from_masks(building), "night": Detections.from_masks(np.zeros((0, 40, 80), bool))}
+    out = scores_by_condition(found, lambda _: labels, {"day": "day", "night": "night"}, (40, 80), is_static,
+                              is_dynamic, 0.01, 1.0)
+    assert set(out) == {"all", "day", "night"}
+    assert out["day"]["recall"] == 0.5 and out["night"]["recall"] == 0.0 and out["all"]["recall"] == 0.25
+    assert out["day"]["on_static"] == 1.0 and out["all"]["n_images"] == 2
+
+
+def test_mask_metrics_give_the_instance_recall_per_condition():
+    """The mask stage's own figures (landmarks.masks.generate.mask_metrics) on the same planted world: the
+    building found by day, nothing at night; instances are counted in the upper half the methods look at."""
+    from dataclasses import dataclass
+
+    from landmarks.data.records import ImageRecord
+    from landmarks.masks.generate import mask_metrics
+
+    @dataclass
+    class Labelled:
+        record_by_id: dict
+
+        def has_labels(self):
+            return True
+
+        def labels(self, image_id):
+            return planted_labels()
+
+    records = {"d": ImageRecord("d", 0, 0, 0.0, "day"), "n": ImageRecord("n", 0, 1, 1.0, "night")}
+    building = np.zeros((1, 40, 80), bool)
+    building[0, 4:20, 4:24] = True
+    m = mask_metrics(Labelled(records), {"d": building, "n": np.zeros((0, 40, 80), bool)}, {}, [])
+    # upper half (rows 0-19): the building (rows 4-19) and the tree's upper part (rows 8-19) are the instances
+    assert m["instance_recall_by_condition"] == {"day": 0.5, "night": 0.0}
+    assert m["instance_recall"] == 0.25 and m["precision"] == 1.0

@@ -13,6 +13,10 @@ from landmarks.data.records import DataError
 from landmarks.types.detections import Detections
 from landmarks.types.rle import detections_from_dict
 
+# Beside the detections of a method, where the images have ground-truth labels: the scores against the world's
+# static instances (landmarks.detect.infer_folds.against_world_labels).
+WORLD_LABELS_JSON = "world_labels.json"
+
 
 def load_detections(folder: Path, rect: Rectified, timing: Path | None = None
                     ) -> dict[str, dict[str, tuple[Detections, float]]]:

@@ -12,7 +12,8 @@ from pathlib import Path
 from landmarks.artifacts.errors import ArtifactError, require
 from landmarks.artifacts.layout import Layout
 
-MASK_KEYS = ("precision", "recall", "dynamic_fraction", "masks_per_image", "area_fraction_over_third", "n_images")
+MASK_KEYS = ("precision", "recall", "dynamic_fraction", "instance_recall", "masks_per_image", "area_fraction_over_third",
+             "n_images")
 TRAIN_KEYS = ("bbox_map", "segm_map", "bbox_map_50", "segm_map_50")
 
 

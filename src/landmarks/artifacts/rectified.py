@@ -160,8 +160,10 @@ class Rectified:
 
     @cached_property
     def records(self) -> list[ImageRecord]:
-        df = pd.read_csv(self.root / RECORDS_CSV, dtype={"image_id": str})
-        return [ImageRecord(r.image_id, int(r.place), int(r.traversal), float(r.time)) for r in df.itertuples()]
+        df = pd.read_csv(self.root / RECORDS_CSV, dtype={"image_id": str, "condition": str})
+        labels = df["condition"].where(df["condition"].notna(), None) if "condition" in df else [None] * len(df)
+        return [ImageRecord(r.image_id, int(r.place), int(r.traversal), float(r.time), c)
+                for r, c in zip(df.itertuples(), labels)]
 
     @cached_property
     def record_by_id(self) -> dict[str, ImageRecord]:

@@ -27,12 +27,15 @@ class ImageRecord:
     place: index of the place along the route (0-based, in path order).
     traversal: index of the traversal (visit), 0-based, in time order.
     time: UNIX seconds of the capture (or a time assigned by a documented rule when a source has only an order).
+    condition: the image's condition label (day / twilight / night, a season; ``landmarks.data.conditions``) where
+    the rectified artifact records one, else None. Loaders leave it None: rectify labels the images.
     """
 
     image_id: str
     place: int
     traversal: int
     time: float
+    condition: str | None = None
 
 
 @dataclass(frozen=True)

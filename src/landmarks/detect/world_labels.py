@@ -15,10 +15,10 @@ from collections.abc import Callable, Sequence
 
 import cv2
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from landmarks.detect.metrics import mean_average_precision
 from landmarks.detect.preprocess import downsample_masks
+from landmarks.masks.quality import matched_instances
 from landmarks.types.detections import Detections
 
 
@@ -46,25 +46,6 @@ def static_instances(labels: np.ndarray, is_static: Callable[[np.ndarray], np.nd
     small = downsample_masks(full, tuple(shape)) if full.shape[1:] != tuple(shape) else full
     area = small.reshape(len(small), -1).mean(axis=1) if len(small) else np.zeros(0)
     return small[(area >= min_area_fraction) & (area <= max_area_fraction)]
-
-
-def mask_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(len(a), len(b)) IoU of two stacks of bool masks of one size."""
-    fa = np.asarray(a, bool).reshape(len(a), -1).astype(np.float32)
-    fb = np.asarray(b, bool).reshape(len(b), -1).astype(np.float32)
-    inter = fa @ fb.T
-    union = fa.sum(1)[:, None] + fb.sum(1)[None, :] - inter
-    return np.divide(inter, union, out=np.zeros_like(inter), where=union > 0)
-
-
-def matched_instances(detected: np.ndarray, truth: np.ndarray, iou: float = 0.5) -> int:
-    """How many ground-truth instances a one-to-one assignment (maximal total IoU) pairs with a detection of mask
-    IoU >= ``iou``."""
-    if not len(detected) or not len(truth):
-        return 0
-    overlap = mask_iou(detected, truth)
-    rows, cols = linear_sum_assignment(overlap, maximize=True)
-    return int((overlap[rows, cols] >= iou).sum())
 
 
 def _area_counts(det: Detections, static: np.ndarray, dynamic: np.ndarray) -> np.ndarray:
@@ -103,3 +84,29 @@ def score_against_labels(detections: Sequence[Detections], truths: Sequence[np.n
         "detections_per_image": float(np.mean([len(d) for d in detections])),
         "instances_per_image": n_truth / len(detections),
     }
+
+
+def scores_by_condition(detections: dict[str, Detections], labels_of: Callable[[str], np.ndarray],
+                        conditions: dict[str, str], shape: tuple[int, int], is_static: Callable[[np.ndarray], np.ndarray],
+                        is_dynamic: Callable[[np.ndarray], np.ndarray], min_area_fraction: float,
+                        max_area_fraction: float) -> dict:
+    """:func:`score_against_labels` of ``detections`` (image id -> detections at ``shape``) over all their images
+    (``"all"``) and over the images of each condition (``conditions``: image id -> label; an unlabelled image counts
+    under ``"all"`` only). The truths are :func:`static_instances` of ``labels_of(image_id)``."""
+    ids = sorted(detections)
+    truths, statics, dynamics = [], [], []
+    for image_id in ids:
+        labels = labels_of(image_id)
+        small = labels_at(labels, shape)
+        truths.append(static_instances(labels, is_static, shape, min_area_fraction, max_area_fraction))
+        statics.append(is_static(small))
+        dynamics.append(is_dynamic(small))
+
+    def on(idx: list[int]) -> dict:
+        return score_against_labels([detections[ids[i]] for i in idx], [truths[i] for i in idx],
+                                    [statics[i] for i in idx], [dynamics[i] for i in idx])
+
+    out = {"all": on(list(range(len(ids))))}
+    for condition in sorted({conditions[i] for i in ids if i in conditions}):
+        out[condition] = on([k for k, i in enumerate(ids) if conditions.get(i) == condition])
+    return out

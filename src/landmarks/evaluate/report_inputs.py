@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 from landmarks.artifacts import Layout
-from landmarks.artifacts.detections import load_detections
+from landmarks.artifacts.detections import WORLD_LABELS_JSON, load_detections
 from landmarks.artifacts.rectified import Rectified
 from landmarks.artifacts.timings import read_timing
 from landmarks.evaluate.mask_sections import MethodArtifacts
@@ -25,9 +25,8 @@ def _png_or_none(path: Path, root: Path) -> tuple[str, bytes] | None:
 
 def read_method_artifacts(layout: Layout, methods: list[str]) -> list[MethodArtifacts]:
     """Per mask method: the masks folder's and the models folder's metrics (``layout.names["metrics"]``), the two
-    stages' timing files, and the
-    masks' and detections' galleries, each None where the stage has not run (models and detections of
-    ``layout``'s seed)."""
+    stages' timing files, the masks' and detections' galleries and the detections' scores against the world's labels,
+    each None where the stage has not run (models and detections of ``layout``'s seed)."""
     metrics = layout.names["metrics"]
     out = []
     for method in methods:
@@ -40,6 +39,7 @@ def read_method_artifacts(layout: Layout, methods: list[str]) -> list[MethodArti
             training_timing=read_timing(layout.training_timing(method)),
             mask_gallery=_png_or_none(masks / layout.names["gallery"], layout.root),
             detection_gallery=_png_or_none(layout.detections_of(method) / layout.names["gallery"], layout.root),
+            world_labels=_json_or_none(layout.detections_of(method) / WORLD_LABELS_JSON),
         ))
     return out
 

@@ -17,11 +17,14 @@ from tqdm import tqdm
 
 from landmarks.data.split import spread_subset
 from landmarks.masks.base import MaskMethod, restrict_targets, unplanned
-from landmarks.masks.quality import mask_quality, quality_ratios
+from landmarks.masks.quality import instance_counts, mask_quality, quality_ratios, region_instances
 from landmarks.masks.refine import combine_results
 from landmarks.viz.gallery import label, overlay_masks, tile
 
 GALLERY_IMAGES = 8
+# A static instance smaller than this share of the image (in the upper half) is too small to count as missed: the
+# detectors' own area filter (conf/infer.yaml's min_area_fraction) drops detections that small.
+MIN_INSTANCE_FRACTION = 0.001
 
 
 @dataclass
@@ -84,7 +87,8 @@ def mask_gallery(rect, masks: dict[str, np.ndarray], method_name: str) -> np.nda
 
 def mask_metrics(rect, masks: dict[str, np.ndarray], seconds: dict[str, float], skipped: list[str]) -> dict:
     """Masks per image, seconds per image, the mask-area distribution and, where the images have ground-truth
-    labels, mask precision / recall / dynamic fraction (``landmarks.masks.quality``) on their upper half."""
+    labels, mask precision / recall / dynamic fraction and the one-to-one instance recall at IoU 0.5, overall and per
+    condition of the images (``landmarks.masks.quality``), on their upper half."""
     counts = [len(m) for m in masks.values()]
     areas = [float(inst.mean()) for m in masks.values() for inst in m]
     out = {
@@ -102,13 +106,23 @@ def mask_metrics(rect, masks: dict[str, np.ndarray], seconds: dict[str, float], 
         from landmarks.data.synthetic import is_dynamic, is_static  # the synthetic world's label encoding
 
         total: dict[str, int] = {}
+        found: dict[str, list[int]] = {}
         for image_id, m in masks.items():
             labels = rect.labels(image_id)
             region = np.zeros(labels.shape, bool)
             region[: labels.shape[0] // 2] = True  # the methods look at the upper half only
             for k, v in mask_quality(m, is_static(labels), is_dynamic(labels), region).items():
                 total[k] = total.get(k, 0) + v
+            counts = instance_counts(m, region_instances(labels, is_static, region, MIN_INSTANCE_FRACTION), region)
+            condition = str(rect.record_by_id[image_id].condition)
+            for key in ("all", condition):
+                cell = found.setdefault(key, [0, 0])
+                cell[0] += counts["instances_found"]
+                cell[1] += counts["instances"]
         out.update({k: (None if np.isnan(v) else v) for k, v in quality_ratios(total).items()})
+        out["instance_recall"] = found["all"][0] / found["all"][1] if found.get("all", [0, 0])[1] else None
+        out["instance_recall_by_condition"] = {c: (f / n if n else None) for c, (f, n) in sorted(found.items())
+                                               if c != "all"}
     return out
 
 
