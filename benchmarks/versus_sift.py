@@ -1,4 +1,4 @@
-"""Every combination against the SIFT baseline, per pair condition: what the report shows for its representatives,
+"""Every combination against the SIFT baseline (or ``--baseline``, e.g. the strongest, none-aliked), per pair condition: what the report shows for its representatives,
 for any combination (extra aligners included), over one seed or several.
 
     PYTHONPATH=src python benchmarks/versus_sift.py results/synthetic [--seeds 0 1 2] [--combinations a-b c-d ...] \
@@ -38,14 +38,15 @@ def alignment_files(results: Path, seed: int) -> dict[str, Path]:
     return {f.stem: f for f in files}
 
 
-def seed_errors(results: Path, seeds: list[int], names: list[str] | None) -> tuple[pd.Index, dict[str, np.ndarray]]:
+def seed_errors(results: Path, seeds: list[int], names: list[str] | None,
+                baseline: str = BASELINE) -> tuple[pd.Index, dict[str, np.ndarray]]:
     """The baseline's pair ids and each combination's (seeds x pairs) errors in that order; a combination missing
     from any seed is left out (and named in a `#` line of the output)."""
     per_seed = [alignment_files(results, s) for s in seeds]
     wanted = names or sorted(set().union(*per_seed))
-    base = pd.read_csv(per_seed[0][BASELINE]).set_index("pair_id").sort_index()
+    base = pd.read_csv(per_seed[0][baseline]).set_index("pair_id").sort_index()
     errors = {}
-    for n in dict.fromkeys([BASELINE, *wanted]):
+    for n in dict.fromkeys([baseline, *wanted]):
         if not all(n in f for f in per_seed):
             print(f"# {n}: no alignment for every seed of {seeds}, left out", flush=True)
             continue
@@ -59,16 +60,18 @@ def main() -> None:
     parser.add_argument("results", type=Path, help="a dataset's results folder, e.g. results/synthetic")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--combinations", nargs="*", help="default: every combination with an alignment file")
+    parser.add_argument("--baseline", default=BASELINE, help="the combination every other is compared with")
     parser.add_argument("--figure", type=Path, help="also write the error CDFs, a panel per condition, to this PNG")
     args = parser.parse_args()
     pairs = pd.read_csv(args.results / "rectified/pairs.csv").set_index("pair_id")
     records = pd.read_csv(args.results / "rectified/records.csv", dtype={"image_id": str})
     place_of = dict(zip(records.image_id, records.place))
-    index, errors = seed_errors(args.results, args.seeds, args.combinations)
-    names = [n for n in errors if n != BASELINE]
+    baseline = args.baseline
+    index, errors = seed_errors(args.results, args.seeds, args.combinations, baseline)
+    names = [n for n in errors if n != baseline]
     conditions = pairs.loc[index, "condition"].astype(str).to_numpy()
     all_places = pairs.loc[index, "map_id"].astype(str).map(place_of).to_numpy()
-    threshold = float(pd.read_json(args.results / "scores.json").loc["threshold_px", BASELINE])  # at the run's width
+    threshold = float(pd.read_json(args.results / "scores.json").loc["threshold_px", baseline])  # at the run's width
     panels = ["all", *sorted(set(conditions))]
     fig = Figure(figsize=(5.0 * len(panels), 3.8), layout="constrained") if args.figure else None
     for k, cond in enumerate(panels):
@@ -76,12 +79,12 @@ def main() -> None:
         places = all_places[keep]
         e = {n: v[:, keep] for n, v in errors.items()}
         weights = place_bootstrap_weights(len(np.unique(places)), n_resamples=4000, seed=0)
-        tests = wilcoxon_tests({n: place_means(v, places) for n, v in e.items()}, BASELINE, alpha=0.05,
+        tests = wilcoxon_tests({n: place_means(v, places) for n, v in e.items()}, baseline, alpha=0.05,
                                alternative="two-sided", include=names)
-        b = e[BASELINE]
-        print(f"\n### {cond}: {keep.sum()} pairs, {len(np.unique(places))} places, seeds {args.seeds}; {BASELINE} "
+        b = e[baseline]
+        print(f"\n### {cond}: {keep.sum()} pairs, {len(np.unique(places))} places, seeds {args.seeds}; {baseline} "
               f"{b.mean():.2f} px mean, {100 * np.mean(b > threshold):.1f} % failures\n")
-        print("| combination | mean px | sd over seeds | median px | failures % | x SIFT | minus SIFT [95 % CI] px | "
+        print(f"| combination | mean px | sd over seeds | median px | failures % | x {baseline} | minus {baseline} [95 % CI] px | "
               "p (Holm) | better in |")
         print("|---|---:|---:|---:|---:|---:|---|---:|---:|")
         for n in sorted(names, key=lambda n: e[n].mean()):
@@ -93,7 +96,7 @@ def main() -> None:
                   f"{v.mean() / b.mean():.2f} | {ci.estimate:+.2f} [{ci.low:+.2f}, {ci.high:+.2f}] | "
                   f"{tests[n].p_adjusted:.2g} | {better}/{len(seed_means)} |")
         if fig is not None:
-            plot_cdf({n: e[n].ravel() for n in [BASELINE, *sorted(names, key=lambda n: e[n].mean())]},
+            plot_cdf({n: e[n].ravel() for n in [baseline, *sorted(names, key=lambda n: e[n].mean())]},
                      ax=fig.add_subplot(1, len(panels), k + 1), threshold_px=threshold, max_t_px=threshold,
                      title=f"{cond}: {keep.sum()} pairs, seeds {args.seeds}")
     if fig is not None:

@@ -200,3 +200,26 @@ def test_bad_settings_are_refused():
         method(keep_top=0.0)
     with pytest.raises(ValueError, match="min_refound"):
         method(min_refound=1.5)
+
+
+@pytest.mark.slow
+def test_the_stage_scores_the_masks_and_the_detections_against_the_world(tiny, tmp_path):
+    """On the tiny world: generate_masks +method=persistent writes masks with the instance recall per condition
+    beside precision, and the infer stage's detections come with their scores against the world's labels."""
+    import json
+    import shutil
+
+    from tiny import TINY, run_stage_inprocess
+
+    results = tmp_path / "results"
+    shutil.copytree(tiny, results)
+    run = run_stage_inprocess("generate_masks", results, "+method=persistent", world=TINY)
+    assert run.returncode == 0, run.stderr
+    metrics = json.loads((results / "synthetic" / "masks" / "persistent" / "metrics.json").read_text())
+    assert 0 <= metrics["precision"] <= 1 and 0 <= metrics["instance_recall"] <= 1
+    assert set(metrics["instance_recall_by_condition"]) >= {"night"}
+    table = (results / "synthetic" / "masks" / "persistent" / "tables" / "fold0.csv").read_text().splitlines()
+    assert table[0] == "place,image_id,condition,keypoints,seeds,masks,mean_refound" and len(table) > 1
+    world = json.loads((results / "synthetic" / "seeds" / "0" / "detections" / "optflow" / "world_labels.json")
+                       .read_text())
+    assert {"all", "day"} <= set(world) and world["all"]["n_images"] > 0 and 0 <= world["all"]["recall"] <= 1
