@@ -20,6 +20,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import PROJECT_ROOT
 from tiny import last_line, run_stage, run_stage_inprocess
@@ -464,6 +465,27 @@ def test_detections_that_do_not_match_the_images(tiny, tmp_path):
     proc = run_stage_inprocess("align", results, "+method=optflow", "+aligner=position", check=False)
     one_line_error(proc, str(path), "no detections")
     assert not (results / "synthetic" / "seeds" / "0" / "alignment" / "optflow-position.csv").exists()
+
+
+def test_a_rectified_image_changed_after_rectify_stops_the_stage_that_reads_it(tiny, tmp_path):
+    """A rectified image replaced by a resized copy (issue 33) was used without a word, under the identity of the
+    original: every stage that reads it now stops in one line naming the image and the command that rebuilds it,
+    and what it had written stays as it was."""
+    import cv2
+
+    results = tmp_path / "results"
+    shutil.copytree(tiny, results)
+    from landmarks.artifacts.rectified import Rectified
+
+    query = Rectified.open(results / "synthetic" / "rectified").eval_pairs[0].query_id  # every aligner reads it
+    image = results / "synthetic" / "rectified" / "images" / f"{query}.png"
+    small = cv2.imdecode(np.frombuffer(image.read_bytes(), np.uint8), cv2.IMREAD_COLOR)
+    image.write_bytes(cv2.imencode(".png", cv2.resize(small, (small.shape[1] // 2, small.shape[0] // 2)))[1].tobytes())
+    alignment = results / "synthetic" / "alignment" / "none-sift.csv"
+    before = alignment.read_bytes() if alignment.is_file() else None
+    proc = run_stage_inprocess("align", results, "+method=none", "+aligner=sift", check=False)
+    one_line_error(proc, str(image), "changed since rectify wrote it", "python -m stages.rectify dataset=synthetic")
+    assert (alignment.read_bytes() if alignment.is_file() else None) == before
 
 
 @pytest.mark.slow  # trains the tiny detector again

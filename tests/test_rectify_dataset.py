@@ -4,12 +4,14 @@ and the identity. The rectify stage's command line and its one-line errors: test
 
 from __future__ import annotations
 
+import hashlib
 import json
 
 import cv2
 import numpy as np
 import pytest
 
+from landmarks.artifacts import ArtifactError
 from landmarks.artifacts.rectified import Rectified, write_rectified
 from landmarks.data.conditions import SunConditions
 from landmarks.data.records import DataError, Dataset, ImageRecord, Pair
@@ -109,9 +111,11 @@ def test_plan_refuses_a_split_that_leaks_or_evaluates_nothing():
 def test_rectify_images_hands_every_image_and_its_labels_to_the_writer():
     plan = plan_rectify(small_dataset(with_labels=True), TemporalCut(1), RectifyParams(20, None, 1))
     written = {}
-    digests, notes = rectify_images(plan, lambda i, image, labels: written.setdefault(i, (image, labels)))
+    digests, files, notes = rectify_images(plan, lambda i, image, labels: written.setdefault(i, (image, labels)))
     assert notes == []
-    assert set(written) == set(digests) == {r.image_id for r in plan.dataset.records}
+    assert set(written) == set(digests) == set(files) == {r.image_id for r in plan.dataset.records}
+    assert files["p1_t2"] == {"image": hashlib.sha256(written["p1_t2"][0]).hexdigest(),
+                              "labels": hashlib.sha256(written["p1_t2"][1]).hexdigest()}
     image, labels = written["p1_t2"]
     assert decode_png(image).shape == (10, 20, 3)
     # Nearest neighbour: the label ids survive the resize unblended.
@@ -138,3 +142,42 @@ def test_write_rectified_round_trips_through_the_reader(tmp_path):
     assert write_rectified(tmp_path / "b", plan, source="elsewhere")[0] == identity
     other = plan_rectify(dataset, TemporalCut(1), RectifyParams(20, None, 0))
     assert write_rectified(tmp_path / "c", other, source="data/small")[0] != identity
+
+
+@pytest.mark.parametrize("change", ["resized", "replaced", "truncated", "unrecorded"])
+def test_a_rectified_file_changed_after_rectify_is_refused_in_one_line(tmp_path, change):
+    """Every rectified image and label image is checked against the sha256 rectify recorded (files.json) before
+    use: a resized copy, another image, a truncated file or a file rectify never wrote gives one line naming it and
+    the command that rebuilds the artifact, never a silent use."""
+    plan = plan_rectify(small_dataset(with_labels=True), TemporalCut(1), RectifyParams(20, None, 1))
+    write_rectified(tmp_path / "a", plan, source="data/small")
+    rect = Rectified.open(tmp_path / "a")
+    image = rect.image("p1_t2")  # untouched: read as written
+    path = rect.image_path("p1_t2")
+    if change == "resized":
+        path.write_bytes(cv2.imencode(".png", cv2.resize(image, (10, 5)))[1].tobytes())
+    elif change == "replaced":
+        path.write_bytes(cv2.imencode(".png", np.ascontiguousarray(image[::-1]))[1].tobytes())  # same size
+    elif change == "truncated":
+        path.write_bytes(path.read_bytes()[:40])
+    else:
+        digests = json.loads((tmp_path / "a" / "files.json").read_text())
+        del digests["p1_t2"]
+        (tmp_path / "a" / "files.json").write_text(json.dumps(digests))
+    fresh = Rectified.open(tmp_path / "a")
+    with pytest.raises(ArtifactError) as err:
+        fresh.image("p1_t2")
+    line = str(err.value)
+    assert "\n" not in line and str(path) in line and "python -m stages.rectify dataset=small" in line
+    assert fresh.eval_image("p2_t1").shape == (5, 10, 3)  # the others still read
+
+
+def test_a_changed_label_image_is_refused_and_an_old_artifact_is_read_unchecked(tmp_path):
+    plan = plan_rectify(small_dataset(with_labels=True), TemporalCut(1), RectifyParams(20, None, 1))
+    write_rectified(tmp_path / "a", plan, source="data/small")
+    labels = tmp_path / "a" / "labels" / "p0_t0.png"
+    labels.write_bytes((tmp_path / "a" / "labels" / "p1_t0.png").read_bytes())
+    with pytest.raises(ArtifactError, match="p0_t0.png: changed since rectify wrote it"):
+        Rectified.open(tmp_path / "a").labels("p0_t0")
+    (tmp_path / "a" / "files.json").unlink()  # an artifact from before the digests were recorded
+    assert Rectified.open(tmp_path / "a").labels("p0_t0").dtype == np.int32

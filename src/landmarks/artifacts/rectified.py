@@ -15,13 +15,14 @@ import pandas as pd
 
 from landmarks.artifacts.atomic import write_bytes_atomic, write_csv_atomic, write_json_atomic
 from landmarks.artifacts.errors import ArtifactError, require
-from landmarks.data.imageio import read_label_png, read_rgb
+from landmarks.data.imageio import decode_label_png, decode_rgb, read_image_bytes
 from landmarks.data.records import ImageRecord, Pair
 from landmarks.data.rectify import pyramid_down, pyramid_size
-from landmarks.data.rectify_dataset import RectifyPlan, rectify_images
+from landmarks.data.rectify_dataset import RectifyPlan, file_digest, rectify_images
 from landmarks.data.split import Fold
 
 RECORDS_CSV, PAIRS_CSV, FOLDS_JSON, META_JSON = "records.csv", "pairs.csv", "folds.json", "meta.json"
+FILES_JSON = "files.json"  # image id -> the sha256 of its image and labels PNGs, checked before each read
 IMAGES_DIR, LABELS_DIR = "images", "labels"
 PROVENANCE_JSON = "provenance.json"  # in a folder artifact (masks, models, detections): what it was made from
 
@@ -61,7 +62,8 @@ def write_rectified(out: Path, plan: RectifyPlan, source: str | None, n_jobs: in
     warnings reading the images gave (recorded in meta.json after the loader's). ``source`` is the configured root,
     not the resolved path: outputs must not depend on the clone's location."""
     dataset, folds = plan.dataset, plan.folds
-    digests, image_warnings = rectify_images(plan, functools.partial(write_image, out), n_jobs)
+    digests, files, image_warnings = rectify_images(plan, functools.partial(write_image, out), n_jobs)
+    write_json_atomic(out / FILES_JSON, dict(sorted(files.items())))
     write_csv_atomic(out / RECORDS_CSV, plan.records)
     write_csv_atomic(out / PAIRS_CSV, plan.pairs)
     write_json_atomic(out / FOLDS_JSON, [
@@ -213,9 +215,41 @@ class Rectified:
     def image_path(self, image_id: str) -> Path:
         return self.root / IMAGES_DIR / f"{image_id}.png"
 
+    @cached_property
+    def file_digests(self) -> dict[str, dict] | None:
+        """image id -> ``{"image": sha256, "labels": sha256 or None}`` as rectify wrote them (None: an artifact made
+        before they were recorded; its files are then not checked)."""
+        path = self.root / FILES_JSON
+        if not path.is_file():
+            return None
+        try:
+            return json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            raise ArtifactError(f"{path}: corrupt list of the rectified files; re-run `{self._rerun}`") from None
+
+    @property
+    def _rerun(self) -> str:
+        return f"python -m stages.rectify dataset={self.meta.get('dataset', '<name>')}"
+
+    def _checked(self, path: Path, image_id: str, kind: str) -> bytes:
+        """The file's bytes, after checking them against what rectify recorded (a replaced, resized or truncated
+        rectified image: one line naming it)."""
+        data = read_image_bytes(path)
+        recorded = self.file_digests
+        if recorded is not None:
+            want = (recorded.get(image_id) or {}).get(kind)
+            if want is None:
+                raise ArtifactError(f"{path}: rectify recorded no such {kind} in {self.root / FILES_JSON}; re-run "
+                                    f"`{self._rerun}`")
+            if file_digest(data) != want:
+                raise ArtifactError(f"{path}: changed since rectify wrote it (its sha256 differs from the one in "
+                                    f"{self.root / FILES_JSON}); re-run `{self._rerun}`")
+        return data
+
     def image(self, image_id: str) -> np.ndarray:
-        """Working-resolution RGB image (mask generation)."""
-        return read_rgb(self.image_path(image_id))
+        """Working-resolution RGB image (mask generation), checked against its recorded digest."""
+        path = self.image_path(image_id)
+        return decode_rgb(self._checked(path, image_id, "image"), path)
 
     def eval_image(self, image_id: str) -> np.ndarray:
         """Evaluation-resolution RGB image (network and alignment): one pyramid level below the working one."""
@@ -225,4 +259,6 @@ class Rectified:
         return (self.root / LABELS_DIR).is_dir()
 
     def labels(self, image_id: str) -> np.ndarray:
-        return read_label_png(self.root / LABELS_DIR / f"{image_id}.png")
+        """The image's label image (int32), checked against its recorded digest."""
+        path = self.root / LABELS_DIR / f"{image_id}.png"
+        return decode_label_png(self._checked(path, image_id, "labels"), path)

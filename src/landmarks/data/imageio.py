@@ -25,13 +25,24 @@ from landmarks.data.records import DataError
 
 def read_rgb(path: str | os.PathLike) -> np.ndarray:
     """Read an image file as RGB uint8; raise DataError naming the file if it is missing, empty or corrupt."""
+    return decode_rgb(read_image_bytes(path), path)
+
+
+def read_image_bytes(path: str | os.PathLike) -> bytes:
+    """An image file's bytes; DataError naming the file if it is missing, unreadable or empty."""
     path = Path(path)
     try:
-        data = np.fromfile(path, dtype=np.uint8)
+        data = path.read_bytes()
     except OSError as exc:
         raise DataError(f"{path}: cannot read image ({exc.strerror or exc})") from None
-    if data.size == 0:
+    if not data:
         raise DataError(f"{path}: empty image file (0 bytes)")
+    return data
+
+
+def decode_rgb(encoded: bytes, path: str | os.PathLike = "<image>") -> np.ndarray:
+    """An encoded image (``path`` names it in errors and warnings) as RGB uint8 (see :func:`read_rgb`)."""
+    data = np.frombuffer(encoded, dtype=np.uint8)
     # IMREAD_COLOR (not UNCHANGED) applies the EXIF orientation (a phone's or a camera's "rotated" flag), replicates
     # a grayscale image to three channels and drops alpha; ANYDEPTH keeps 16 bits for the scaling below.
     img = cv2.imdecode(data, cv2.IMREAD_COLOR | cv2.IMREAD_ANYDEPTH)
@@ -77,8 +88,12 @@ def encode_png(img: np.ndarray) -> bytes:
 
 def read_label_png(path: str | os.PathLike) -> np.ndarray:
     """Read a 16-bit label PNG (as the rectify stage writes them) as int32."""
-    path = Path(path)
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    return decode_label_png(read_image_bytes(path), path)
+
+
+def decode_label_png(encoded: bytes, path: str | os.PathLike = "<labels>") -> np.ndarray:
+    """An encoded 16-bit label PNG (``path`` names it in errors) as int32."""
+    img = cv2.imdecode(np.frombuffer(encoded, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise DataError(f"{path}: unreadable or truncated label image")
     return img.astype(np.int32)

@@ -131,7 +131,7 @@ def plan_rectify(dataset: Dataset, split: Callable[[Dataset], list[Fold]], param
     size = working_size(dataset.width, dataset.height, params.width, params.height)
     scale = eval_scale(dataset.width, size[0], params.pyramid_levels)
     conditions = image_conditions(dataset, condition_rule)
-    records = pd.DataFrame([r.__dict__ for r in dataset.records])
+    records = pd.DataFrame([{k: v for k, v in r.__dict__.items() if k != "condition"} for r in dataset.records])
     pairs = pd.DataFrame([p.__dict__ for p in dataset.pairs], columns=PAIR_COLUMNS)
     pairs["gt_source_px"] = pairs["gt_px"]
     pairs["gt_px"] = pairs["gt_source_px"] * scale
@@ -153,9 +153,14 @@ def rectify_labels(labels: np.ndarray, size) -> np.ndarray:
 ImageWriter = Callable[[str, bytes, "bytes | None"], None]
 
 
-def _rectify_chunk(plan: RectifyPlan, ids: list[str], write: ImageWriter) -> tuple[dict[str, str], list[str]]:
+def file_digest(data: bytes) -> str:
+    """sha256 of one rectified file's bytes, as ``Rectified`` checks them."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def _rectify_chunk(plan: RectifyPlan, ids: list[str], write: ImageWriter) -> tuple[dict[str, str], dict, list[str]]:
     dataset = plan.dataset
-    digests, notes = {}, []
+    digests, files, notes = {}, {}, []
     for image_id in ids:
         with warnings.catch_warnings(record=True) as caught:  # a worker's warnings do not reach the parent
             warnings.simplefilter("always", SampleFormatWarning)
@@ -169,7 +174,8 @@ def _rectify_chunk(plan: RectifyPlan, ids: list[str], write: ImageWriter) -> tup
             h.update(labels)
         write(image_id, image, labels)
         digests[image_id] = h.hexdigest()
-    return digests, notes
+        files[image_id] = {"image": file_digest(image), "labels": None if labels is None else file_digest(labels)}
+    return digests, files, notes
 
 
 def sample_format_warnings(notes: list[str]) -> list[str]:
@@ -186,20 +192,23 @@ def sample_format_warnings(notes: list[str]) -> list[str]:
     return out
 
 
-def rectify_images(plan: RectifyPlan, write: ImageWriter, n_jobs: int = 1) -> tuple[dict[str, str], list[str]]:
-    """Rectify every image of the plan's dataset and hand its PNG (and its labels') to ``write``; the sha256 of
-    each image's PNGs, for the artifact's identity, and the warnings reading them gave (``sample_format_warnings``).
-    ``write`` must pickle (it runs in joblib's workers)."""
+def rectify_images(plan: RectifyPlan, write: ImageWriter, n_jobs: int = 1) -> tuple[dict[str, str], dict, list[str]]:
+    """Rectify every image of the plan's dataset and hand its PNG (and its labels') to ``write``. Returns the sha256
+    of each image's PNGs together, for the artifact's identity; each file's own (image id -> ``{"image": sha256,
+    "labels": sha256 or None}``, :func:`file_digest`), which the reader checks before use; and the warnings reading
+    them gave (``sample_format_warnings``). ``write`` must pickle (it runs in joblib's workers)."""
     # Chunks by place keep a synthetic place's scenery cached in one worker.
     by_place: dict[int, list[str]] = {}
     for r in plan.dataset.records:
         by_place.setdefault(r.place, []).append(r.image_id)
     jobs = (delayed(_rectify_chunk)(plan, ids, write) for ids in by_place.values())
     digests: dict[str, str] = {}
+    files: dict[str, dict] = {}
     notes: list[str] = []
     with tqdm(total=len(plan.dataset.records), desc=f"rectify {plan.dataset.name}", unit="img") as bar:
-        for done, chunk_notes in Parallel(n_jobs=n_jobs, return_as="generator")(jobs):
+        for done, done_files, chunk_notes in Parallel(n_jobs=n_jobs, return_as="generator")(jobs):
             digests.update(done)
+            files.update(done_files)
             notes += chunk_notes
             bar.update(len(done))
-    return digests, sample_format_warnings(notes)
+    return digests, files, sample_format_warnings(notes)
