@@ -21,6 +21,7 @@ stages:
       - stages/__init__.py
       - stages/cli.py
       - stages/params.py
+      - stages/roster.py
       # what params.yaml is composed from
       - conf
       - .dvc/config

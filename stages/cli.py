@@ -58,6 +58,13 @@ def _normalise_selection_overrides(argv: list[str]) -> list[str]:
     return flags + out
 
 
+def _run_by_this_projects_dvc() -> bool:
+    """DVC sets DVC_ROOT for a stage's command: the check concerns this project's pipeline only (not a stage run by
+    hand, which reads conf/ alone, nor another DVC project that calls the stages, e.g. the tests' scratch ones)."""
+    root = os.environ.get("DVC_ROOT")
+    return bool(root) and Path(root).resolve() == PROJECT_ROOT
+
+
 def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
     """Wrap ``fn(cfg)`` as a Hydra app over ``conf/config.yaml``; bad input ends with one line on stderr."""
 
@@ -78,6 +85,8 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
     def entry() -> None:
         if _run_by_this_projects_dvc():
             # DVC runs this stage on params.yaml's record of conf/: stop if conf/ has moved on since.
+            from stages.roster import params_staleness  # it imports this module
+
             problem = params_staleness()
             if problem:
                 print(f"error: {problem}", file=sys.stderr)
@@ -90,7 +99,7 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
 
 # Stage-level keys checked when the config is composed (issue 33): the key, a test of its value, what it must be,
 # and an example of a good value. conf/ stays the one source of the values themselves.
-def _int(v) -> bool:
+def is_int(v) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
@@ -99,32 +108,32 @@ def _number(v) -> bool:
 
 
 def _seed_list(v) -> bool:
-    return isinstance(v, list) and len(v) > 0 and all(_int(x) and x >= 0 for x in v) and len(set(v)) == len(v)
+    return isinstance(v, list) and len(v) > 0 and all(is_int(x) and x >= 0 for x in v) and len(set(v)) == len(v)
 
 
 CHECKED_KEYS = (
-    ("seed", lambda v: _int(v) and v >= 0, "an integer >= 0", "seed=1"),
-    ("n_jobs", lambda v: _int(v) and v != 0, "a non-zero integer (-1: every core)", "n_jobs=2"),
+    ("seed", lambda v: is_int(v) and v >= 0, "an integer >= 0", "seed=1"),
+    ("n_jobs", lambda v: is_int(v) and v != 0, "a non-zero integer (-1: every core)", "n_jobs=2"),
     ("pipeline.seeds", _seed_list, "a non-empty list of distinct integers >= 0", "pipeline.seeds=[0,1,2]"),
-    ("train.threads", lambda v: _int(v) and v >= 1, "an integer >= 1", "train.threads=2"),
-    ("infer.threads", lambda v: _int(v) and v >= 1, "an integer >= 1", "infer.threads=2"),
-    ("train.epochs", lambda v: _int(v) and v >= 1, "an integer >= 1", "train.epochs=4"),
-    ("train.batch_size", lambda v: _int(v) and v >= 1, "an integer >= 1", "train.batch_size=2"),
+    ("train.threads", lambda v: is_int(v) and v >= 1, "an integer >= 1", "train.threads=2"),
+    ("infer.threads", lambda v: is_int(v) and v >= 1, "an integer >= 1", "infer.threads=2"),
+    ("train.epochs", lambda v: is_int(v) and v >= 1, "an integer >= 1", "train.epochs=4"),
+    ("train.batch_size", lambda v: is_int(v) and v >= 1, "an integer >= 1", "train.batch_size=2"),
     ("train.lr", lambda v: _number(v) and v > 0, "a number > 0", "train.lr=0.005"),
-    ("train.warmup_iters", lambda v: _int(v) and v >= 0, "an integer >= 0", "train.warmup_iters=50"),
+    ("train.warmup_iters", lambda v: is_int(v) and v >= 0, "an integer >= 0", "train.warmup_iters=50"),
     ("train.val_fraction", lambda v: _number(v) and 0 <= v < 1, "a number in [0, 1)", "train.val_fraction=0.1"),
     ("train.grad_clip_norm", lambda v: _number(v) and v >= 0, "a number >= 0 (0: off)", "train.grad_clip_norm=200"),
     ("train.spike_factor", lambda v: _number(v) and (v == 0 or v > 1), "0 (off) or a number > 1",
      "train.spike_factor=10"),
-    ("train.spike_window", lambda v: _int(v) and v >= 1, "an integer >= 1", "train.spike_window=20"),
-    ("train.max_skipped_steps", lambda v: _int(v) and v >= 0, "an integer >= 0", "train.max_skipped_steps=5"),
+    ("train.spike_window", lambda v: is_int(v) and v >= 1, "an integer >= 1", "train.spike_window=20"),
+    ("train.max_skipped_steps", lambda v: is_int(v) and v >= 0, "an integer >= 0", "train.max_skipped_steps=5"),
 )
 
 
 def check_config(cfg: DictConfig) -> None:
     """One line (``StageError``) for the first mandatory value left unset (``???``) or stage-level value of the
     wrong type or range (``CHECKED_KEYS``), naming the key, the value and an example of a good one."""
-    missing = sorted(_missing_keys(OmegaConf.to_container(cfg, resolve=False, throw_on_missing=False)))
+    missing = sorted(missing_keys(OmegaConf.to_container(cfg, resolve=False, throw_on_missing=False)))
     if missing:
         key = missing[0]
         raise StageError(f"{key} is not set: give it on the command line, e.g. {key}=/path/to/your/recording"
@@ -137,7 +146,7 @@ def check_config(cfg: DictConfig) -> None:
     check_names(cfg)
 
 
-def _plain_name(name, dash_ok: bool = True) -> bool:
+def plain_name(name, dash_ok: bool = True) -> bool:
     """One folder or file name that stays where it is put: no separator, not '.' or '..', nothing hidden."""
     return (isinstance(name, str) and name not in ("", ".", "..") and not name.startswith(".")
             and not any(c in name for c in "/\\\0") and (dash_ok or "-" not in name))
@@ -156,18 +165,18 @@ def check_names(cfg: DictConfig) -> None:
     named += [(f"pipeline.baseline.{k}", p.baseline[k], False) for k in ("method", "aligner")]
     named += [(f"{group}.name", cfg[group].name, False) for group in SELECTION_GROUPS if cfg.get(group) is not None]
     for key, name, dash_ok in named:
-        if not _plain_name(name, dash_ok):
+        if not plain_name(name, dash_ok):
             rule = "a plain folder name" if dash_ok else "a plain name without '-'"
             raise StageError(f"{key}={name!r}: must be {rule} (no path separator, not '.' or '..', not hidden), "
                              "so that the results stay inside pipeline.results")
 
 
-def _missing_keys(node, prefix: str = "") -> list[str]:
+def missing_keys(node, prefix: str = "") -> list[str]:
     """Dotted keys whose value is ``???`` in a plain (unresolved) container: what a run must be given."""
     items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
     out = []
     for key, value in items:
-        out += [f"{prefix}{key}"] if value == "???" else _missing_keys(value, f"{prefix}{key}.")
+        out += [f"{prefix}{key}"] if value == "???" else missing_keys(value, f"{prefix}{key}.")
     return out
 
 
@@ -300,15 +309,12 @@ def component(cfg: DictConfig, group: str, name: str) -> DictConfig:
 
 
 def _task_overrides() -> list[str]:
-    """The run's command-line overrides without its method/aligner picks (so composed components see the rest)."""
+    """The run's command-line overrides without its method/aligner picks and their settings (``aligner.impl.x=...``
+    addresses the picked aligner only), so that the other components are composed with the rest."""
     if not HydraConfig.initialized():
         return []
-    keep = []
-    for o in HydraConfig.get().overrides.task:
-        key = o.lstrip("+~").split("=", 1)[0]
-        if key not in ("method", "aligner"):
-            keep.append(o)
-    return keep
+    return [o for o in HydraConfig.get().overrides.task
+            if o.lstrip("+~").split("=", 1)[0].split(".", 1)[0] not in SELECTION_GROUPS]
 
 
 def selected_methods(cfg: DictConfig) -> list[str]:
@@ -338,166 +344,3 @@ def git_revision() -> str:
         return rev + ("+uncommitted" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
-
-
-# The folders are the lists: each conf/aligner/*.yaml and conf/method/*.yaml says its `role`, and
-# `python -m stages.params` writes from them conf/roster.yaml (the pipeline's lists, which every stage composes) and
-# conf/study.yaml (every option under its own key, which params.yaml is composed from). check_params stops a run in
-# one line when either is stale.
-
-# manual: run only when picked on the command line (`off` would read as YAML false)
-ROLES = {"aligner": ("study", "extra", "baseline", "manual"), "method": ("study", "baseline", "manual")}
-ROSTER_FILE, STUDY_FILE = CONFIG_PATH / "roster.yaml", CONFIG_PATH / "study.yaml"
-_GENERATED = ("# Generated by `python -m stages.params` from {what}:\n"
-              "# do not edit here (edit those files, then re-run it).\n")
-
-
-def _roles(group: str, conf: Path = CONFIG_PATH) -> dict[str, dict]:
-    """``{name: {"role": ..., "column": ...}}`` of a group's conf files, in name order; one line (StageError) for
-    a file name the results layout cannot hold, a missing or unknown role, or a study aligner without a column."""
-    found = {}
-    for path in sorted((conf / group).glob("*.yaml")):
-        if not _plain_name(path.stem, dash_ok=False):
-            raise StageError(f"{path}: {path.stem!r} cannot name a {group}: a plain name without '-' (it joins "
-                             "method and aligner in a combination's file name)")
-        node = OmegaConf.load(path)
-        role, column = node.get("role"), node.get("column")
-        if role not in ROLES[group]:
-            raise StageError(f"{path}: role={role!r}: must be one of {', '.join(ROLES[group])}")
-        if group == "aligner" and role == "study" and not _int(column):
-            raise StageError(f"{path}: a study aligner needs `column:` (its place in the study's tables, an integer)")
-        strongest = node.get("strongest", False)
-        if strongest not in (True, False) or (strongest and role != "baseline"):
-            raise StageError(f"{path}: strongest={strongest!r}: only a baseline aligner says `strongest: true`")
-        found[path.stem] = {"role": role, "column": column, "strongest": strongest}
-    return found
-
-
-def roster(conf: Path = CONFIG_PATH) -> dict:
-    """The pipeline's lists from the roles: study methods, study aligners (by column), extra aligners, both
-    aligner lists in one (dvc.yaml's align matrix), the baseline aligners (each run with the baseline method, the
-    strongest first) and the baseline every comparison is made against: the baseline method (exactly one) with the
-    strongest baseline aligner (exactly one says `strongest: true`: chosen once on the tune places)."""
-    methods, aligners = _roles("method", conf), _roles("aligner", conf)
-    names = [n for n, r in methods.items() if r["role"] == "baseline"]
-    if len(names) != 1:
-        raise StageError(f"conf/method/: exactly one method must say `role: baseline`, found {names or 'none'}")
-    strongest = [n for n, r in aligners.items() if r["strongest"]]
-    if len(strongest) != 1:
-        raise StageError("conf/aligner/: exactly one baseline aligner must say `strongest: true`, found "
-                         f"{strongest or 'none'}")
-    baseline = {"method": names[0], "aligner": strongest[0]}
-    baselines = strongest + [n for n, r in aligners.items() if r["role"] == "baseline" and n != strongest[0]]
-    study = sorted((n for n, r in aligners.items() if r["role"] == "study"), key=lambda n: (aligners[n]["column"], n))
-    extra = [n for n, r in aligners.items() if r["role"] == "extra"]
-    # method_aligners: both lists in one, what dvc.yaml's align matrix runs with every mask method (a DVC matrix
-    # cannot join two lists); the stages read `aligners` and `extra_aligners`.
-    return {"methods": [n for n, r in methods.items() if r["role"] == "study"], "aligners": study,
-            "extra_aligners": extra, "method_aligners": study + extra, "baselines": baselines, "baseline": baseline}
-
-
-def _composable_without_command_line(path: Path) -> bool:
-    """A dataset file with no mandatory value (``???``, e.g. a recording's root) composes into the study."""
-    return not _missing_keys(OmegaConf.to_container(OmegaConf.load(path), resolve=False))
-
-
-_STUDY_ABOUT = """\
-# The whole sweep in one composition, for DVC: params.yaml is composed from this file (DVC's own
-# compose on `dvc exp run`, and `python -m stages.params`), and the stages never compose it: it only
-# places every option under a key of its own, so that each stage tracks exactly the option it runs.
-# Every dataset that composes without a command line (folders and rosbag need dataset.loader.root).
-"""
-_STUDY_END = """\
-  # The run's one dataset is config.yaml's default: here every dataset has its key, and an
-  # interpolation into `dataset.` (which would read the default's values under another key) fails.
-  - override dataset: null
-  - _self_
-"""
-
-
-def generated_conf(conf: Path = CONFIG_PATH) -> dict[Path, str]:
-    """conf/roster.yaml's and conf/study.yaml's text (their paths under ``conf``), from the group folders."""
-    lists = roster(conf)
-    roster_text = ("# @package pipeline\n" + _GENERATED.format(what="the `role:` of conf/aligner/ and conf/method/")
-                   + OmegaConf.to_yaml(OmegaConf.create(lists)))
-    defaults = [f"dataset@datasets.{p.stem}: {p.stem}" for p in sorted((conf / "dataset").glob("*.yaml"))
-                if _composable_without_command_line(p)]
-    defaults += [f"{g}@{g}s.{name}: {name}" for g in ("method", "aligner") for name in _roles(g, conf)]
-    study_text = (_GENERATED.format(what="the files of conf/dataset/, conf/method/ and conf/aligner/") + _STUDY_ABOUT
-                  + "defaults:\n  - config\n" + "".join(f"  - {d}\n" for d in defaults) + _STUDY_END)
-    return {conf / ROSTER_FILE.name: roster_text, conf / STUDY_FILE.name: study_text}
-
-
-def generated_conf_staleness() -> str | None:
-    """One line naming the first generated conf file that the folders no longer give (or a bad role), or None."""
-    try:
-        files = generated_conf()
-    except StageError as exc:
-        return str(exc)
-    for path, text in files.items():
-        if not path.is_file() or path.read_text(encoding="utf-8") != text:
-            return (f"{path.relative_to(PROJECT_ROOT)} is stale (an aligner or mask method file was added, removed "
-                    f"or changed its role): run `{REFRESH_COMMAND}`, and re-run")
-    return None
-
-
-# params.yaml: DVC's view of conf/ (dvc.yaml's variables and every stage's `params`), the composition of the config
-# that .dvc/config's hydra section names, written by DVC on `dvc exp run` and by `python -m stages.params`. The
-# stages read conf/ themselves, so the two must agree whenever DVC runs a stage: an edit to conf/ that params.yaml
-# has not followed would re-run the wrong stages and record the wrong values.
-
-PARAMS_FILE = PROJECT_ROOT / "params.yaml"
-REFRESH_COMMAND = "python -m stages.params"
-
-
-def _run_by_this_projects_dvc() -> bool:
-    """DVC sets DVC_ROOT for a stage's command: the check concerns this project's pipeline only (not a stage run by
-    hand, which reads conf/ alone, nor another DVC project that calls the stages, e.g. the tests' scratch ones)."""
-    root = os.environ.get("DVC_ROOT")
-    return bool(root) and Path(root).resolve() == PROJECT_ROOT
-
-
-def composed_params() -> str:
-    """params.yaml's text as DVC writes it: DVC's own compose_and_dump of .dvc/config's hydra composition, without
-    overrides (a stage's command-line overrides are the run's, not conf/'s)."""
-    import tempfile
-
-    from configobj import ConfigObj
-    from dvc.utils.hydra import compose_and_dump
-
-    hydra_cfg = ConfigObj(str(PROJECT_ROOT / ".dvc" / "config")).get("hydra", {})
-    config_dir = str(PROJECT_ROOT / hydra_cfg.get("config_dir", "conf"))
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "params.yaml"
-        compose_and_dump(out, config_dir, None, hydra_cfg.get("config_name", "config"), str(PROJECT_ROOT), [])
-        return out.read_text(encoding="utf-8")
-
-
-def params_staleness() -> str | None:
-    """One line saying how params.yaml differs from conf/'s composition (the first differing key), or None."""
-    import yaml
-
-    generated = generated_conf_staleness()
-    if generated:
-        return generated
-    if not PARAMS_FILE.is_file():
-        return f"params.yaml is missing: run `{REFRESH_COMMAND}` to compose it from conf/, and re-run"
-    composed, written = composed_params(), PARAMS_FILE.read_text(encoding="utf-8")
-    if composed == written:
-        return None
-    key = _first_difference(yaml.safe_load(composed), yaml.safe_load(written)) or "(formatting)"
-    return (f"params.yaml is stale at {key} (conf/ changed, or params.yaml was edited): run `{REFRESH_COMMAND}` "
-            f"to compose it from conf/, and re-run; an experiment changes conf/ "
-            f"(`dvc exp run -S 'conf/<file>.yaml:<key>=<value>'`), not params.yaml")
-
-
-def _first_difference(a, b, prefix: str = "") -> str | None:
-    if isinstance(a, dict) and isinstance(b, dict):
-        for k in list(a) + [k for k in b if k not in a]:
-            if k not in a or k not in b:
-                return f"{prefix}{k}"
-            found = _first_difference(a[k], b[k], f"{prefix}{k}.")
-            if found:
-                return found
-        return None
-    return None if a == b else prefix.rstrip(".") or "(top level)"

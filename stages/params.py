@@ -12,7 +12,8 @@ import argparse
 import sys
 
 from landmarks.artifacts.atomic import write_text_atomic
-from stages.cli import PARAMS_FILE, StageError, composed_params, generated_conf, params_staleness
+from stages.cli import StageError
+from stages.roster import PARAMS_FILE, composed_params, generated_conf, params_staleness
 
 
 def main() -> None:

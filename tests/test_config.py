@@ -340,7 +340,7 @@ def test_the_results_layout_keeps_datasets_seeds_and_pooled_detectors_apart(tmp_
 
 def test_the_generated_conf_files_follow_the_folders():
     """conf/roster.yaml and conf/study.yaml are what `python -m stages.params` writes from the group folders."""
-    from stages.cli import generated_conf
+    from stages.roster import generated_conf
 
     for path, text in generated_conf().items():
         assert path.read_text() == text, f"{path.name} is stale: run `python -m stages.params`"
@@ -350,7 +350,7 @@ def test_the_roles_make_the_lists():
     """Each study aligner sits at its column; extra, baseline and manual ones where their role puts them."""
     from omegaconf import OmegaConf
 
-    from stages.cli import roster
+    from stages.roster import roster
 
     lists = roster()
     for name in lists["aligners"]:
@@ -378,7 +378,8 @@ def test_the_roles_make_the_lists():
 def test_a_bad_role_or_name_stops_in_one_line(tmp_path, name, text, expected):
     import shutil
 
-    from stages.cli import StageError, roster
+    from stages.cli import StageError
+    from stages.roster import roster
 
     conf = tmp_path / "conf"
     shutil.copytree(CONFIG_DIR, conf)

@@ -13,12 +13,13 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from conftest import PROJECT_ROOT
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import open_dict
 
-from conftest import PROJECT_ROOT
-from stages.cli import _normalise_selection_overrides, all_combinations, generated_conf
+from stages.cli import _normalise_selection_overrides, all_combinations
+from stages.roster import generated_conf
 
 SMALL = ["dataset.loader.n_places=4", "dataset.loader.n_traversals=4", "dataset.loader.width=320",
          "dataset.loader.height=160", "dataset.split.n_eval_traversals=1", "rectify.width=320", "n_jobs=1"]
