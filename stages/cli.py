@@ -305,10 +305,10 @@ def component(cfg: DictConfig, group: str, name: str) -> DictConfig:
     picked = cfg.get(group)
     if picked is not None and picked.name == name:
         return picked
-    return compose(config_name="config", overrides=_task_overrides() + [f"+{group}={name}"])[group]
+    return compose(config_name="config", overrides=task_overrides() + [f"+{group}={name}"])[group]
 
 
-def _task_overrides() -> list[str]:
+def task_overrides() -> list[str]:
     """The run's command-line overrides without its method/aligner picks and their settings (``aligner.impl.x=...``
     addresses the picked aligner only), so that the other components are composed with the rest."""
     if not HydraConfig.initialized():

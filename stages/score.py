@@ -10,7 +10,6 @@ scores' bytes are then the same on every run) and ``layout.cdf`` (``cdf.csv``, a
 from __future__ import annotations
 
 from hydra import compose
-from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from landmarks.artifacts.alignments import load_runs
@@ -20,7 +19,7 @@ from landmarks.artifacts.settings import settings_hash
 from landmarks.artifacts.timings import SCORE_TIMING_KEYS, split_each
 from landmarks.evaluate.scoring import score_dataset, unscored_dataset
 from landmarks.evaluate.settings import ScoreSettings
-from stages.cli import StageError, layout_of, scored_combinations, stage_main
+from stages.cli import StageError, layout_of, scored_combinations, stage_main, task_overrides
 
 
 def aligner_settings(cfg: DictConfig, aligners: list[str]) -> dict[str, str]:
@@ -28,8 +27,7 @@ def aligner_settings(cfg: DictConfig, aligners: list[str]) -> dict[str, str]:
     command line's overrides of it (``aligner.impl.x=...``), every other one composed with the rest of the command
     line (those overrides address the picked aligner only)."""
     picked = cfg.get("aligner")
-    task = HydraConfig.get().overrides.task if HydraConfig.initialized() else []
-    rest = [o for o in task if o.lstrip("+~").split("=", 1)[0].split(".", 1)[0] not in ("aligner", "method")]
+    rest = task_overrides()
     out = {}
     for name in aligners:
         composed = picked if picked is not None and picked.name == name else \
