@@ -34,6 +34,8 @@ from typing import Any, Mapping, Sequence
 import cv2
 import numpy as np
 import pandas as pd
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from landmarks.data.records import DataError, ImageRecord
 from landmarks.masks.base import MaskJob, MaskResult, by_place, empty_masks, job_images, scale_area, scale_length
@@ -75,28 +77,21 @@ def grow(edges: np.ndarray, seeds: np.ndarray, usable: np.ndarray, colours: np.n
     return region
 
 
-def _root(parent: np.ndarray, i: int) -> int:
-    while parent[i] != i:
-        parent[i] = parent[parent[i]]
-        i = parent[i]
-    return i
-
-
 def grow_regions(labels: np.ndarray, selected: np.ndarray, colours: np.ndarray, tolerance: float) -> list[np.ndarray]:
     """Groups of selected superpixels: 4-neighbouring selected superpixels whose mean colours lie within
-    ``tolerance`` of each other are joined (transitively). Returns the groups' superpixel ids, ordered by their
-    smallest id."""
+    ``tolerance`` of each other are joined (transitively: the connected components of that graph, scipy's
+    ``connected_components``). Returns the groups' superpixel ids, ordered by their smallest id."""
     edges = neighbours(labels)
     edges = edges[selected[edges[:, 0]] & selected[edges[:, 1]]]
-    close = np.linalg.norm(colours[edges[:, 0]] - colours[edges[:, 1]], axis=1) <= tolerance
-    parent = np.arange(len(selected))
-    for a, b in edges[close]:
-        ra, rb = _root(parent, int(a)), _root(parent, int(b))
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([_root(parent, i) for i in range(len(selected))])
+    edges = edges[np.linalg.norm(colours[edges[:, 0]] - colours[edges[:, 1]], axis=1) <= tolerance]
+    n = len(selected)
+    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    _, component = connected_components(graph, directed=False)
     ids = np.flatnonzero(selected)
-    return [ids[roots[ids] == r] for r in sorted(set(roots[ids].tolist()))]
+    groups: dict[int, list[int]] = {}
+    for i in ids:  # ascending ids: each group's first member is its smallest, and groups come in that order
+        groups.setdefault(int(component[i]), []).append(int(i))
+    return [np.array(g) for g in groups.values()]
 
 
 @dataclass(frozen=True, kw_only=True)
