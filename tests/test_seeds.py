@@ -170,3 +170,32 @@ def test_analysis_with_one_seed_says_the_seeds_are_not_measured():
     scores = {k: score(runs.estimate[k][0], gt, combination=k, threshold_px=70.0) for k in runs.estimate}
     md = "\n".join(statistics_markdown(two, scores))
     assert "needs at least 3" in md and "Seeds:" not in md
+
+
+def test_the_verdict_compares_a_landmark_combination_never_another_baseline():
+    """With several baselines (issue 31) the strongest is the one compared with; the other baselines are not landmark
+    combinations. When only baselines pass the meaningfulness test the verdict says so; when a landmark combination
+    passes, it is the one compared, even where another baseline has a lower error."""
+    from landmarks.evaluate.analysis import analyse
+    from landmarks.evaluate.tables import verdict_markdown
+    from landmarks.types.runs import Runs
+
+    rng = np.random.default_rng(3)
+    n = N_PLACES * PER_PLACE
+    gt = rng.normal(0, 23, n)
+    base = {"none-aliked": gt + rng.normal(0, 2, n), "none-sift": gt + rng.normal(0, 3, n)}
+
+    def verdict(extra):
+        est = {k: np.asarray([v]) for k, v in {**base, **extra}.items()}
+        runs = Runs([0], gt, np.repeat(np.arange(N_PLACES), PER_PLACE), est,
+                    {k: np.ones_like(v, dtype=bool) for k, v in est.items()}).with_constant("none-constant", 0.0)
+        return analyse(runs, study=list(est), baseline="none-aliked", reference="none-constant", threshold_px=70.0,
+                       width=320, reference_width=320, tie_tolerance=0.0, alpha=0.05, n_permutations=199,
+                       n_resamples=300, level=0.95, seed=0)
+
+    only_baselines = verdict({"optflow-template": np.zeros(n)})  # no information: never meaningful
+    assert only_baselines.verdict.compared is None
+    assert "no landmark combination passed" in verdict_markdown(only_baselines)
+    with_landmark = verdict({"optflow-template": gt + rng.normal(0, 8, n)})
+    assert with_landmark.verdict.best == "none-aliked" and with_landmark.verdict.compared == "optflow-template"
+    assert "the best landmark combination is optflow-template" in verdict_markdown(with_landmark)

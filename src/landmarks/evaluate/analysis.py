@@ -242,11 +242,13 @@ def _verdict(runs: Runs, meaningful: list[str], baseline: str, vs_baseline: dict
                        note="no representative passed the calibrated meaningfulness test")
     mean = {n: float(runs.errors(n).mean()) for n in meaningful}
     best = min(meaningful, key=lambda n: mean[n])
-    landmark = [n for n in meaningful if n != baseline]
-    compared = best if best != baseline else (min(landmark, key=lambda n: mean[n]) if landmark else None)
+    # a landmark combination is one with a mask method: the other baselines (none-sift beside none-aliked) are not
+    baseline_method = split_combination(baseline)[0]
+    landmark = [n for n in meaningful if split_combination(n)[0] != baseline_method]
+    compared = best if best in landmark else (min(landmark, key=lambda n: mean[n]) if landmark else None)
     if compared is None:
         return Verdict(best, None, baseline, None, math.nan, s_count, 0, 0,
-                       note="only the baseline passed the calibrated meaningfulness test")
+                       note="no landmark combination passed the calibrated meaningfulness test, only baselines")
     diff = runs.errors(compared) - runs.errors(baseline)
     interval = bootstrap_mean(diff, runs.places, weights, level=level)
     per_seed = {n: runs.errors(n).mean(axis=1) for n in meaningful}
