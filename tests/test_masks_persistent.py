@@ -84,6 +84,12 @@ def test_a_structure_seen_under_three_conditions_is_masked_and_a_mover_is_not():
         car = np.zeros((H, W), bool)
         car[CAR[0], MOVER_X[t]:MOVER_X[t] + CAR[1]] = True
         assert covered(masks, car & ~box(STATIC, SHIFTS[t])) < 0.1, record
+    # with the consensus rule opened (every match counts, whatever its shift) the mover is masked: the rule removes it
+    opened = masks_of(method(min_refound=0.2, inlier_px=1000.0), images, records)
+    for t, record in enumerate(records):
+        car = np.zeros((H, W), bool)
+        car[CAR[0], MOVER_X[t]:MOVER_X[t] + CAR[1]] = True
+        assert covered(opened.masks[record.image_id], car) > 0.5, record
 
 
 def test_a_structure_of_one_condition_is_not_masked():
