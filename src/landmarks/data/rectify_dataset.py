@@ -168,13 +168,14 @@ def _rectify_chunk(plan: RectifyPlan, ids: list[str], write: ImageWriter) -> tup
         notes += [str(w.message) for w in caught if issubclass(w.category, SampleFormatWarning)]
         image = encode_png(rectify_image(source, plan.size, plan.calibration))
         h = hashlib.sha256(image)
+        files[image_id] = {"image": h.hexdigest(), "labels": None}  # the image's own digest (file_digest)
         labels = None
         if dataset.read_labels is not None:
             labels = encode_png(rectify_labels(dataset.read_labels(image_id), plan.size).astype(np.uint16))
+            files[image_id]["labels"] = file_digest(labels)
             h.update(labels)
         write(image_id, image, labels)
         digests[image_id] = h.hexdigest()
-        files[image_id] = {"image": file_digest(image), "labels": None if labels is None else file_digest(labels)}
     return digests, files, notes
 
 

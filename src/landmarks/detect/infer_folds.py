@@ -22,14 +22,12 @@ from landmarks.data.imageio import encode_png
 from landmarks.detect.detector import DetectorSpec, load_detector
 from landmarks.detect.infer import detect
 from landmarks.detect.world_labels import scores_by_condition
+from landmarks.masks.quality import MIN_INSTANCE_FRACTION
 from landmarks.types.detections import Detections
 from landmarks.types.rle import detections_from_dict, detections_to_dict
 from landmarks.viz.gallery import label, overlay_masks, tile
 
 GALLERY_PAIRS = 6
-# A static instance smaller than this share of the evaluation image is too small to count as missed
-# (benchmarks/detector_world_labels.py's --min-area).
-MIN_INSTANCE_FRACTION = 0.001
 
 
 @dataclass(frozen=True)

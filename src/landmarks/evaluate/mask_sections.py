@@ -19,7 +19,8 @@ class MethodArtifacts:
 
     ``masks`` and ``training`` are the masks and models folders' metrics (None where absent), ``masks_timing`` and
     ``training_timing`` the two stages' timing files (``seconds_per_image``; fold -> ``seconds_per_epoch``),
-    ``world_labels`` the infer stage's scores against the world's labels (condition -> figures); the galleries are ``(path under the dataset folder, PNG bytes)`` pairs (None where absent).
+    ``world_labels`` the infer stage's scores against the world's labels (condition -> figures); the galleries are
+    ``(path under the dataset folder, PNG bytes)`` pairs (None where absent).
     """
 
     method: str

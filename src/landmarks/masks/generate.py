@@ -17,14 +17,17 @@ from tqdm import tqdm
 
 from landmarks.data.split import spread_subset
 from landmarks.masks.base import MaskMethod, restrict_targets, unplanned
-from landmarks.masks.quality import instance_counts, mask_quality, quality_ratios, region_instances
+from landmarks.masks.quality import (
+    MIN_INSTANCE_FRACTION,
+    instance_counts,
+    mask_quality,
+    quality_ratios,
+    region_instances,
+)
 from landmarks.masks.refine import combine_results
 from landmarks.viz.gallery import label, overlay_masks, tile
 
 GALLERY_IMAGES = 8
-# A static instance smaller than this share of the image (in the upper half) is too small to count as missed: the
-# detectors' own area filter (conf/infer.yaml's min_area_fraction) drops detections that small.
-MIN_INSTANCE_FRACTION = 0.001
 
 
 @dataclass

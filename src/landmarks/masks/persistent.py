@@ -211,12 +211,11 @@ class PersistentMasks:
         x = np.clip(np.round(seeds_xy[:, 0]).astype(int), 0, w - 1)
         y = np.clip(np.round(seeds_xy[:, 1]).astype(int), 0, h - 1)
         counts = np.bincount(labels[y, x], minlength=n)
-        inside = np.bincount(labels.ravel(), weights=allowed.ravel(), minlength=n) / np.maximum(
-            np.bincount(labels.ravel(), minlength=n), 1)
-        usable = inside > 0.5
+        flat = labels.ravel()
+        size = np.maximum(np.bincount(flat, minlength=n), 1)
+        usable = np.bincount(flat, weights=allowed.ravel(), minlength=n) / size > 0.5
         lab = cv2.cvtColor(img, cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(np.float64)
-        size = np.maximum(np.bincount(labels.ravel(), minlength=n), 1)[:, None]
-        colours = np.stack([np.bincount(labels.ravel(), weights=lab[:, c], minlength=n) for c in range(3)], 1) / size
+        colours = np.stack([np.bincount(flat, weights=lab[:, c], minlength=n) for c in range(3)], 1) / size[:, None]
         selected = grow(neighbours(labels), (counts >= self.min_seeds) & usable, usable, colours,
                         self.colour_tolerance, self.grow_steps)
         min_area = scale_area(self.min_area, h, w)

@@ -14,6 +14,10 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+# A static instance smaller than this share of the image is too small to count as missed (the masks' instance recall
+# here, the detections' in landmarks.detect.infer_folds; benchmarks/detector_world_labels.py's --min-area default).
+MIN_INSTANCE_FRACTION = 0.001
+
 
 def mask_quality(masks: np.ndarray, static: np.ndarray, dynamic: np.ndarray, region: np.ndarray | None = None) -> dict:
     """Pixel counts for one image; sum them over images, then call :func:`quality_ratios`.
