@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import errno
 import functools
-import math
 import os
 import subprocess
 import sys
@@ -26,6 +25,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 from landmarks.artifacts import Combination, Layout
 from landmarks.artifacts.settings import settings_hash
 from landmarks.data.records import DataError, dataset_name_of
+from landmarks.detect.settings import TRAINING_RULES, is_int
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 CONFIG_PATH = PROJECT_ROOT / "conf"
@@ -98,15 +98,8 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
 
 
 # Stage-level keys checked when the config is composed (issue 33): the key, a test of its value, what it must be,
-# and an example of a good value. conf/ stays the one source of the values themselves.
-def is_int(v) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
-def _number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
+# and an example of a good value. conf/ stays the one source of the values themselves; the training settings' rules
+# are the library's (``landmarks.detect.settings``), which fit checks too.
 def _seed_list(v) -> bool:
     return isinstance(v, list) and len(v) > 0 and all(is_int(x) and x >= 0 for x in v) and len(set(v)) == len(v)
 
@@ -117,16 +110,7 @@ CHECKED_KEYS = (
     ("pipeline.seeds", _seed_list, "a non-empty list of distinct integers >= 0", "pipeline.seeds=[0,1,2]"),
     ("train.threads", lambda v: is_int(v) and v >= 1, "an integer >= 1", "train.threads=2"),
     ("infer.threads", lambda v: is_int(v) and v >= 1, "an integer >= 1", "infer.threads=2"),
-    ("train.epochs", lambda v: is_int(v) and v >= 1, "an integer >= 1", "train.epochs=4"),
-    ("train.batch_size", lambda v: is_int(v) and v >= 1, "an integer >= 1", "train.batch_size=2"),
-    ("train.lr", lambda v: _number(v) and v > 0, "a number > 0", "train.lr=0.005"),
-    ("train.warmup_iters", lambda v: is_int(v) and v >= 0, "an integer >= 0", "train.warmup_iters=50"),
-    ("train.val_fraction", lambda v: _number(v) and 0 <= v < 1, "a number in [0, 1)", "train.val_fraction=0.1"),
-    ("train.grad_clip_norm", lambda v: _number(v) and v >= 0, "a number >= 0 (0: off)", "train.grad_clip_norm=200"),
-    ("train.spike_factor", lambda v: _number(v) and (v == 0 or v > 1), "0 (off) or a number > 1",
-     "train.spike_factor=10"),
-    ("train.spike_window", lambda v: is_int(v) and v >= 1, "an integer >= 1", "train.spike_window=20"),
-    ("train.max_skipped_steps", lambda v: is_int(v) and v >= 0, "an integer >= 0", "train.max_skipped_steps=5"),
+    *((f"train.{name}", rule.ok, rule.what, f"train.{name}={rule.example}") for name, rule in TRAINING_RULES.items()),
 )
 
 

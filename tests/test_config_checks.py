@@ -42,6 +42,23 @@ def test_a_bad_stage_level_value_is_one_line_naming_key_value_and_example(overri
     assert line in str(caught.value) and "\n" not in str(caught.value)
 
 
+def test_the_training_settings_have_one_rule_each_for_the_stage_check_and_fit():
+    """A training range is written once (landmarks.detect.settings): each rule's example passes the stage check, and
+    a value it refuses gives the stage's line and fit's ValueError the same words."""
+    from landmarks.detect.settings import TRAINING_RULES, check_training_settings
+
+    bad = {"lr_schedule": "linear", "early_stop_metric": "loss", "spike_factor": 1, "val_fraction": 1}
+    for name, rule in TRAINING_RULES.items():
+        with stage_config([f"train.{name}={rule.example}"]) as cfg:
+            check_config(cfg)
+        value = bad.get(name, -1)
+        with stage_config([f"train.{name}={value}"]) as cfg, pytest.raises(StageError) as stage:
+            check_config(cfg)
+        with pytest.raises(ValueError) as library:
+            check_training_settings(**{name: value})
+        assert f"must be {rule.what}" in str(stage.value) and f"must be {rule.what}" in str(library.value)
+
+
 def test_the_default_and_the_tiny_world_pass_the_checks():
     from tiny import TINY
 

@@ -7,6 +7,7 @@ Modules (imported one by one; this package imports nothing). ``Detections`` and 
 - ``model``: ``build_model``, a two-class torchvision Mask R-CNN (MobileNetV2-FPN or ResNet-50-FPN).
 - ``weights``: the offline ImageNet MobileNetV2 file, checksums, ``load_state_dict``.
 - ``train``: ``fit`` (seeded, resumable) and ``split_train_val``.
+- ``settings``: the training settings' ranges (``TRAINING_RULES``), which ``fit`` and the stages check.
 - ``infer``: ``predict``, ``filter_detections`` and ``detect``.
 - ``metrics``: COCO box and mask mAP.
 - ``detector``: ``DetectorSpec``, ``build_detector`` (seeded, pretrained weights) and ``load_detector`` (trained).

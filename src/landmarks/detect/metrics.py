@@ -14,9 +14,8 @@ import numpy as np
 import torch
 from torchmetrics.detection import MeanAveragePrecision
 
+from landmarks.detect.settings import METRIC_NAMES
 from landmarks.types.detections import Detections
-
-METRIC_NAMES = ("bbox_map", "bbox_map_50", "segm_map", "segm_map_50")
 
 
 def _as_target(target: Detections | np.ndarray) -> Detections:

@@ -43,19 +43,18 @@ from tqdm.auto import tqdm
 
 from landmarks.detect.augment import PhotometricAugmentation, augment
 from landmarks.detect.infer import predict, to_tensor
-from landmarks.detect.metrics import METRIC_NAMES, mean_average_precision
+from landmarks.detect.metrics import mean_average_precision
 from landmarks.detect.precision import mixed_precision, resolve_precision
+from landmarks.detect.settings import check_training_settings
 from landmarks.types.detections import Detections
 
 Sample = tuple[np.ndarray, np.ndarray]
-LR_SCHEDULES = ("step", "cosine")
 
 
 def split_train_val(n: int, fraction: float = 0.1, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """A random split of ``range(n)`` into sorted (train, val) index arrays, ``round(fraction * n)`` for
     validation (at least one when fraction > 0 and n >= 2); the study's split is 9:1."""
-    if not 0 <= fraction < 1:
-        raise ValueError(f"fraction must be in [0, 1), got {fraction}")
+    check_training_settings(val_fraction=fraction)
     n_val = int(round(fraction * n))
     if fraction > 0 and n >= 2:
         n_val = max(n_val, 1)
@@ -191,12 +190,8 @@ class StepGuard:
     in_a_row: int = 0
 
     def __post_init__(self):
-        if self.spike_factor < 0 or (0 < self.spike_factor <= 1):
-            raise ValueError(f"spike_factor must be 0 (off) or > 1, got {self.spike_factor}")
-        if self.spike_window < 1:
-            raise ValueError(f"spike_window must be >= 1, got {self.spike_window}")
-        if self.max_skipped_steps < 0:
-            raise ValueError(f"max_skipped_steps must be >= 0, got {self.max_skipped_steps}")
+        check_training_settings(spike_factor=self.spike_factor, spike_window=self.spike_window,
+                                max_skipped_steps=self.max_skipped_steps)
 
     def spike(self, loss: float) -> bool:
         """Whether a step of this loss is skipped: not finite, or above spike_factor x the recent median (judged
@@ -310,15 +305,10 @@ def fit(
         train_samples = [s for s in train_samples if len(s[1]) > 0]
     if len(train_samples) == 0:
         raise ValueError("no training samples")
-    if lr_schedule not in LR_SCHEDULES:
-        raise ValueError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {lr_schedule!r}")
-    if early_stop_patience < 0:
-        raise ValueError(f"early_stop_patience must be >= 0, got {early_stop_patience}")
-    if grad_clip_norm < 0:
-        raise ValueError(f"grad_clip_norm must be >= 0 (0: off), got {grad_clip_norm}")
+    check_training_settings(epochs=epochs, batch_size=batch_size, lr=lr, warmup_iters=warmup_iters,
+                            lr_schedule=lr_schedule, early_stop_patience=early_stop_patience,
+                            early_stop_metric=early_stop_metric, grad_clip_norm=grad_clip_norm)
     guard = StepGuard(spike_factor, spike_window, max_skipped_steps)
-    if early_stop_metric not in METRIC_NAMES:
-        raise ValueError(f"early_stop_metric must be one of {', '.join(METRIC_NAMES)}, got {early_stop_metric!r}")
     stopping = early_stop_patience > 0 and len(val_samples) > 0
     config = dict(epochs=epochs, batch_size=batch_size, lr=lr, momentum=momentum, weight_decay=weight_decay,
                   lr_steps=list(lr_steps), lr_gamma=lr_gamma, warmup_iters=warmup_iters, seed=seed,
