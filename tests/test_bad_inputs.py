@@ -11,6 +11,7 @@ the line last on stderr, no traceback).
 from __future__ import annotations
 
 import contextlib
+import csv
 import io
 import json
 import os
@@ -40,17 +41,24 @@ class Expectation:
     table: str = ""
     rows: int = 0
     overrides: tuple[str, ...] = ()
+    env: tuple[str, ...] = ()
+    column: tuple[str, str, tuple[str, ...]] | None = None  # (table, column, its sorted distinct values)
 
 
 def expectation(name: str) -> Expectation:
     lines = (CORPUS / "cases" / name / "expect.txt").read_text().splitlines()
     kind, _, rest = lines[0].partition(" ")
     named = lines[1].removeprefix("file").strip()
-    overrides = tuple(lines[2].removeprefix("overrides").split()) if len(lines) > 2 else ()
+    extra = dict(line.partition(" ")[::2] for line in lines[2:])
+    overrides, env = tuple(extra.get("overrides", "").split()), tuple(extra.get("env", "").split())
     if kind == "error":
-        return Expectation(kind, rest, named, overrides=overrides)
+        return Expectation(kind, rest, named, overrides=overrides, env=env)
+    column = None
+    if "column" in extra:
+        table, name, values = extra["column"].split(" ", 2)
+        column = (table, name, tuple(values.split(",")))
     table, rows, *text = rest.split(" ")
-    return Expectation(kind, " ".join(text), named, table, int(rows), overrides)
+    return Expectation(kind, " ".join(text), named, table, int(rows), overrides, env, column)
 
 
 def build_case(name: str, dest: Path) -> Path:
@@ -128,9 +136,14 @@ def test_corpus_is_complete():
               "place_collision_leading_zero_run1", "place_collision_suffix_run1", "nan_time_run1",
               "duplicate_ground_truth_line", "not_an_image_notes_txt", "unlisted_traversal_folder",
               "ground_truth_not_evaluated", "exif_rotated_180", "times_empty_file", "times_header_only",
-              "config_width_0", "config_width_abc", "calibration_matrix_2x3"}
+              "config_width_0", "config_width_abc", "calibration_matrix_2x3",
+              # issue 33's third round: one case of each class it names
+              "config_root_not_set", "config_n_jobs_abc", "config_seed_minus1", "env_lock_wait_abc",
+              "sixteen_bit_hot_pixel", "float_samples_tiff", "ground_truth_beyond_width", "config_pipeline_seeds_0_0",
+              "condition_labels_differ_in_case", "dataset_name_parent", "one_traversal", "config_pipeline_seeds_empty",
+              "ground_truth_byte_order_mark", "duplicate_ground_truth_other_value"}
     assert wanted <= set(CASES), wanted - set(CASES)
-    assert len(CASES) > 100
+    assert len(CASES) >= 194  # 154 before issue 33, which asked for 40 more
     kinds = {expectation(n).kind for n in CASES}
     assert kinds == {"error", "ok", "warn"}
 
@@ -153,17 +166,25 @@ def check_outcome(name: str, want: Expectation, line: str | None, stderr: str, r
         assert any(want.text in w for w in meta["warnings"]), f"{name}: the warning is not recorded in meta.json"
     else:
         assert not warnings, f"{name}: unexpected warnings {warnings}"
+    if want.column is not None:
+        table, column, values = want.column
+        with open(results / dataset / "rectified" / f"{table}.csv", newline="") as f:
+            found = tuple(sorted({row[column] for row in csv.DictReader(f)}))
+        assert found == values, f"{name}: {table}.csv's {column} holds {found}, expected {values}"
 
 
 @pytest.mark.parametrize("name", CASES)
-def test_dataset_case(tmp_path, earlier_output, name):
+def test_dataset_case(tmp_path, earlier_output, monkeypatch, name):
     want = expectation(name)
+    for assignment in want.env:
+        monkeypatch.setenv(*assignment.split("=", 1))
     results = tmp_path / "results"
     shutil.copytree(earlier_output, results)
     before = tree(results)
     root = build_case(name, tmp_path / "base")
     line, stderr, cfg = rectify_in_process(root, results, *want.overrides)
-    dataset = cfg.dataset.name if cfg is not None else "base"
+    # (an error case's name may not resolve: a mandatory value it interpolates is the case)
+    dataset = cfg.dataset.name if cfg is not None and want.kind != "error" else "base"
     check_outcome(name, want, line, stderr, results, dataset, before)
 
 

@@ -11,7 +11,9 @@ Each ``cases/<name>/`` lists how it differs from ``base/`` and what the pipeline
   ``<text>``, ``<file>`` being the file named on line 2, ``file <file>``), ``ok <table> <n>`` (a documented, handled
   case: the stage succeeds and its ``<table>.csv`` (records or pairs) has ``<n>`` rows) or ``warn <table> <n> <text>``
   (handled, with a ``warning:`` line on stderr holding ``<file>`` and ``<text>``); optional line 3:
-  ``overrides <key=value> ...``, configuration overrides of the run (a bad config value is a case too).
+  ``overrides <key=value> ...``, configuration overrides of the run (a bad config value is a case too); optional
+  ``env <NAME=value> ...``, environment variables of the run; optional ``column <table> <column> <v1,v2,...>``, the
+  sorted distinct values that column of ``<table>.csv`` must hold (a handled case's documented result).
 
 Every class of the README's table of handled inputs has cases here; tests/test_bad_inputs.py runs them all.
 """
@@ -87,9 +89,9 @@ def gt_csv(rows: list[tuple[str, object, object]]) -> str:
 GT = [(t, p, s) for t, s in SHIFTS.items() for p in range(3)]
 
 
-def case(files=None, expect="", named="", copy=(), truncate=(), delete=(), overrides=()):
+def case(files=None, expect="", named="", copy=(), truncate=(), delete=(), overrides=(), env=(), column=""):
     return {"files": files or {}, "copy": list(copy), "truncate": list(truncate), "delete": list(delete),
-            "expect": expect, "named": named, "overrides": list(overrides)}
+            "expect": expect, "named": named, "overrides": list(overrides), "env": list(env), "column": column}
 
 
 def cases() -> dict[str, dict]:
@@ -295,6 +297,55 @@ def cases() -> dict[str, dict]:
     c["times_file_renamed"] = case(expect="error times file is missing", named="when.csv",
                                    overrides=["dataset.loader.times_file=when.csv"])
     c["dataset_name_given"] = case(expect="ok records 9", overrides=["dataset.name=garden"])
+
+    # --- stage-level values, checked when the config is composed (issue 33): one line naming key, value, example --
+    stage_level = {"seed": ["-1", "abc", "1.5"], "n_jobs": ["0", "abc"],
+                   "pipeline.seeds": ["[0,0]", "[]", "[0,-2]", "[a]"],
+                   "train.threads": ["0"], "infer.threads": ["two"], "train.epochs": ["0"], "train.batch_size": ["0"],
+                   "train.lr": ["-0.1", "nan"], "train.val_fraction": ["1.0"], "train.spike_factor": ["0.5"],
+                   "train.spike_window": ["0"], "train.max_skipped_steps": ["-1"], "train.grad_clip_norm": ["-1"],
+                   "train.lr_schedule": ["linear"], "train.early_stop_metric": ["loss"]}
+    for key, values in stage_level.items():
+        for v in values:
+            label = v.translate(str.maketrans({"-": "minus", ".": "_", "[": "", "]": "", ",": "_"})) or "empty"
+            c[f"config_{key.replace('.', '_')}_{label}"] = case(expect="error must be", named=f"{key}=",
+                                                                overrides=[f"{key}={v}"])
+    c["config_root_not_set"] = case(expect="error is not set: give it on the command line",
+                                    named="dataset.loader.root", overrides=["dataset.loader.root=???"])
+
+    # --- names that would leave the results folder (issue 33) ----------------------------------------------------
+    for label, name in (("parent", "../x"), ("absolute", "/tmp/x"), ("nested", "a/b"), ("hidden", ".x"),
+                        ("dot", "."), ("empty", "")):
+        c[f"dataset_name_{label}"] = case(expect="error must be a plain folder name", named="dataset.name=",
+                                          overrides=[f"dataset.name={name}"])
+    c["layout_name_parent"] = case(expect="error must be a plain folder name", named="pipeline.layout.rectified=",
+                                   overrides=["pipeline.layout.rectified=../x"])
+    c["layout_name_absolute"] = case(expect="error must be a plain folder name", named="pipeline.layout.seeds=",
+                                     overrides=["pipeline.layout.seeds=/tmp/x"])
+    c["method_name_with_dash"] = case(expect="error must be a plain name without '-'", named="pipeline.methods[0]=",
+                                      overrides=["pipeline.methods=[opt-flow]"])
+
+    # --- the environment: a variable the project reads, unparseable (issue 33) -----------------------------------
+    for label, value in (("abc", "abc"), ("minus5", "-5"), ("nan", "nan"), ("inf", "inf")):
+        c[f"env_lock_wait_{label}"] = case(expect="error LANDMARKS_LOCK_WAIT_S", named="LANDMARKS_LOCK_WAIT_S",
+                                           env=[f"LANDMARKS_LOCK_WAIT_S={value}"])
+
+    # --- condition labels: one condition whatever the case and spacing (issue 33) ---------------------------------
+    labelled = "traversal,time,condition\n" + "".join(f"{t},{v},{lab}\n" for (t, v), lab in zip(
+        TIMES.items(), ("Night", " night ", "DAY")))
+    c["condition_labels_differ_in_case"] = case({"times.csv": labelled}, "ok pairs 6",
+                                                column="pairs condition night-day,night-night")
+    c["condition_labels_with_inner_spaces"] = case({"times.csv": "traversal,time,condition\n" + "".join(
+        f"{t},{v},{lab}\n" for (t, v), lab in zip(TIMES.items(), ("late  dusk", "Late dusk", "late dusk")))},
+        "ok pairs 6", column="pairs condition late dusk-late dusk")
+
+    # --- how many traversals: one cannot be evaluated, two can ------------------------------------------------------
+    c["one_traversal"] = case({"times.csv": times_csv({"run0": TIMES["run0"]}), "ground_truth.csv": gt_csv(GT[:3])},
+                              "error only one traversal (run0) is recorded",
+                              "ground_truth.csv", delete=[f"{t}/{p}.png" for t in TRAVS[1:] for p in range(3)])
+    c["two_traversals"] = case({"times.csv": times_csv({t: TIMES[t] for t in TRAVS[:2]}),
+                                "ground_truth.csv": gt_csv(GT[:6])}, "ok pairs 3",
+                               delete=[f"run2/{p}.png" for p in range(3)])
     return c
 
 
@@ -321,6 +372,10 @@ def main() -> None:
         text = f"{spec['expect']}\nfile {spec['named']}\n"
         if spec["overrides"]:
             text += "overrides " + " ".join(spec["overrides"]) + "\n"
+        if spec["env"]:
+            text += "env " + " ".join(spec["env"]) + "\n"
+        if spec["column"]:
+            text += "column " + spec["column"] + "\n"
         write(folder / "expect.txt", text)
 
 

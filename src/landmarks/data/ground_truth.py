@@ -69,6 +69,9 @@ def pairs_of(gt_path: Path, shifts: Mapping, ids: Mapping, order: Sequence[str],
             continue
         pairs.append(Pair(len(pairs), ids[(map_traversal, place)], ids[(trav, place)],
                           shift - shifts.get((map_traversal, place), 0.0)))
+    if not pairs and len(order) < 2:
+        raise DataError(f"{gt_path}: no evaluation pair: only one traversal ({', '.join(order)}) is recorded, and a "
+                        "pair needs the map traversal and a repeat of it")
     if not pairs:
         raise DataError(f"{gt_path}: no evaluation pair (ground truth was given, but no listed image of a traversal "
                         f"other than the map {map_traversal!r} has a map image at its place)")
