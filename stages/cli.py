@@ -74,8 +74,8 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
             line = handled_error(lambda: run_checked(fn, cfg))
         except KeyboardInterrupt:
             # Every output is written atomically: an interrupted one leaves nothing half-written.
-            print("interrupted: nothing half-written is left; finished outputs (and training checkpoints, from which "
-                  "a rerun resumes) are kept", file=sys.stderr)
+            print("interrupted: nothing half-written is left; finished outputs and training checkpoints are kept, "
+                  "and the same command resumes from them", file=sys.stderr)
             sys.exit(130)
         if line is not None:
             print(line, file=sys.stderr)
@@ -151,8 +151,10 @@ def check_names(cfg: DictConfig) -> None:
     for key, name, dash_ok in named:
         if not plain_name(name, dash_ok):
             rule = "a plain folder name" if dash_ok else "a plain name without '-'"
-            raise StageError(f"{key}={name!r}: must be {rule} (no path separator, not '.' or '..', not hidden), "
-                             "so that the results stay inside pipeline.results")
+            why = ("so that the results stay inside pipeline.results" if dash_ok else
+                   "so that the results stay inside pipeline.results, and '-' joins a method and an aligner in a "
+                   "combination's file name")
+            raise StageError(f"{key}={name!r}: must be {rule} (no path separator, not '.' or '..', not hidden), {why}")
 
 
 def missing_keys(node, prefix: str = "") -> list[str]:
@@ -206,7 +208,9 @@ def os_error_line(exc: OSError) -> str:
     names = " -> ".join(str(n) for n in (exc.filename, exc.filename2) if n is not None)
     words = exc.strerror or str(exc)
     hint = {errno.ENOSPC: "; free some space and re-run (earlier outputs are untouched)",
-            errno.EROFS: "; pick a writable pipeline.results", errno.EACCES: "; pick a writable pipeline.results",
+            errno.EROFS: "; pick a writable pipeline.results",
+            # a read can be refused too (an input, weights/): the path says which
+            errno.EACCES: "; check its permissions (for outputs, pick a writable pipeline.results)",
             errno.ENOTDIR: "; a file is in the way of a results folder"}.get(exc.errno, "")
     return f"{names}: {words}{hint}" if names else f"{words}{hint}"
 

@@ -31,9 +31,12 @@ def settings_of(cfg: DictConfig) -> NavigationSettings:
     if nav.render not in ("pyramid", "direct"):
         raise StageError(f"navigate.render must be pyramid or direct, got {nav.render!r}")
     return NavigationSettings(
-        teach_time=parse_time(nav.teach_time), repeat=RepeatSettings(**{**plain["repeat"], "latency_s": None}),
-        conditions=tuple(Condition(str(c.name), parse_time(c.time), int(c.get("laps", 1)),
-                                   None if c.get("teach") is None else parse_time(c.teach)) for c in nav.conditions),
+        teach_time=parse_time(nav.teach_time, "navigate.teach_time"),
+        repeat=RepeatSettings(**{**plain["repeat"], "latency_s": None}),
+        conditions=tuple(Condition(str(c.name), parse_time(c.time, f"navigate.conditions[{i}].time"),
+                                   int(c.get("laps", 1)), None if c.get("teach") is None
+                                   else parse_time(c.teach, f"navigate.conditions[{i}].teach"))
+                         for i, c in enumerate(nav.conditions)),
         odometry=OdometryError(**plain["odometry"]), speed_mps=float(nav.speed_mps),
         map_spacing_m=float(nav.map_spacing_m), path_start_m=float(nav.path.start_m),
         path_length_m=None if nav.path.length_m is None else float(nav.path.length_m),

@@ -27,16 +27,19 @@ def _roles(group: str, conf: Path = CONFIG_PATH) -> dict[str, dict]:
     found = {}
     for path in sorted((conf / group).glob("*.yaml")):
         if not plain_name(path.stem, dash_ok=False):
-            raise StageError(f"{path}: {path.stem!r} cannot name a {group}: a plain name without '-' (it joins "
+            raise StageError(f"{path}: {path.stem!r} cannot name {'an' if group == 'aligner' else 'a'} {group}: a plain name without '-' (it joins "
                              "method and aligner in a combination's file name)")
         node = OmegaConf.load(path)
         role, column = node.get("role"), node.get("column")
         if role not in ROLES[group]:
             raise StageError(f"{path}: role={role!r}: must be one of {', '.join(ROLES[group])}")
         if group == "aligner" and role == "study" and not is_int(column):
-            raise StageError(f"{path}: a study aligner needs `column:` (its place in the study's tables, an integer)")
+            raise StageError(f"{path}: column={column!r}: a study aligner needs `column:`, its place in the study's "
+                             "tables, an integer")
         strongest = node.get("strongest", False)
-        if strongest not in (True, False) or (strongest and (group != "aligner" or role != "baseline")):
+        if strongest not in (True, False):
+            raise StageError(f"{path}: strongest={strongest!r}: must be true or false")
+        if strongest and (group != "aligner" or role != "baseline"):
             raise StageError(f"{path}: strongest={strongest!r}: only a baseline aligner says `strongest: true`")
         found[path.stem] = {"role": role, "column": column, "strongest": strongest}
     return found

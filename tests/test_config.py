@@ -367,10 +367,12 @@ def test_the_roles_make_the_lists():
 
 
 @pytest.mark.parametrize(("name", "text", "expected"), [
-    ("my-aligner", "name: my-aligner\nrole: extra\n", "'my-aligner' cannot name a aligner: a plain name without '-'"),
+    ("my-aligner", "name: my-aligner\nrole: extra\n", "'my-aligner' cannot name an aligner: a plain name without '-'"),
     ("odd", "name: odd\nrole: off\n", "role=False: must be one of study, extra, baseline, manual"),
     ("odd", "name: odd\n", "role=None: must be one of study, extra, baseline, manual"),
-    ("odd", "name: odd\nrole: study\n", "a study aligner needs `column:`"),
+    ("odd", "name: odd\nrole: study\n", "column=None: a study aligner needs `column:`"),
+    ("odd", "name: odd\nrole: study\ncolumn: first\n", "column='first': a study aligner needs `column:`"),
+    ("odd", "name: odd\nrole: baseline\nstrongest: maybe\n", "strongest='maybe': must be true or false"),
     ("odd", "name: odd\nrole: baseline\nstrongest: true\n",
      "exactly one baseline aligner must say `strongest: true`, found ['aliked', 'odd']"),
     ("odd", "name: odd\nrole: extra\nstrongest: true\n", "only a baseline aligner says `strongest: true`"),

@@ -406,7 +406,7 @@ def test_latencies_measured_fixed_one_value_or_from_the_scores():
 
 def test_conditions_and_times():
     assert parse_time(1651312800) == parse_time("2022-04-30T10:00:00Z") == parse_time("2022-04-30T10:00:00")
-    with pytest.raises(DataError, match="'noon' is not an ISO 8601 time"):
+    with pytest.raises(DataError, match="'noon': not an ISO 8601 time"):
         parse_time("noon")
     conditions = [Condition("day", 0.0, 3), Condition("night", 1.0, 1)]
     assert driven_conditions(conditions, closed=True) == conditions
@@ -536,3 +536,18 @@ def test_fixed_latencies_per_combination_from_the_config():
     out = fixed_latencies(table, ["perfect", "none", "none-sift", "temporal-fused", "optflow-template"])
     assert out == {"perfect": 0.0, "none": 0.0, "none-sift": conf.latencies.sift,
                    "temporal-fused": conf.latencies.landmark, "optflow-template": 0.3}
+
+
+@pytest.mark.parametrize("call, line", [
+    (lambda: latencies("foo", ["none-sift"], {}, {}), "navigate.repeat.latency_s='foo': must be measured, fixed"),
+    (lambda: latencies("-1", ["none-sift"], {}, {}), "navigate.repeat.latency_s='-1'"),
+    (lambda: combinations_to_drive(["representatives"], [], {}, "none"),
+     "navigate.combinations=['representatives']: nothing to run (representatives: scores.json names none"),
+    (lambda: parse_time("noon", "navigate.conditions[1].time"), "navigate.conditions[1].time='noon': not an ISO"),
+    (lambda: driven_conditions([Condition("dusk", 0.0, 1), Condition("dusk", 1.0, 1)], True), "'dusk' is given twice"),
+])
+def test_a_bad_navigation_setting_is_one_line_naming_it(call, line):
+    """Each names the setting and the value (a number that is no number was a traceback)."""
+    with pytest.raises(DataError) as caught:
+        call()
+    assert line in str(caught.value) and "\n" not in str(caught.value)

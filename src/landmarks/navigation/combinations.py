@@ -8,6 +8,8 @@ highest auc_at_threshold in scores.json).
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Callable, Mapping, Sequence
 
 from landmarks.data.records import DataError
@@ -43,7 +45,9 @@ def combinations_to_drive(requested: Sequence[str], representatives: Sequence[st
             raise DataError(f"navigate.combinations: {name!r} is not perfect, none, <method>-<aligner>, "
                             "representatives or best-fused")
     if not names:
-        raise DataError("navigate.combinations: nothing to run")
+        why = (" (representatives: scores.json names none, so score the study first)"
+               if "representatives" in requested and not representatives else "")
+        raise DataError(f"navigate.combinations={list(requested)}: nothing to run{why}")
     return list(dict.fromkeys(names))
 
 
@@ -86,7 +90,14 @@ def latencies(mode, names: Sequence[str], table: Mapping[str, float], scores: Ma
     if mode == "fixed":
         return fixed_latencies(table, names)
     if mode != "scores":
-        return dict.fromkeys(names, float(mode))
+        try:
+            seconds = float(mode)
+        except (TypeError, ValueError):
+            seconds = math.nan
+        if not math.isfinite(seconds) or seconds < 0:
+            raise DataError(f"navigate.repeat.latency_s={mode!r}: must be measured, fixed, scores or a number of "
+                            "seconds >= 0, e.g. navigate.repeat.latency_s=0.05")
+        return dict.fromkeys(names, seconds)
     out = {}
     for name in names:
         if name not in REFERENCES and name not in scores:

@@ -90,21 +90,23 @@ class NavigationRun:
     per_lap: dict[str, dict[str, list]]
 
 
-def parse_time(value) -> float:
-    """UNIX seconds from a number or an ISO 8601 string (no zone: UTC)."""
+def parse_time(value, key: str = "navigate") -> float:
+    """UNIX seconds from a number or an ISO 8601 string (no zone: UTC); ``key`` names the setting in the error."""
     if isinstance(value, (int, float)):
         return float(value)
     try:
         dt = datetime.fromisoformat(str(value))
     except ValueError:
-        raise DataError(f"navigate: {value!r} is not an ISO 8601 time or UNIX seconds") from None
+        raise DataError(f"{key}={value!r}: not an ISO 8601 time or UNIX seconds, e.g. 2026-06-21T12:00") from None
     return (dt if dt.tzinfo else dt.replace(tzinfo=timezone.utc)).timestamp()
 
 
 def driven_conditions(conditions: Sequence[Condition], closed: bool) -> list[Condition]:
     """The conditions as driven: names unique, an open path once."""
-    if len({c.name for c in conditions}) != len(conditions):
-        raise DataError("navigate.conditions: names must be unique")
+    names = [c.name for c in conditions]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise DataError(f"navigate.conditions: names must be unique, {', '.join(map(repr, twice))} is given twice")
     out = []
     for c in conditions:
         if c.laps > 1 and not closed:
