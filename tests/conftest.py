@@ -50,6 +50,47 @@ def _isolated_numeric_state():
         cv2.setNumThreads(cv2_threads)
 
 
+def _record_messages(log: Path) -> None:
+    """LANDMARKS_MESSAGE_LOG=<file>: append ``{"file", "line", "test"}`` for every one-line error constructed and
+    every ``warnings.warn`` of the project, in this process (tests/messages.py builds docs/messages.md from it)."""
+    import json
+    import sys
+    import warnings
+
+    from landmarks.data.records import DataError
+    from landmarks.detect.train_folds import TrainingFailed
+    from stages.cli import StageError
+
+    def site(depth: int) -> None:
+        frame = sys._getframe(depth)
+        while (frame is not None and frame.f_code.co_name == "__init__"
+               and isinstance(frame.f_locals.get("self"), BaseException)):
+            frame = frame.f_back  # a subclass's own __init__
+        path = Path(frame.f_code.co_filename) if frame is not None else None
+        if path is None or not path.is_relative_to(PROJECT_ROOT) or path.is_relative_to(PROJECT_ROOT / "tests"):
+            return
+        event = {"file": path.relative_to(PROJECT_ROOT).as_posix(), "line": frame.f_lineno,
+                 "test": os.environ.get("PYTEST_CURRENT_TEST", "")}
+        with open(log, "a") as f:  # one short append per event: whole lines, even from several workers
+            f.write(json.dumps(event) + "\n")
+
+    for cls in (DataError, StageError, TrainingFailed):
+        def init(self, *args, _original=cls.__init__, **kwargs):
+            site(2)
+            _original(self, *args, **kwargs)
+        cls.__init__ = init
+    original_warn = warnings.warn
+
+    def warn(*args, **kwargs):
+        site(2)
+        return original_warn(*args, **kwargs)
+    warnings.warn = warn
+
+
+if os.environ.get("LANDMARKS_MESSAGE_LOG"):
+    _record_messages(Path(os.environ["LANDMARKS_MESSAGE_LOG"]))
+
+
 @pytest.fixture(scope="session")
 def planetarium_root() -> Path:
     return require_shared("planetarium")

@@ -4,6 +4,7 @@ value and a good example, never a traceback; an interrupted stage says so in one
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -122,3 +123,48 @@ def test_every_layout_entry_is_checked():
         for bad in ("../escape", "/abs"):
             with stage_config([f"pipeline.layout.{key}={bad}"]) as cfg, pytest.raises(StageError, match=key):
                 check_config(cfg)
+
+
+# Where a composed config may make the project write: the results root and the listed working folders (README).
+WRITABLE = ("results", "weights", ".checkpoints", "multirun")
+# Keys that name what a run reads, never writes (a user's recording).
+INPUTS = ("dataset.loader.root",)
+PATH_KEY = re.compile(r"(^|\.)(\w*dir|\w*root|results|checkpoints|\w*weights\w*|\w*file|\w*path)$")
+
+
+def path_leaves(node, prefix: str = ""):
+    """(dotted key, value) of every string leaf whose key names a path, or that sits in feature_weights."""
+    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for key, value in items:
+        dotted = f"{prefix}{key}"
+        if isinstance(value, (dict, list)):
+            yield from path_leaves(value, dotted + ".")
+        elif isinstance(value, str) and (PATH_KEY.search(dotted) or dotted.startswith("feature_weights.")):
+            yield dotted, value
+
+
+@pytest.mark.parametrize("group", ["method", "aligner"])
+def test_every_path_of_every_composition_stays_in_the_results_or_a_working_folder(group):
+    """Every path key of the config composed with each method or aligner (hydra's own included) is inside
+    pipeline.results or weights/, .checkpoints/, multirun/ (or is the project root Hydra runs in, writing nothing:
+    no output subdir), so no stage writes elsewhere; the recording's root is read only."""
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf
+
+    names = sorted(p.stem for p in (PROJECT_ROOT / "conf" / group).glob("*.yaml"))
+    seen = set()
+    for name in names:
+        with stage_config([f"+{group}={name}"]) as cfg:
+            hydra = HydraConfig.get()
+            assert hydra.output_subdir is None and hydra.job.chdir is False
+            plain = {**OmegaConf.to_container(cfg, resolve=True),
+                     "hydra": {"run": {"dir": hydra.run.dir}, "sweep": {"dir": hydra.sweep.dir}}}
+        for key, value in path_leaves(plain):
+            if key in INPUTS:
+                continue
+            seen.add(key)
+            where = (PROJECT_ROOT / value).resolve()
+            inside = where == PROJECT_ROOT and key == "hydra.run.dir" or any(
+                where.is_relative_to(PROJECT_ROOT / w) for w in WRITABLE)
+            assert inside, f"+{group}={name}: {key}={value!r} lies outside the results and the working folders"
+    assert {"pipeline.results", "train.checkpoints", "weights_file", "hydra.sweep.dir"} <= seen
