@@ -1,6 +1,6 @@
 """Real time on a CPU: a landmark aligner end to end (network on the query image + matching) against the SIFT
 baseline, in the same run, on a dataset's evaluation pairs, with the map images' detections computed once at
-teach time (``landmarks.realtime.TeachMap``), as a robot would.
+teach time (``landmarks.realtime.RouteMap``), as a robot would.
 
     python benchmarks/bench_realtime.py [--dataset synthetic] [--method autodidact32] [--pairs 60] [--profiles 0,3]
 
@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from landmarks.artifacts.atomic import write_json_atomic
 from landmarks.artifacts.rectified import Rectified  # noqa: E402
 from landmarks.detect.detector import DetectorSpec, load_detector  # noqa: E402
-from landmarks.realtime import FastDetector, SpeedProfile, TeachMap, onnx_export  # noqa: E402
+from landmarks.realtime import FastDetector, SpeedProfile, RouteMap, onnx_export  # noqa: E402
 from landmarks.realtime.in_flight import align_in_flight, repeat_in_flight  # noqa: E402
 from stages.cli import CONFIG_DIR, layout_of, resolve_path  # noqa: E402
 
@@ -133,7 +133,7 @@ def main() -> None:
         detector = FastDetector(model, profile, min_score=infer.min_score, max_area_fraction=infer.max_area_fraction,
                                 mask_threshold=infer.mask_threshold)
         teach_start = time.perf_counter()
-        teach = TeachMap.record(maps, detector)
+        teach = RouteMap.record(maps, detector)
         teach_s = (time.perf_counter() - teach_start) / len(maps)
         for _ in range(3):  # warm-up: allocations, TorchScript's profiling runs
             detector([images[pairs[0].query_id]])
@@ -183,7 +183,7 @@ def in_flight(args, profile, model, infer, sift, map_features, maps, pairs, imag
                               mask_threshold=infer.mask_threshold) for _ in range(args.workers)]
     for detector in detectors:  # warm-up (and the ONNX export, at the first frame)
         detector([images[pairs[0].query_id]])
-    teach = TeachMap.record(maps, detectors[0])
+    teach = RouteMap.record(maps, detectors[0])
     frames = [(p.map_id, images[p.query_id]) for p in pairs]
 
     sift_run = repeat_in_flight(sift, map_features, frames, args.workers)

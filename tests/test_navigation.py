@@ -33,7 +33,7 @@ from landmarks.navigation import (
 )
 from landmarks.navigation.combinations import combinations_to_drive, detector_methods, fixed_latencies, latencies
 from landmarks.navigation.experiment import Condition, build_sensors, driven_conditions, parse_time, teach_groups
-from landmarks.navigation.teach_map import TeachMap
+from landmarks.navigation.route_map import RouteMap
 from landmarks.types.detections import Detections
 
 PPR = 300.0  # px per rad of an imaginary camera, for the sensors that need no images
@@ -350,11 +350,11 @@ def test_teach_map_detects_recorded_maps_at_once_and_others_on_first_use():
         return empty_detections(images)
 
     images = {k: np.full((8, 16, 3), k, np.uint8) for k in range(3)}
-    recorded = TeachMap.record(images, detector)
+    recorded = RouteMap.record(images, detector)
     assert calls == [[0, 1, 2]] and recorded.map_detections(1) is recorded.detections[1]
-    lazy = TeachMap(images, detector=detector)
+    lazy = RouteMap(images, detector=detector)
     assert lazy.map_detections(2) is lazy.map_detections(2) and calls == [[0, 1, 2], [2]]
-    assert TeachMap(images).map_detections(0) is None  # no detector: only what was recorded
+    assert RouteMap(images).map_detections(0) is None  # no detector: only what was recorded
     lazy.use_images({**images, 2: images[2].copy()})  # another image under key 2: its detections are stale
     assert 2 not in lazy.detections
     lazy.map_detections(2)

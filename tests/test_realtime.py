@@ -17,7 +17,7 @@ from landmarks.detect.model import build_model
 from landmarks.realtime import (
     FastDetector,
     SpeedProfile,
-    TeachMap,
+    RouteMap,
     align_in_flight,
     apply_profile,
     onnx_export,
@@ -117,7 +117,7 @@ def test_teach_map_aligns_with_map_detections_from_teach_time():
     map_det = Detections(np.ones(2), np.zeros((2, 4)), masks)
     query_det = Detections(np.ones(2), np.zeros((2, 4)), np.roll(masks, 6, axis=2))
     calls = []
-    teach = TeachMap.record({"m": map_img}, lambda imgs: calls.append(len(imgs)) or [map_det] * len(imgs))
+    teach = RouteMap.record({"m": map_img}, lambda imgs: calls.append(len(imgs)) or [map_det] * len(imgs))
     result, timing = teach.align("m", query, lambda imgs: [query_det] * len(imgs), POSITION)
     assert calls == [1] and result.ok and result.shift_px == 6
     assert timing.detect_s >= 0 and timing.match_s >= 0 and timing.total_s == timing.detect_s + timing.match_s
@@ -149,7 +149,7 @@ def test_frames_in_flight_give_the_serial_results_in_order():
                 in_use.remove(name)
         return detect_frames
 
-    teach = TeachMap({"m": scene[:, 50:210]}, {"m": Detections(np.ones(1), np.zeros((1, 4)), masks)})
+    teach = RouteMap({"m": scene[:, 50:210]}, {"m": Detections(np.ones(1), np.zeros((1, 4)), masks)})
     serial = [teach.align(key, img, make_detector("s"), POSITION)[0].shift_px for key, img in frames]
     run = align_in_flight(teach, frames, [make_detector("a"), make_detector("b")], POSITION)
     assert [r.shift_px for r, _ in run.results] == serial == shifts

@@ -8,7 +8,7 @@ shift between the current view and the map image at the current distance, with t
 corridor. The experiment (``experiment.navigate``: a simulated world's route taught once, repeated under every
 condition with every combination), which combinations and latencies (``combinations``), its summary and report
 (``report``) and a trained detector for the robot (``detector``, torch) are modules of their own, imported by
-name. ``TeachMap`` (``teach_map``) is the one teach-time map cache, shared with ``landmarks.realtime``. Everything
+name. ``RouteMap`` (``route_map``) is the one teach-time map cache, shared with ``landmarks.realtime``. Everything
 is arrays, dataclasses and callables: rendering comes in as a function, nothing is read or written here
 (``stages.navigate`` does that).
 
@@ -24,11 +24,11 @@ from landmarks.navigation.path import TaughtPath, wrap_angle
 from landmarks.navigation.repeat import RepeatSettings, Trajectory, correction_rate, repeat, start_pose
 from landmarks.navigation.sensors import AlignerSensor, Frame, Measurement, NoCorrection, PerfectSensor, Sensor
 from landmarks.navigation.teach import MapFrame, RenderFn, Teach, teach
-from landmarks.navigation.teach_map import Detector, FrameTiming, TeachMap
+from landmarks.navigation.route_map import Detector, FrameTiming, RouteMap
 
 __all__ = [
     "plot_convergence", "plot_trajectories", "DelayQueue", "next_start", "RunMetrics", "StepErrors", "run_metrics",
     "step_errors", "OdometryError", "Slip", "arc_step", "TaughtPath", "wrap_angle", "RepeatSettings", "Trajectory",
     "correction_rate", "repeat", "start_pose", "AlignerSensor", "Frame", "Measurement", "NoCorrection",
-    "PerfectSensor", "Sensor", "MapFrame", "RenderFn", "Teach", "teach", "Detector", "FrameTiming", "TeachMap",
+    "PerfectSensor", "Sensor", "MapFrame", "RenderFn", "Teach", "teach", "Detector", "FrameTiming", "RouteMap",
 ]

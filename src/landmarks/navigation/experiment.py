@@ -35,7 +35,7 @@ from landmarks.navigation.path import TaughtPath
 from landmarks.navigation.repeat import RepeatSettings, Trajectory, repeat
 from landmarks.navigation.sensors import AlignerSensor, Frame, NoCorrection, PerfectSensor, Sensor
 from landmarks.navigation.teach import RenderFn, Teach, teach
-from landmarks.navigation.teach_map import Detector, TeachMap
+from landmarks.navigation.route_map import Detector, RouteMap
 
 REFERENCES = ("perfect", "none")  # the upper bound (exact shifts) and odometry only: no aligner
 
@@ -140,7 +140,7 @@ def build_sensors(names: Sequence[str], aligners: Mapping[str, Callable], detect
                   px_per_rad: float, perfect_depth_m: float) -> dict[str, Sensor]:
     """Each combination's sensor: the references by name, ``<method>-<aligner>`` from ``aligners[name]`` and, for
     an aligner that uses detections, ``detectors[method]``; one teach-time map per detector, shared by its aligners."""
-    maps = {method: TeachMap({}, detector=detector) for method, detector in detectors.items()}
+    maps = {method: RouteMap({}, detector=detector) for method, detector in detectors.items()}
     sensors: dict[str, Sensor] = {}
     for name in names:
         if name == "perfect":

@@ -27,7 +27,7 @@ import numpy as np
 
 from landmarks.navigation.path import wrap_angle
 from landmarks.navigation.teach import MapFrame
-from landmarks.navigation.teach_map import Detector, TeachMap
+from landmarks.navigation.route_map import Detector, RouteMap
 
 
 @dataclass(frozen=True)
@@ -110,23 +110,23 @@ class AlignerSensor:
     """Any aligner of the project (``aligner(map_img, query_img, map_det, query_det) -> Alignment``).
 
     detector: ``images -> [Detections]`` for aligners with ``uses_detections`` (landmark aligners, fused); None
-        for the SIFT baseline. Map detections live in a ``TeachMap``, computed once per map image (on its first
+        for the SIFT baseline. Map detections live in a ``RouteMap``, computed once per map image (on its first
         use, outside the measured time, as at teach time); the current view's detections are computed live and
         belong to ``seconds``. Comparing one view with several map images (the along-path search) detects it only
         once, so the seconds of those measurements add up to the robot's real cost.
-    teach_map: a ``TeachMap`` holding the same detector, shared between sensors that see the same map (e.g. a
+    teach_map: a ``RouteMap`` holding the same detector, shared between sensors that see the same map (e.g. a
         landmark aligner and the fused aligner built on it) so each map image is detected once; None: a private one.
     """
 
     needs_images = True
 
     def __init__(self, aligner: Callable, detector: Detector | None = None, name: str = "aligner",
-                 teach_map: TeachMap | None = None) -> None:
+                 teach_map: RouteMap | None = None) -> None:
         self.aligner, self.detector, self.name = aligner, detector, name
         self.uses_detections = bool(getattr(aligner, "uses_detections", False))
         if self.uses_detections and detector is None:
             raise ValueError(f"{name}: the aligner uses detections, so the sensor needs a detector")
-        self.map = TeachMap({}, detector=detector) if teach_map is None else teach_map
+        self.map = RouteMap({}, detector=detector) if teach_map is None else teach_map
         self._last: tuple[Frame | None, object] = (None, None)
 
     def teach(self, maps: Sequence[MapFrame]) -> None:

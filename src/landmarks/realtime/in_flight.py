@@ -6,7 +6,7 @@ its own frame, on one thread, raises the frames aligned per second; each frame t
 (its latency is the single-threaded one). PyTorch, ONNX Runtime, OpenCV and BLAS release the GIL inside their
 calls, so Python threads suffice.
 
-- :func:`align_in_flight`: detector-based aligners on a :class:`TeachMap`, one detector per frame in flight.
+- :func:`align_in_flight`: detector-based aligners on a :class:`RouteMap`, one detector per frame in flight.
 - :func:`repeat_in_flight`: any aligner's per-frame side (``landmarks.align.base.repeat``) against its teach-time
   map (SIFT's stored keypoints and descriptors), under :func:`one_thread_per_frame`.
 """
@@ -26,7 +26,7 @@ import numpy as np
 
 from landmarks.align.base import Aligner, Alignment, repeat
 from landmarks.align.matching import blas_libraries
-from landmarks.navigation.teach_map import Detector, FrameTiming, TeachMap
+from landmarks.navigation.route_map import Detector, FrameTiming, RouteMap
 
 Frame = TypeVar("Frame")
 
@@ -48,7 +48,7 @@ class InFlightRun:
         return float(np.mean([timing.total_s for _, timing in self.results])) if self.results else 0.0
 
 
-def align_in_flight(teach: TeachMap, frames: Sequence[tuple[str, np.ndarray]], detectors: Sequence[Detector],
+def align_in_flight(teach: RouteMap, frames: Sequence[tuple[str, np.ndarray]], detectors: Sequence[Detector],
                     aligner: Aligner) -> InFlightRun:
     """Align each (map key, camera frame) of ``frames`` with ``teach``, with ``len(detectors)`` frames in flight.
 
