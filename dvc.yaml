@@ -17,6 +17,8 @@ stages:
       - src/landmarks/__init__.py
       - src/landmarks/artifacts
       - src/landmarks/data
+      - src/landmarks/detect/__init__.py
+      - src/landmarks/detect/settings.py
       - src/landmarks/types
       - stages/__init__.py
       - stages/cli.py

@@ -215,6 +215,11 @@ navigate:
   - none-sift
   - representatives
   - best-fused
+teach:
+  traversal: null
+  fold: 0
+  place_spacing_m: 1.0
+  out: null
 seed: 0
 n_jobs: 2
 weights_file: weights/mobilenet_v2-b0353104.pth

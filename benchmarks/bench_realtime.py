@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from landmarks.artifacts.atomic import write_json_atomic
 from landmarks.artifacts.rectified import Rectified  # noqa: E402
 from landmarks.detect.detector import DetectorSpec, load_detector  # noqa: E402
-from landmarks.realtime import FastDetector, SpeedProfile, RouteMap, onnx_export  # noqa: E402
+from landmarks.realtime import FastDetector, RouteMap, SpeedProfile, onnx_export  # noqa: E402
 from landmarks.realtime.in_flight import align_in_flight, repeat_in_flight  # noqa: E402
 from stages.cli import CONFIG_DIR, layout_of, resolve_path  # noqa: E402
 

@@ -14,6 +14,7 @@ defaults:
   - score
   - report
   - navigate
+  - teach
   # multirun launcher: local (joblib, default) or slurm (submitit); conf/hydra/launcher/
   - override hydra/launcher: local
   # Log to the terminal only: no log files in the project root.

@@ -23,7 +23,7 @@ PACKAGES = ("landmarks", "stages")
 # aligners that plan_navigation names; the plan holds their digests, so navigate's own digest leaves them out.)
 PLUGIN_STAGES = {"align": "aligners", "generate_masks": "methods"}
 # glue, and the stages whose code dependencies dvc.yaml lists by hand
-NOT_DVC_STAGES = {"__init__", "cli", "detector_glue", "params", "code", "roster"}
+NOT_DVC_STAGES = {"__init__", "cli", "detector_glue", "params", "code", "roster", "teach"}
 
 
 def stage_modules() -> list[str]:

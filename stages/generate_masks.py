@@ -14,12 +14,21 @@ from omegaconf import DictConfig, OmegaConf
 
 from landmarks.artifacts import Layout
 from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_csv_atomic, write_json_atomic
+from landmarks.artifacts.commands import dataset_args, no_detector_line
 from landmarks.artifacts.rectified import IMAGES_DIR, PROVENANCE_JSON, Rectified
 from landmarks.artifacts.timings import MASK_TIMING_KEYS, split
 from landmarks.data.imageio import encode_png
 from landmarks.masks.coco import to_coco
 from landmarks.masks.generate import generate_masks
-from stages.cli import StageError, build_component, component, layout_of, selected_methods, stage_main
+from stages.cli import (
+    StageError,
+    build_component,
+    component,
+    layout_of,
+    selected_methods,
+    stage_main,
+    task_overrides,
+)
 
 
 def method_config(cfg: DictConfig, name: str) -> DictConfig:
@@ -34,7 +43,7 @@ def method_config(cfg: DictConfig, name: str) -> DictConfig:
 def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> None:
     method_cfg = method_config(cfg, name)
     if method_cfg.impl is None:
-        raise StageError(f"method {name!r} generates no masks")
+        raise StageError(no_detector_line(name, cfg.pipeline.methods))
     method = build_component(method_cfg.impl)
     with atomic_dir(layout.masks_of(name)) as out:
         result = generate_masks(method, rect, name, cfg.dataset.get("max_train_images"), cfg.n_jobs)
@@ -58,8 +67,10 @@ def run_method(cfg: DictConfig, layout: Layout, rect: Rectified, name: str) -> N
 
 
 def run(cfg: DictConfig) -> None:
+    if cfg.get("method") is not None and cfg.method.impl is None:  # before any input is read
+        raise StageError(no_detector_line(cfg.method.name, cfg.pipeline.methods))
     layout = layout_of(cfg)
-    rect = Rectified.open(layout.rectified)
+    rect = Rectified.open(layout.rectified, dataset_args(task_overrides(), cfg.dataset.name))
     for name in selected_methods(cfg):
         run_method(cfg, layout, rect, name)
 

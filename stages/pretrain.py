@@ -13,11 +13,12 @@ from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
+from landmarks.artifacts.commands import dataset_args, no_detector_line
 from landmarks.artifacts.errors import require
 from landmarks.artifacts.rectified import Rectified
 from landmarks.data.records import DataError
 from landmarks.detect.start_marker import write_marker
-from stages.cli import StageError, layout_of, resolve_path, selected_methods, stage_main
+from stages.cli import StageError, layout_of, resolve_path, selected_methods, stage_main, task_overrides
 from stages.detector_glue import detector_spec
 
 
@@ -28,9 +29,10 @@ def sources_of(cfg: DictConfig, method: str) -> list:
     out = []
     for name in pooled_sources(cfg.dataset.name, list(cfg.train.pooled_sources)):
         layout = layout_of(cfg, dataset=name)
+        args = dataset_args(task_overrides(), name, own=False)  # a dataset of pipeline.datasets: a conf/dataset option
         try:
-            require(layout.rectified, f"python -m stages.rectify dataset={name}")
-            source = PooledSource(name, layout, Rectified.open(layout.rectified))
+            require(layout.rectified, f"python -m stages.rectify {args}", dvc=False)
+            source = PooledSource(name, layout, Rectified.open(layout.rectified, args))
         except DataError as exc:
             raise StageError(f"pooled source {name}: {exc}") from None
         out.append(source)
@@ -38,6 +40,8 @@ def sources_of(cfg: DictConfig, method: str) -> list:
 
 
 def run(cfg: DictConfig) -> None:
+    if cfg.get("method") is not None and cfg.method.impl is None:
+        raise StageError(no_detector_line(cfg.method.name, cfg.pipeline.methods))
     target = layout_of(cfg)
     metrics_name = target.names["metrics"]
     for method in selected_methods(cfg):

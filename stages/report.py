@@ -19,12 +19,22 @@ from omegaconf import DictConfig, OmegaConf
 from landmarks.artifacts import Layout, require
 from landmarks.artifacts.alignments import check_scores_provenance, load_alignments, load_runs
 from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_json_atomic, write_text_atomic
+from landmarks.artifacts.commands import dataset_args
+from landmarks.artifacts.errors import ArtifactError
 from landmarks.artifacts.rectified import Rectified
 from landmarks.artifacts.timings import read_scores
 from landmarks.evaluate.report import Report, ReportInputs, ReportSettings, build_report, unscored_report
 from landmarks.evaluate.report_inputs import detections_reader, read_method_artifacts
 from landmarks.evaluate.settings import ScoreSettings, ViewerSettings
-from stages.cli import all_combinations, git_revision, layout_of, params_hash, scored_combinations, stage_main
+from stages.cli import (
+    all_combinations,
+    git_revision,
+    layout_of,
+    params_hash,
+    scored_combinations,
+    stage_main,
+    task_overrides,
+)
 
 
 def report_settings(cfg: DictConfig, layout: Layout) -> ReportSettings:
@@ -54,18 +64,22 @@ def write_figures(root: Path, report: Report) -> None:
 
 def run(cfg: DictConfig) -> None:
     layout = layout_of(cfg)
-    rect = Rectified.open(layout.rectified)
-    require(layout.scores, "python -m stages.score")
-    score_dicts = read_scores(layout.scores, layout.timings)
+    rect = Rectified.open(layout.rectified, dataset_args(task_overrides(), cfg.dataset.name))
+    score = rect.command("stages.score")
+    require(layout.scores, score, dvc=False)
+    score_dicts = read_scores(layout.scores, layout.timings, score)
     check_scores_provenance(score_dicts, rect, layout.scores)
     # The failure viewer shows the pairs of the first training seed (its detections and alignments).
     viewer_layout = layout.for_seed(int(cfg.pipeline.seeds[0]))
-    inputs = ReportInputs(rect, score_dicts, load_alignments(viewer_layout, scored_combinations(cfg)),
+    inputs = ReportInputs(rect, score_dicts, load_alignments(viewer_layout, scored_combinations(cfg), rect),
                           detections_reader(viewer_layout, rect), read_method_artifacts(layout, cfg.pipeline.methods),
                           layout.names["figures"], layout.names["timing_report"])
     settings = report_settings(cfg, layout)
     if rect.meta.get("has_ground_truth", True):
         runs = load_runs(layout, rect, scored_combinations(cfg), cfg.pipeline.seeds)
+        if not (set(runs.estimate) | {settings.score.reference_name}) & set(score_dicts):
+            raise ArtifactError(f"{layout.scores}: none of its combinations ({', '.join(score_dicts) or 'none'}) is "
+                                f"aligned now ({', '.join(runs.estimate)}); re-run `{score}`")
         report = build_report(inputs, runs, settings)
     else:
         report = unscored_report(inputs, settings)

@@ -14,6 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from landmarks.artifacts.alignments import load_runs
 from landmarks.artifacts.atomic import write_csv_atomic, write_json_atomic
+from landmarks.artifacts.commands import dataset_args
 from landmarks.artifacts.rectified import Rectified
 from landmarks.artifacts.settings import settings_hash
 from landmarks.artifacts.timings import SCORE_TIMING_KEYS, split_each
@@ -36,13 +37,24 @@ def aligner_settings(cfg: DictConfig, aligners: list[str]) -> dict[str, str]:
     return out
 
 
+def no_pairs_line(cfg: DictConfig, rect: Rectified) -> str:
+    """Why a rectified artifact without evaluation pairs cannot be scored: no ground truth (a recording without
+    its ground-truth file has no pair at all), or ground truth whose pairs the split evaluates none of."""
+    if rect.meta.get("n_pairs", len(rect.pairs)) == 0 or not rect.meta.get("has_ground_truth", True):
+        gt_file, root = cfg.dataset.loader.get("ground_truth_file"), cfg.dataset.loader.get("root")
+        where = f" ({root}/{gt_file})" if gt_file and root else f" ({gt_file})" if gt_file else ""
+        return (f"{rect.root}: no evaluation pairs: the recording has no ground truth{where}, so its alignments "
+                f"cannot be scored; add it (traversal,place,shift_px) and re-run `{rect.command('stages.rectify')}`")
+    return (f"{rect.root}: ground truth was given but no pair is evaluated; nothing to score (check dataset.split "
+            f"and the map traversal, then re-run `{rect.command('stages.rectify')}`)")
+
+
 def run(cfg: DictConfig) -> None:
     layout = layout_of(cfg)
-    rect = Rectified.open(layout.rectified)
+    rect = Rectified.open(layout.rectified, dataset_args(task_overrides(), cfg.dataset.name))
     has_ground_truth = rect.meta.get("has_ground_truth", True)
-    if has_ground_truth and not rect.eval_pairs:
-        raise StageError(f"{layout.rectified}: ground truth was given but no pair is evaluated; nothing to score "
-                         f"(check dataset.split and the map traversal, then re-run rectify)")
+    if not rect.eval_pairs:
+        raise StageError(no_pairs_line(cfg, rect))
     combos = scored_combinations(cfg)
     hashes = aligner_settings(cfg, list(dict.fromkeys(c.aligner for c in combos)))
     settings = {c.name: hashes[c.aligner] for c in combos}

@@ -12,16 +12,19 @@ from __future__ import annotations
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from landmarks.artifacts.commands import dataset_args, no_detector_line
 from landmarks.artifacts.rectified import Rectified
 from landmarks.detect.train_folds import TrainingFailed, TrainingSettings, train_method
 from landmarks.detect.weights import WeightsError
-from stages.cli import StageError, layout_of, resolve_path, selected_methods, stage_main
+from stages.cli import StageError, layout_of, resolve_path, selected_methods, stage_main, task_overrides
 from stages.detector_glue import detector_spec
 
 
 def run(cfg: DictConfig) -> None:
+    if cfg.get("method") is not None and cfg.method.impl is None:
+        raise StageError(no_detector_line(cfg.method.name, cfg.pipeline.methods))
     layout = layout_of(cfg)
-    rect = Rectified.open(layout.rectified)
+    rect = Rectified.open(layout.rectified, dataset_args(task_overrides(), cfg.dataset.name))
     torch.set_num_threads(int(cfg.train.threads))
     settings = TrainingSettings.of(OmegaConf.to_container(cfg.train, resolve=True),
                                    OmegaConf.to_container(cfg.model, resolve=True), cfg.seed,

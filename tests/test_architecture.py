@@ -11,7 +11,7 @@ LIBRARY = Path(__file__).resolve().parents[1] / "src" / "landmarks"
 
 # Top to bottom: a room may import the rooms below it. ``viz`` (drawing only) may be called by anyone and imports
 # no room; ``types`` (the leaf dataclasses) imports none either.
-ROOMS = ["realtime", "navigation", "evaluate", "align", "detect", "masks", "artifacts", "data", "types"]
+ROOMS = ["robot", "realtime", "navigation", "evaluate", "align", "detect", "masks", "artifacts", "data", "types"]
 ANYONE_MAY_CALL = {"viz"}
 SAME_FLOOR = {("realtime", "navigation")}  # the robot's side: the profile drives the navigation's aligners
 

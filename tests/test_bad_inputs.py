@@ -556,3 +556,95 @@ def _training_key(results: Path) -> str:
     settings = TrainingSettings.of(OmegaConf.to_container(cfg.train, resolve=True),
                                    OmegaConf.to_container(cfg.model, resolve=True), cfg.seed, cfg.train.checkpoints)
     return training_key(settings.depends_on, results / "synthetic" / "masks" / "optflow" / "fold0.json", 0)
+
+
+# --- the suggested commands: the run's dataset, method and seed (review of the messages) ----------------------
+
+
+def folders_world(root: Path) -> list[str]:
+    """A folders recording's overrides as the command line gives them (run_stage_inprocess adds the results)."""
+    return ["dataset=folders", f"dataset.loader.root={root}", "rectify.width=128", "n_jobs=1"]
+
+
+@pytest.mark.parametrize("stage", ["train", "infer", "pretrain", "generate_masks"])
+def test_the_baseline_method_is_refused_by_the_detector_stages(tmp_path, stage):
+    proc = run_stage_inprocess(stage, tmp_path / "results", "+method=none", "pipeline.methods=[optflow,temporal]",
+                               check=False)
+    assert proc.error == ("error: method 'none' is the baseline (no masks, no detector): pick one of pipeline.methods "
+                          "(optflow, temporal), e.g. +method=optflow")
+
+
+def test_a_missing_rectified_artifact_names_the_dataset_to_rectify(tmp_path):
+    import shlex
+
+    results = tmp_path / "results"
+    proc = run_stage_inprocess("align", results, "+method=none", "+aligner=sift", world=["dataset=planetarium"],
+                               check=False)
+    one_line_error(proc, str(results / "planetarium" / "rectified" / "meta.json"),
+                   f"run `python -m stages.rectify dataset=planetarium pipeline.results={results}` first")
+    assert "dvc repro" not in proc.error
+    recording = tmp_path / "my run"  # a recording's results folder is its root's name, no conf/dataset option
+    proc = run_stage_inprocess("train", results, "+method=optflow", world=folders_world(recording), check=False)
+    one_line_error(proc, str(results / "my_run" / "rectified" / "meta.json"))
+    assert shlex.split(proc.error.split("`")[1]) == ["python", "-m", "stages.rectify", "dataset=folders",
+                                                     f"dataset.loader.root={recording}", "rectify.width=128",
+                                                     f"pipeline.results={results}"]
+
+
+def test_a_method_outside_the_pipeline_is_named(tmp_path):
+    proc = run_stage_inprocess("align", tmp_path / "results", "+method=temporal", "pipeline.methods=[optflow]",
+                               check=False)
+    assert proc.error == ("error: +method=temporal is not in pipeline.methods (optflow) nor the baseline's method "
+                          "(none): pick one of them, or an aligner too (+method=temporal +aligner=...)")
+
+
+def test_an_aligner_needing_detections_among_the_baselines_names_its_role(tmp_path, earlier_output):
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    world = folders_world(CORPUS / "base")
+    proc = run_stage_inprocess("align", results, "+aligner=template", "pipeline.baselines=[sift,template]",
+                               world=world, check=False)
+    one_line_error(proc, "aligner 'template' needs detections, but it is in pipeline.baselines",
+                   "conf/aligner/template.yaml `role: extra`", "python -m stages.params")
+    proc = run_stage_inprocess("align", results, "+method=none", "+aligner=template", world=world, check=False)
+    one_line_error(proc, "+method=none is the baseline's method (no detections), but aligner 'template' needs "
+                         "detections: pick one of pipeline.methods (")
+
+
+def test_a_recording_without_ground_truth_is_aligned_and_its_scoring_refused_with_the_cause(tmp_path):
+    root = build_case("base", tmp_path / "garden")
+    (root / "ground_truth.csv").unlink()
+    results = tmp_path / "results"
+    world = folders_world(root)
+    run_stage_inprocess("rectify", results, world=world)
+    meta = json.loads((results / "garden" / "rectified" / "meta.json").read_text())
+    assert meta["n_pairs"] == 0 and meta["has_ground_truth"] is False
+    aligned = run_stage_inprocess("align", results, "+method=none", "+aligner=sift", world=world)
+    assert "none-sift: aligned 0 pairs; no ground truth to score" in aligned.stdout and "nan" not in aligned.stdout
+    proc = run_stage_inprocess("score", results, world=world, check=False)
+    one_line_error(proc, f"{results / 'garden' / 'rectified'}: no evaluation pairs: the recording has no ground truth "
+                         f"({root}/ground_truth.csv), so its alignments cannot be scored; add it "
+                         f"(traversal,place,shift_px) and re-run `python -m stages.rectify dataset=folders "
+                         f"dataset.loader.root={root}")
+
+
+def test_report_without_scores_names_the_score_command_of_the_recording(tmp_path, earlier_output):
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    proc = run_stage_inprocess("report", results, world=folders_world(CORPUS / "base"), check=False)
+    one_line_error(proc, f"{results / 'base' / 'scores.json'}: missing; run `python -m stages.score dataset=folders "
+                         f"dataset.loader.root={CORPUS / 'base'} rectify.width=128 pipeline.results={results}` first")
+
+
+def test_scores_of_other_combinations_than_the_aligned_ones_name_scores_json(tmp_path, earlier_output):
+    results = tmp_path / "results"
+    shutil.copytree(earlier_output, results)
+    world = folders_world(CORPUS / "base")
+    run_stage_inprocess("align", results, "+method=none", "+aligner=sift", world=world)
+    run_stage_inprocess("score", results, "+method=none", "+aligner=sift", world=world)
+    scores = results / "base" / "scores.json"
+    entry = next(iter(json.loads(scores.read_text()).values()))
+    scores.write_text(json.dumps({"none-template": entry}))
+    proc = run_stage_inprocess("report", results, "+method=none", "+aligner=sift", world=world, check=False)
+    one_line_error(proc, f"{scores}: none of its combinations (none-template) is aligned now (",
+                   f"re-run `python -m stages.score dataset=folders dataset.loader.root={CORPUS / 'base'}")

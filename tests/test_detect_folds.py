@@ -155,3 +155,71 @@ def test_detector_is_seeded_and_loads_only_weights_that_fit(tmp_path):
     save_torch(path, {"backbone.body.0.weight": torch.zeros(1)})
     with pytest.raises(WeightsError, match="does not fit the configured model"):
         load_detector(SPEC, path)
+
+
+# --- one line naming the file, the cause and the command (issue: review of the messages) ---------------------
+
+RECORDING = "dataset=folders dataset.loader.root=/data/run"
+
+
+def test_no_masked_training_image_under_skip_empty_says_so(tmp_path):
+    from landmarks.detect.train_folds import TrainingFailed
+
+    layout, rect = tiny_world(tmp_path, levels=1)
+    masks = layout.masks_of("optflow") / "fold0.json"
+    empty = {r.image_id: np.zeros((0, WORKING[1], WORKING[0]), bool) for r in rect.records}
+    masks.write_text(json.dumps(to_coco(empty, {i: i for i in empty})))
+    with pytest.raises(TrainingFailed) as exc:
+        train_method(layout, rect, "optflow", SPEC, settings(tmp_path, skip_empty=True))
+    assert str(exc.value) == (f"{masks}: no training image of fold 0 has a mask (train.skip_empty=true drops them); "
+                              f"see {layout.masks_of('optflow') / 'gallery.png'}")
+
+
+def test_a_checkpoint_of_other_settings_is_reported_removed_and_training_starts_over(tmp_path, capsys):
+    """The checkpoint's name holds the configured settings, not the precision ``auto`` resolved to: a checkpoint of
+    another precision is treated as a damaged one, and the model is the one trained from the start."""
+    layout, rect = tiny_world(tmp_path, levels=1)
+    reference = train_method(layout, rect, "optflow", SPEC, settings(tmp_path))["fold0"]
+    s = settings(tmp_path)
+    key = training_key(s.depends_on, layout.masks_of("optflow") / "fold0.json", 0)
+    planted = checkpoint_path(s.checkpoints, "synthetic", "optflow", "fold0", key)
+    save_torch(planted, {"epoch": 1, "model": {}, "optimizer": {}, "history": [], "config": {"precision": "bfloat16"}})
+    got = train_method(layout, rect, "optflow", SPEC, s)["fold0"]
+    err = capsys.readouterr().err
+    assert f"warning: {planted}: checkpoint of other training settings (" in err and "precision" in err
+    assert "removed, training optflow fold 0 from the start" in err and not planted.exists()
+    assert got["final"] == reference["final"] and got["epochs"] == reference["epochs"]
+
+
+def test_resume_or_restart_only_restarts_on_other_settings(tmp_path):
+    import inspect
+
+    import landmarks.detect.train as train_module
+    from landmarks.detect.checkpoint import OTHER_SETTINGS, resume_or_restart
+
+    assert f'"{OTHER_SETTINGS}: ' in inspect.getsource(train_module)  # fit's words, which it recognises
+    path = tmp_path / "fold0-k.pt"
+    save_torch(path, {"epoch": 1, "model": {}, "optimizer": {}, "history": []})
+
+    def diverges(state):
+        raise ValueError("loss is nan")
+
+    with pytest.raises(ValueError, match="loss is nan"):
+        resume_or_restart(path, diverges)
+    assert path.exists()  # not a settings problem: the checkpoint stays
+
+
+def test_missing_inputs_of_training_name_the_command_with_method_seed_and_dataset(tmp_path):
+    from landmarks.detect.train_folds import TrainingFailed
+
+    layout, rect = tiny_world(tmp_path, levels=1)
+    rect = Rectified.open(rect.root, RECORDING)
+    with pytest.raises(Exception) as exc:
+        load_masks(layout.masks_of("temporal") / "fold0.json", rect)
+    assert f"run `python -m stages.generate_masks {RECORDING} +method=temporal` first" in str(exc.value)
+    with pytest.raises(TrainingFailed) as exc:
+        train_method(layout.for_seed(2), rect, "optflow", SPEC, settings(tmp_path, start="pooled"))
+    assert f"run `python -m stages.pretrain {RECORDING} +method=optflow seed=2 train.start=pooled`" in str(exc.value)
+    missing = layout.for_seed(2).model_of("optflow") / "fold0.pt"
+    with pytest.raises(Exception, match=r"run `python -m stages.train \+method=optflow seed=2` first"):
+        load_detector(DetectorSpec(SPEC.builder, None, 2), missing)

@@ -128,7 +128,8 @@ def test_a_missing_source_stops_the_stage_with_one_line_naming_it(tmp_path):
                               "train.pooled_sources=[synthetic,planetarium]", check=False)
     assert run.returncode == 2 and "\n" not in run.error
     assert str(masks / "fold0.json") in run.error
-    assert "python -m stages.generate_masks dataset=planetarium +method=optflow" in run.error
+    assert f"python -m stages.generate_masks dataset=planetarium pipeline.results={tmp_path} +method=optflow` first" \
+        in run.error
 
 
 class _Stop(Exception):

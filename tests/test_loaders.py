@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import re
 
 import cv2
 import numpy as np
@@ -73,7 +74,18 @@ def test_folders_loader_without_ground_truth_has_no_pairs(tmp_path):
     "mutate, message",
     [
         (lambda r: (r / "times.csv").write_text("traversal,time\nrun0,1\nrun1,x\nrun2,3\n"), "times.csv:3"),
-        (lambda r: (r / "times.csv").write_text("traversal,time\nrun0,1\nrun1,1\nrun2,3\n"), "same time"),
+        (lambda r: (r / "times.csv").write_text("traversal,time\nrun0,1\nrun1,1\nrun2,3\n"),
+         r"times.csv:3: two traversals share the same time 1: 'run1' and 'run0' \(line 2\)$"),
+        (lambda r: (r / "times.csv").write_text("traversal,time,condition\nrun0,1,day\nrun1,2,\nrun2,3\n"),
+         r"times.csv:3: the condition column is filled for some traversals only: 'run1' has none"),
+        (lambda r: (r / "ground_truth.csv").write_text("traversal;place;shift_px\nrun1;0;7\n"),
+         r"ground_truth.csv:1: header 'traversal;place;shift_px', expected 'traversal,place,shift_px' "
+         r"\(comma-separated\)$"),
+        (lambda r: (r / "ground_truth.csv").write_text("run0,0,0\nrun1,0,7\n"),
+         r"ground_truth.csv:1: header 'run0,0,0', expected 'traversal,place,shift_px' \(the first line is a data row"),
+        (lambda r: (r / "ground_truth.csv").write_text("traversal,place,shift_px\n"),
+         r"ground_truth.csv: no data rows \(expected header 'traversal,place,shift_px', then one row per image\)$"),
+        (lambda r: (r / "ground_truth.csv").write_text(""), r"ground_truth.csv: empty file \(expected header"),
         (lambda r: (r / "ground_truth.csv").write_text("traversal,place,shift_px\nrun1,0,abc\n"), "ground_truth.csv:2"),
         (lambda r: (r / "ground_truth.csv").write_text("traversal,place,shift_px\nrun1,0,nan\n"), "non-finite"),
         (lambda r: [p.unlink() for p in (r / "run2").iterdir()], "holds no images"),
@@ -173,3 +185,26 @@ def test_folders_place_collision_and_non_images(tmp_path):
     (tmp_path / "run1" / "01.png").write_bytes((tmp_path / "run1" / "1.png").read_bytes())
     with pytest.raises(DataError, match="same place 1"):
         load_folders(tmp_path)
+
+
+def test_a_root_that_does_not_exist_is_named_by_every_loader(tmp_path):
+    """Not "times file is missing" or "found 0 season folders": the configured root itself."""
+    missing = tmp_path / "nope"
+    expected = f"^dataset.loader.root={re.escape(str(missing))}: folder does not exist$"
+    for load in (load_folders, load_seasons, load_visits_table):
+        with pytest.raises(DataError, match=expected):
+            load(missing)
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(DataError, match="dataset.loader.root=.*file: not a folder$"):
+        load_folders(tmp_path / "file")
+
+
+def test_an_unknown_map_traversal_names_the_key_and_the_traversals(tmp_path):
+    make_folders(tmp_path)
+    expected = (f"dataset.loader.map_traversal='x': not a traversal of {tmp_path / 'times.csv'} "
+                "(it lists run0, run1, run2)")
+    for gt in (True, False):  # refused with or without ground truth (it was ignored without)
+        if not gt:
+            (tmp_path / "ground_truth.csv").unlink()
+        with pytest.raises(DataError, match=f"^{re.escape(expected)}$"):
+            load_folders(tmp_path, map_traversal="x")

@@ -16,8 +16,8 @@ from landmarks.detect.infer import detect
 from landmarks.detect.model import build_model
 from landmarks.realtime import (
     FastDetector,
-    SpeedProfile,
     RouteMap,
+    SpeedProfile,
     align_in_flight,
     apply_profile,
     onnx_export,

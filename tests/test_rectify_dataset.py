@@ -108,6 +108,18 @@ def test_plan_refuses_a_split_that_leaks_or_evaluates_nothing():
         plan_rectify(dataset, lambda ds: [Fold(0, ("p0_t1",), (0,))], RectifyParams(40, None, 1))
 
 
+
+def test_plan_names_held_out_traversals_without_ground_truth():
+    """Ground truth for the first two traversals only, the third held out: the line says so, and what to do."""
+    full = small_dataset(source="/data/garden", traversals=["a", "b", "c"], ground_truth_file="ground_truth.csv")
+    dataset = Dataset(full.name, full.records, tuple(p for p in full.pairs if p.query_id.endswith("_t1")), WIDTH,
+                      HEIGHT, image_of, meta=full.meta)
+    with pytest.raises(DataError, match=r"^/data/garden: 3 pairs with ground truth, but the held-out traversals \(c\) "
+                                        r"have no rows in ground_truth.csv; add them or lower "
+                                        r"dataset.split.n_eval_traversals$"):
+        plan_rectify(dataset, TemporalCut(1), RectifyParams(40, None, 1))
+
+
 def test_rectify_images_hands_every_image_and_its_labels_to_the_writer():
     plan = plan_rectify(small_dataset(with_labels=True), TemporalCut(1), RectifyParams(20, None, 1))
     written = {}

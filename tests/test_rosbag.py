@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -19,7 +20,7 @@ from conftest import PROJECT_ROOT
 from tiny import last_line, run_stage_inprocess
 
 from landmarks.data.records import DataError
-from landmarks.data.rosbag import BagWarning, load_rosbag, write_bag
+from landmarks.data.rosbag import load_rosbag, write_bag
 from landmarks.data.synthetic import synthetic_dataset
 from landmarks.data.synthetic.bags import write_synthetic_bags
 
@@ -90,8 +91,27 @@ def test_without_ground_truth_pairs_are_to_align_not_to_score(bags, direct):
 def test_named_map_traversal(bags):
     ds = load(bags["ros2_no_gt"], map_traversal="traversal_002")
     assert {ds.record(p.map_id).traversal for p in ds.pairs} == {2}
-    with pytest.raises(DataError, match="map traversal 'nope' is not one of the bags"):
+    with pytest.raises(DataError, match=r"^dataset.loader.map_traversal='nope': not one of the bags in .*ros2_no_gt "
+                                        r"\(traversal_000, traversal_001, traversal_002, traversal_003\)$"):
         load(bags["ros2_no_gt"], map_traversal="nope")
+
+
+@pytest.mark.parametrize(("kw", "expected"), [
+    (dict(place_spacing_m=0), "dataset.loader.place_spacing_m=0: expected a positive number of metres"),
+    (dict(place_spacing_m="abc"), "dataset.loader.place_spacing_m='abc': expected a positive number of metres"),
+    (dict(min_step_m=-1), "dataset.loader.min_step_m=-1: expected at least 0 and less than "
+                          "dataset.loader.place_spacing_m (1 m)"),
+    (dict(min_step_m="abc"), "dataset.loader.min_step_m='abc': expected at least 0"),
+])
+def test_bad_loader_values_name_their_key(bags, kw, expected):
+    with pytest.raises(DataError, match=f"^{re.escape(expected)}"):
+        load(bags["ros2_no_gt"], **kw)
+
+
+def test_a_root_that_does_not_exist_is_named(tmp_path):
+    with pytest.raises(DataError, match=f"^dataset.loader.root={re.escape(str(tmp_path / 'nope'))}: folder does not "
+                                        "exist$"):
+        load(tmp_path / "nope")
 
 
 def odometry_line(t0_ns, n, step_m=0.1, dt_ns=100_000_000):
@@ -111,8 +131,9 @@ def test_places_are_the_frames_nearest_each_spacing_and_gaps_warn(tmp_path):
     at_m = [0.0, 0.3, 0.9, 1.2, 2.9, 3.6, 4.0]
     write_bag(tmp_path / "run.bag", [(t0 + int(d * 1e9), frame(i)) for i, d in enumerate(at_m)],
               odometry_line(t0, 41))
-    with pytest.warns(BagWarning, match=r"run.bag: 1 place\(s\) have no image within half a spacing \(2 m"):
-        ds = load(tmp_path)
+    ds = load(tmp_path)
+    (warning,) = ds.meta["warnings"]
+    assert re.search(r"run.bag: 1 place\(s\) have no image within half a spacing \(2 m", warning), warning
     picked = [int(ds.read_image(r.image_id)[0, 0, 0]) for r in ds.records]
     assert picked == [0, 2, 3, 4, 6]  # 0 m, 0.9 m, 1.2 m (0.8 m from 2 m: the warning), 2.9 m, 4.0 m
     assert [r.time for r in ds.records] == pytest.approx([1.7e9 + d for d in (0.0, 0.9, 1.2, 2.9, 4.0)], abs=1e-6)
@@ -211,6 +232,23 @@ def test_bad_bag_is_one_line_naming_the_bag(tmp_path, case):
     line = last_line(proc.stderr)
     assert line.startswith("error: ") and str(root) in line and expected in line, line
     assert not (tmp_path / "results").exists() or not any((tmp_path / "results").rglob("meta.json"))
+
+
+def test_rectify_prints_the_bag_warnings_and_keeps_them_in_meta(tmp_path):
+    """A bag loader's warning is the folders loader's: a ``warning:`` line from rectify and meta.json's
+    ``warnings``, never a Python warning with a source line."""
+    root = tmp_path / "bags"
+    _good_bag(root / "earlier.bag", images=[(T0 - 10**12 + m * 500_000_000, frame(10 * m)) for m in range(9)],
+              odometry=odometry_line(T0 - 10**12, 41))
+    at_m = [0.0, 0.5, 1.0, 1.2, 2.9, 3.5, 4.0]  # no image near 2 m
+    write_bag(root / "run.bag", [(T0 + int(d * 1e9), frame(i)) for i, d in enumerate(at_m)], odometry_line(T0, 41))
+    proc = rectify_bags(root, tmp_path / "results", command_line=False)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    warned = [ln for ln in proc.stderr.splitlines() if "have no image within half a spacing" in ln]
+    assert warned and all(ln.startswith(f"warning: {root / 'run.bag'}: 1 place(s)") for ln in warned), warned
+    assert "BagWarning" not in proc.stderr
+    meta = json.loads((tmp_path / "results" / "rosbag" / "rectified" / "meta.json").read_text())
+    assert [w for w in meta["warnings"] if "have no image within half a spacing" in w] == [warned[0][9:]]
 
 
 def test_rectify_stage_on_bags(tmp_path, bags):

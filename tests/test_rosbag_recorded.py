@@ -5,8 +5,6 @@ ground-truth reader for the bag loader and the folders loader."""
 
 from __future__ import annotations
 
-import warnings
-
 import cv2
 import numpy as np
 import pytest
@@ -15,7 +13,7 @@ from test_rosbag import frame, odometry_line
 
 from landmarks.data.imageio import read_rgb
 from landmarks.data.records import DataError
-from landmarks.data.rosbag import BagWarning, load_rosbag, travelled_distance, write_bag
+from landmarks.data.rosbag import load_rosbag, travelled_distance, write_bag
 
 TOPICS = dict(image_topic="/camera/image_raw", odometry_topic="/odom")
 T0 = 1_700_000_000 * 10**9
@@ -124,8 +122,9 @@ def test_images_outside_the_odometry_are_reported(tmp_path):
     # images from 0 s, odometry only from 2 s (0.2 m/s ... here 1 m/s from 2 m): the first two frames are left out
     write_bag(root / "run.bag", [(T0 + m * 10**9, frame(m)) for m in range(8)],
               [(T0 + 2 * 10**9 + m * 10**8, 2 + 0.1 * m, 0.0, 0.0) for m in range(51)])
-    with pytest.warns(BagWarning, match=r"run.bag: the odometry covers 2.00-7.00 s of the images' 7.00 s: 2 image"):
-        ds = load(root)
+    ds = load(root)
+    (warning,) = ds.meta["warnings"]
+    assert f"{root / 'run.bag'}: the odometry covers 2.00-7.00 s of the images' 7.00 s: 2 image" in warning, warning
     assert ds.meta["odometry_coverage"]["run"] == pytest.approx(6 / 8)
     assert int(ds.read_image(ds.records[0].image_id)[0, 0, 0]) == 2  # place 0 is the first covered frame
 
@@ -147,8 +146,9 @@ def test_an_unfinished_recording_is_named(tmp_path):
     root = tmp_path / "bags"
     _part(root / "run.bag", 0, 4)
     (root / "later.bag.active").write_bytes(b"#ROSBAG V2.0\n")
-    with pytest.warns(BagWarning, match=r"1 unfinished recording\(s\) left out \(later.bag.active\)"):
-        ds = load(root)
+    ds = load(root)
+    assert ds.meta["warnings"] == [f"{root}: 1 unfinished recording(s) left out (later.bag.active): `rosbag reindex` "
+                                   "them and drop the .active suffix to use them"]
     assert ds.meta["traversals"] == ["run"]
 
 
@@ -172,7 +172,5 @@ def test_bag_ground_truth_with_a_byte_order_mark_and_spaced_header(tmp_path):
     _part(root / "a.bag", 0, 4)
     write_bag(root / "b.bag", [(T0 + 10**12 + m * 10**9, frame(m)) for m in range(5)], odometry_line(T0 + 10**12, 41))
     (root / "ground_truth.csv").write_text("\ufefftraversal, place, shift_px\nb,1,4\nb,2,-3\n", encoding="utf-8")
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", BagWarning)
-        ds = load(root)
-    assert [p.gt_px for p in ds.pairs] == [4.0, -3.0]
+    ds = load(root)
+    assert ds.meta["warnings"] == [] and [p.gt_px for p in ds.pairs] == [4.0, -3.0]

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from landmarks.data.records import DataError, Dataset, ImageRecord, Pair
-from landmarks.data.split import PlaceFolds, TemporalCut, check_folds
+from landmarks.data.split import PlaceFolds, TemporalCut, check_folds, spread_subset
 
 
 def grid_dataset(n_places=6, n_traversals=5, all_pairs=False):
@@ -31,8 +33,28 @@ def test_temporal_cut_holds_out_the_last_traversals():
 
 
 def test_temporal_cut_needs_enough_traversals():
-    with pytest.raises(DataError, match="cannot hold out"):
+    with pytest.raises(DataError, match=r"^grid: 5 traversal\(s\) \(0, 1, 2, 3, 4\) cannot hold out "
+                                        r"dataset.split.n_eval_traversals=5 for evaluation: it needs more traversals"):
         TemporalCut(n_eval_traversals=5)(grid_dataset())
+    named = grid_dataset(n_traversals=1)
+    named.meta["traversals"] = ["a"]
+    with pytest.raises(DataError, match=r"^grid: 1 traversal\(s\) \(a\) cannot hold out "
+                                        r"dataset.split.n_eval_traversals=1 for evaluation"):
+        TemporalCut(n_eval_traversals=1)(named)
+
+
+def test_place_folds_need_enough_places():
+    with pytest.raises(DataError, match=r"^grid: 2 place\(s\) cannot make dataset.split.n_folds=3 folds"):
+        PlaceFolds(n_folds=3)(grid_dataset(n_places=2))
+
+
+@pytest.mark.parametrize("value", [0, -1, "abc", 1.5, True])
+def test_spread_subset_refuses_a_bad_max_train_images_in_one_line(value):
+    records = grid_dataset().records
+    with pytest.raises(DataError, match=rf"^dataset.max_train_images={re.escape(repr(value))}: expected an integer "
+                                        r">= 1, or null for all images$"):
+        spread_subset(records, value)
+    assert len(spread_subset(records, 1)) == 1 and len(spread_subset(records, None)) == len(records)
 
 
 def test_place_folds_cover_every_pair_once_without_leaks():
@@ -80,3 +102,16 @@ def test_default_synthetic_protocol_holds_out_daylight_and_night_after_the_cut_a
     assert {cond[p.query_id] for p in eval_pairs} >= {"day", "night"}  # both groups
     hours = {round(ds.record(p.query_id).time / 3600.0 % 24) for p in eval_pairs if cond[p.query_id] == "day"}
     assert {6, 8} <= hours  # Monday morning after the study's cut (Monday 05:00)
+
+
+def test_generate_masks_refuses_a_bad_max_train_images_in_one_line(tmp_path):
+    """The stage that reads dataset.max_train_images: one line naming the key and the value, no traceback."""
+    from tiny import run_stage_inprocess
+
+    run_stage_inprocess("rectify", tmp_path / "results")
+    for value, shown in (("0", "0"), ("-1", "-1"), ("abc", "'abc'")):
+        run = run_stage_inprocess("generate_masks", tmp_path / "results", "+method=optflow",
+                                  f"dataset.max_train_images={value}", check=False)
+        assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr[-2000:]
+        assert run.error == (f"error: dataset.max_train_images={shown}: expected an integer >= 1, or null for all "
+                             "images"), run.error

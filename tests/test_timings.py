@@ -123,4 +123,5 @@ def test_score_checks_the_settings_align_was_run_with(tiny, tmp_path):
     run_stage_inprocess("score", results, *narrow)
     refused = run_stage_inprocess("score", results, "+method=optflow", "+aligner=template", check=False)
     assert refused.returncode == 2 and "optflow-template.csv: aligned with other settings of its aligner" in \
-        refused.error and "re-run `python -m stages.align +method=optflow +aligner=template seed=0`" in refused.error
+        refused.error and "re-run `python -m stages.align dataset=synthetic " in refused.error and \
+        "+method=optflow +aligner=template seed=0`" in refused.error

@@ -188,7 +188,11 @@ def cases() -> dict[str, dict]:
                                 "times.csv:1")
     c["times_binary"] = case({"times.csv": b"\xff\xfe\x00\x81garbage"}, "error not a text file", "times.csv")
     c["duplicate_times"] = case({"times.csv": times_csv({**TIMES, "run2": TIMES["run1"]})},
-                                "error two traversals share the same time", "times.csv")
+                                f"error two traversals share the same time {TIMES['run1']}: 'run2' and 'run1' (line 3)",
+                                "times.csv:4")
+    c["condition_column_partly_filled"] = case({"times.csv": "traversal,time,condition\n" + "".join(
+        f"{t},{v},{lab}\n" for (t, v), lab in zip(TIMES.items(), ("day", "", "night")))},
+        "error the condition column is filled for some traversals only: 'run1' has none", "times.csv:3")
     c["duplicate_traversal"] = case({"times.csv": times_csv(TIMES) + "run1,1650099999\n"}, "error listed twice",
                                     "times.csv:5")
     for label, name in (("parent", "../run0"), ("hidden", ".run0"), ("empty", ""), ("nested", "run0/sub")):
@@ -240,7 +244,19 @@ def cases() -> dict[str, dict]:
     c["ground_truth_unknown_place"] = case({"ground_truth.csv": gt_csv(GT + [("run1", 9, 3)])},
                                            "error no image for traversal 'run1' at place 9", "ground_truth.csv:11")
     c["ground_truth_wrong_header"] = case({"ground_truth.csv": "trav,place,dx\n" + gt_csv(GT).split("\n", 1)[1]},
-                                          "error expected 'traversal,place,shift_px'", "ground_truth.csv:2")
+                                          "error header 'trav,place,dx', expected 'traversal,place,shift_px'",
+                                          "ground_truth.csv:1")
+    # the header's own problems on line 1, not a later "no evaluation pair" or "with numbers" on line 2
+    c["ground_truth_no_header"] = case({"ground_truth.csv": gt_csv(GT).split("\n", 1)[1]},
+                                       "error header 'run0,0,0', expected 'traversal,place,shift_px' (the first line "
+                                       "is a data row: the header line is missing)", "ground_truth.csv:1")
+    for label, sep in (("semicolons", ";"), ("tabs", "\t")):
+        c[f"ground_truth_{label}"] = case({"ground_truth.csv": gt_csv(GT).replace(",", sep)},
+                                          f"error header {sep.join(['traversal', 'place', 'shift_px'])!r}, expected "
+                                          "'traversal,place,shift_px' (comma-separated)", "ground_truth.csv:1")
+    c["ground_truth_missing_column"] = case({"ground_truth.csv": "traversal,place\n" + "".join(
+        f"{t},{p}\n" for t, p, _ in GT)}, "error header 'traversal,place', expected 'traversal,place,shift_px'",
+        "ground_truth.csv:1")
     # one ground-truth reader for every loader (issue 33): a decimal comma is refused; a spaced header is read as the
     # file means it
     c["ground_truth_decimal_comma"] = case({"ground_truth.csv": gt_csv(GT[:4]) + "run1,1,5,5\n" + gt_csv(GT[5:]).split(
@@ -248,12 +264,16 @@ def cases() -> dict[str, dict]:
     c["ground_truth_spaced_header"] = case({"ground_truth.csv": "traversal, place, shift_px\n" + gt_csv(GT).split(
         "\n", 1)[1]}, "ok pairs 6")
     c["ground_truth_binary"] = case({"ground_truth.csv": b"\xff\xfe\x00\x81"}, "error not a text file", "ground_truth.csv")
-    c["ground_truth_header_only"] = case({"ground_truth.csv": "traversal,place,shift_px\n"}, "error no evaluation pair",
-                                         "ground_truth.csv")
-    c["ground_truth_empty_file"] = case({"ground_truth.csv": ""}, "error no evaluation pair", "ground_truth.csv")
+    c["ground_truth_header_only"] = case({"ground_truth.csv": "traversal,place,shift_px\n"},
+                                         "error no data rows (expected header 'traversal,place,shift_px', then one row "
+                                         "per image)", "ground_truth.csv")
+    c["ground_truth_empty_file"] = case({"ground_truth.csv": ""}, "error empty file (expected header "
+                                        "'traversal,place,shift_px', then one row per image)", "ground_truth.csv")
     c["ground_truth_map_only"] = case({"ground_truth.csv": gt_csv(GT[:3])}, "error no evaluation pair", "ground_truth.csv")
     # Ground truth given, but only for a traversal the split does not evaluate (TemporalCut holds out run2).
-    c["ground_truth_not_evaluated"] = case({"ground_truth.csv": gt_csv(GT[:6])}, "error the split evaluates none", "base")
+    c["ground_truth_not_evaluated"] = case({"ground_truth.csv": gt_csv(GT[:6])},
+                                           "error the held-out traversals (run2) have no rows in ground_truth.csv; add "
+                                           "them or lower dataset.split.n_eval_traversals", "base")
     c["missing_ground_truth_line"] = case({"ground_truth.csv": gt_csv(GT[:4] + GT[5:])}, "ok pairs 5")
     c["missing_map_ground_truth_line"] = case({"ground_truth.csv": gt_csv(GT[1:])}, "ok pairs 6")
     c["no_ground_truth_file"] = case(delete=["ground_truth.csv"], expect="ok pairs 0")
@@ -262,8 +282,13 @@ def cases() -> dict[str, dict]:
     c["ground_truth_place_spelled_apart"] = case({"ground_truth.csv": gt_csv([(t, f"0{p}", s) for t, p, s in GT])},
                                                  "ok pairs 6")
     c["map_traversal_given"] = case(expect="ok pairs 6", overrides=["dataset.loader.map_traversal=run1"])
-    c["map_traversal_unknown"] = case(expect="error map traversal 'run9' is not in the times file", named="ground_truth.csv",
+    c["map_traversal_unknown"] = case(expect="error dataset.loader.map_traversal='run9': not a traversal of",
+                                      named="times.csv (it lists run0, run1, run2)",
                                       overrides=["dataset.loader.map_traversal=run9"])
+    c["map_traversal_unknown_without_ground_truth"] = case(
+        expect="error dataset.loader.map_traversal='run9': not a traversal of",
+        named="times.csv (it lists run0, run1, run2)", delete=["ground_truth.csv"],
+        overrides=["dataset.loader.map_traversal=run9"])
 
     # --- configuration values, checked where they are read: one line naming the key ---------------------------
     for key, values in {"rectify.width": ["0", "-5", "abc", "1.5", "true", "null", "nan"],
@@ -290,10 +315,17 @@ def cases() -> dict[str, dict]:
                                                overrides=[f"dataset.calibration={{camera_matrix:{k_ok}}}"])
     c["calibration_ok"] = case(expect="ok records 9",
                                overrides=[f"dataset.calibration={{camera_matrix:{k_ok},distortion:[0.01,0,0,0,0]}}"])
-    c["split_holds_out_too_many"] = case(expect="error 3 traversals cannot hold out 3", named="base",
-                                         overrides=["dataset.split.n_eval_traversals=3"])
+    c["split_holds_out_too_many"] = case(expect="error 3 traversal(s) (run0, run1, run2) cannot hold out "
+                                         "dataset.split.n_eval_traversals=3 for evaluation: it needs more traversals",
+                                         named="base", overrides=["dataset.split.n_eval_traversals=3"])
     c["split_holds_out_none"] = case(expect="error n_eval_traversals must be at least 1", named="dataset.split",
                                      overrides=["dataset.split.n_eval_traversals=0"])
+    # a root that is no folder: named as configured, not as a later "times file is missing" (relative: from the
+    # project root)
+    for label, root, outcome in (("missing", "tests/corpus/no_such_recording", "folder does not exist"),
+                                 ("a_file", "tests/corpus/make_corpus.py", "not a folder")):
+        c[f"config_root_{label}"] = case(expect=f"error {root}: {outcome}", named="dataset.loader.root=/",
+                                         overrides=[f"dataset.loader.root={root}"])
     c["times_file_renamed"] = case(expect="error times file is missing", named="when.csv",
                                    overrides=["dataset.loader.times_file=when.csv"])
     c["dataset_name_given"] = case(expect="ok records 9", overrides=["dataset.name=garden"])

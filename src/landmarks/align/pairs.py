@@ -78,8 +78,10 @@ def align_pairs(rect: EvaluationPairs, aligner, detections=None, desc: str = "al
 def alignment_line(name: str, frame: pd.DataFrame, out) -> str:
     """The line the stage prints for one combination's table written to ``out``."""
     undecided = int((~frame["ok"]).sum())
+    if frame.empty:
+        return f"{name}: aligned 0 pairs; no ground truth to score -> {out}"
     per_pair = f"{frame['seconds'].mean() * 1e3:.1f} ms/pair -> {out}"
-    if len(frame) and frame["gt_px"].isna().all():
-        return f"{name}: {len(frame)} pairs aligned ({undecided} undecided), no ground truth: not scored, {per_pair}"
+    if frame["gt_px"].isna().all():
+        return f"{name}: aligned {len(frame)} pairs ({undecided} undecided); no ground truth to score, {per_pair}"
     return (f"{name}: mean error {frame['error_px'].mean():.2f} px, median {frame['error_px'].median():.2f} px "
             f"over {len(frame)} pairs ({undecided} undecided), {per_pair}")

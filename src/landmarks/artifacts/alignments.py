@@ -17,10 +17,12 @@ from landmarks.artifacts.timings import ALIGNMENT_TIMING_COLUMNS as TIMING_COLUM
 from landmarks.types.runs import Runs
 
 
-def _align_command(layout: Layout, name: str, seed: int) -> str:
+def _align_command(rect: Rectified | None, layout: Layout, name: str, seed: int) -> str:
+    """The command that rebuilds combination ``name``'s alignment of ``seed`` (the baseline's has no seed), with
+    ``rect``'s dataset arguments (none without ``rect``)."""
     method, aligner = name.split("-", 1)
-    seeded = "" if method == layout.baseline_method else f" seed={seed}"
-    return f"python -m stages.align +method={method} +aligner={aligner}{seeded}` (with the dataset's overrides"
+    args = [f"+method={method}", f"+aligner={aligner}", *([] if method == layout.baseline_method else [f"seed={seed}"])]
+    return rect.command("stages.align", *args) if rect is not None else " ".join(["python -m stages.align", *args])
 
 
 def write_alignment(layout: Layout, combo: Combination, frame: pd.DataFrame) -> tuple:
@@ -35,10 +37,11 @@ def write_alignment(layout: Layout, combo: Combination, frame: pd.DataFrame) -> 
     return out, timing_out
 
 
-def load_alignments(layout: Layout, combos: list[Combination]) -> dict[str, pd.DataFrame]:
+def load_alignments(layout: Layout, combos: list[Combination], rect: Rectified | None = None
+                    ) -> dict[str, pd.DataFrame]:
     """Alignment frames of those ``combos`` that have a file for ``layout``'s seed, keyed by combination name, in
-    the order given; each with its timing columns where its timing CSV exists (one line naming it when that
-    file does not cover the same pairs)."""
+    the order given; each with its timing columns where its timing CSV exists (one line naming it and the command
+    that rebuilds both, with ``rect``'s dataset arguments, when that file does not cover the same pairs)."""
     frames = {}
     for combo in combos:
         path = layout.alignment_csv(combo.method, combo.aligner)
@@ -48,16 +51,18 @@ def load_alignments(layout: Layout, combos: list[Combination]) -> dict[str, pd.D
             if timing_path.is_file() and not set(TIMING_COLUMNS) & set(frame.columns):
                 timing = pd.read_csv(timing_path)
                 if sorted(timing["pair_id"].tolist()) != sorted(frame["pair_id"].tolist()):
-                    raise ArtifactError(f"{timing_path}: timings of other pairs than {path}; re-run align")
+                    raise ArtifactError(f"{timing_path}: timings of other pairs than {path}; re-run "
+                                        f"`{_align_command(rect, layout, combo.name, layout.seed)}`")
                 frame = frame.merge(timing, on="pair_id", how="left", sort=False)
             frame.attrs["path"] = path
             frames[combo.name] = frame
     return frames
 
 
-def check_provenance(frames: dict[str, pd.DataFrame], rect: Rectified) -> None:
+def check_provenance(frames: dict[str, pd.DataFrame], rect: Rectified, command_of=None) -> None:
     """Every alignment must have been made from the current rectified artifact (its identity in the ``rectified``
-    column): a stale alignment against a newer rectify is refused, not scored against the new ground truth."""
+    column): a stale alignment against a newer rectify is refused, not scored against the new ground truth.
+    ``command_of(name)``: the command that rebuilds combination ``name``'s file (default: the align stage's)."""
     if rect.identity is None:
         return
     for name, frame in frames.items():
@@ -65,7 +70,7 @@ def check_provenance(frames: dict[str, pd.DataFrame], rect: Rectified) -> None:
         if recorded != [rect.identity]:
             path = frame.attrs.get("path", name)
             rect.check_made_from(path, recorded[0] if len(recorded) == 1 else None,
-                                 "python -m stages.align")
+                                 command_of(name) if command_of is not None else "python -m stages.align")
 
 
 def check_scores_provenance(scores: dict[str, dict], rect: Rectified, path) -> None:
@@ -85,19 +90,25 @@ def check_settings(frames: dict[str, pd.DataFrame], expected: Mapping[str, str],
             continue
         path = frame.attrs.get("path", name)
         if "settings" not in frame:
-            print(f"note: {path} records no aligner settings; `{command_of(name)}) rebuilds it with them")
+            print(f"note: {path} records no aligner settings; `{command_of(name)}` rebuilds it with them")
             continue
         recorded = frame["settings"].dropna().astype(str).unique().tolist()
         if recorded != [expected[name]]:
             raise ArtifactError(f"{path}: aligned with other settings of its aligner ({', '.join(recorded) or 'none'})"
-                                f" than conf/ composes now ({expected[name]}); re-run `{command_of(name)})")
+                                f" than conf/ composes now ({expected[name]}); re-run `{command_of(name)}`")
 
 
-def check_same_pairs(frames: dict[str, pd.DataFrame], expected: list[int]) -> None:
-    """Every combination must be scored on exactly the dataset's evaluation pairs (no silently partial file)."""
+def check_same_pairs(frames: dict[str, pd.DataFrame], expected: list[int], command_of=None) -> None:
+    """Every combination must be scored on exactly the dataset's evaluation pairs (no silently partial file): one
+    line naming the file and ``command_of(name)``, the command that rebuilds it."""
     for name, frame in frames.items():
-        if sorted(frame["pair_id"].tolist()) != sorted(expected):
-            raise ArtifactError(f"alignment of {name}: {len(frame)} rows for {len(expected)} evaluation pairs; re-run align")
+        got = frame["pair_id"].tolist()
+        if sorted(got) != sorted(expected):
+            path = frame.attrs.get("path", f"alignment of {name}")
+            other = len(set(got) - set(expected))
+            what = f"{len(frame)} rows" + (f" ({other} of pairs that are not evaluation pairs)" if other else "")
+            rerun = command_of(name) if command_of is not None else "python -m stages.align"
+            raise ArtifactError(f"{path}: {what} for the {len(expected)} evaluation pairs; re-run `{rerun}`")
 
 
 def load_runs(layout: Layout, rect: Rectified, combos: list[Combination], seeds: list[int],
@@ -116,18 +127,25 @@ def load_runs(layout: Layout, rect: Rectified, combos: list[Combination], seeds:
     ids = [p.pair_id for p in pairs]
     per_seed = []
     for seed in seeds:
-        frames = load_alignments(layout.for_seed(seed), combos)
-        check_provenance(frames, rect)
+        seed_layout = layout.for_seed(seed)
+        frames = load_alignments(seed_layout, combos, rect)
+
+        def command_of(name: str, seed: int = seed, seed_layout: Layout = seed_layout) -> str:
+            return _align_command(rect, seed_layout, name, seed)
+
+        check_provenance(frames, rect, command_of)
         if settings is not None:
-            check_settings(frames, settings, lambda name: _align_command(layout, name, seed))
-        check_same_pairs(frames, ids)
+            check_settings(frames, settings, command_of)
+        check_same_pairs(frames, ids, command_of)
         per_seed.append({k: f.set_index("pair_id").loc[ids] for k, f in frames.items()})
     names = [n for n in per_seed[0] if all(n in f for f in per_seed)] if per_seed else []
     for n in dict.fromkeys(n for f in per_seed for n in f):
         if n not in names:
             print(f"note: {n} is not aligned for every seed of pipeline.seeds {seeds}; left out")
     if not names:
-        raise ArtifactError(f"{layout.root}: no alignment results for seeds {seeds}; run `python -m stages.align` first")
+        run = (rect.command("stages.align", f"seed={seeds[0]}") if len(seeds) == 1 else
+               rect.command("stages.align", "-m", f"seed={','.join(map(str, seeds))}"))
+        raise ArtifactError(f"{layout.root}: no alignment results for seeds {seeds}; run `{run}` first")
 
     def stack(name: str, col: str) -> np.ndarray:
         return np.stack([f[name][col].to_numpy() for f in per_seed])

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from landmarks.artifacts.atomic import write_bytes_atomic, write_csv_atomic, write_json_atomic
+from landmarks.artifacts.commands import stage_command, with_dataset
 from landmarks.artifacts.errors import ArtifactError, require
 from landmarks.data.imageio import decode_label_png, decode_rgb, read_image_bytes
 from landmarks.data.records import ImageRecord, Pair
@@ -100,19 +101,37 @@ def write_rectified(out: Path, plan: RectifyPlan, source: str | None, n_jobs: in
 
 @dataclass
 class Rectified:
-    """Rectified images (working resolution), records, evaluation pairs (gt at the evaluation width), folds."""
+    """Rectified images (working resolution), records, evaluation pairs (gt at the evaluation width), folds.
+
+    ``dataset_args``: the command-line arguments that pick this dataset (``landmarks.artifacts.commands.dataset_args``,
+    e.g. ``dataset=folders dataset.loader.root=/data/run``), which every command an error line suggests carries
+    (:meth:`command`); None: ``dataset=<its name>``, right for a ``conf/dataset`` option only."""
 
     root: Path
+    dataset_args: str | None = None
 
     @classmethod
-    def open(cls, root: Path) -> Rectified:
+    def open(cls, root: Path, dataset_args: str | None = None) -> Rectified:
         """Open the artifact and check that its tables are the ones its meta.json describes (a truncated or replaced
         pairs.csv, a corrupt meta.json: one line, before anything is computed from them)."""
-        require(root / META_JSON, "python -m stages.rectify")
-        rect = cls(root)
+        rect = cls(Path(root), dataset_args)
+        require(rect.root / META_JSON, rect.command("stages.rectify"), dvc=False)
         rect.meta  # noqa: B018 -- parse now: a corrupt meta.json fails here
         rect.check_tables()
         return rect
+
+    @property
+    def selection(self) -> str:
+        """The arguments that pick this dataset on a stage's command line (without ``dataset_args``: the name
+        meta.json records, once read, else the results folder's)."""
+        if self.dataset_args is not None:
+            return self.dataset_args
+        meta = self.__dict__.get("meta")  # never read here: a corrupt meta.json's own line asks for this
+        return f"dataset={(meta.get('dataset') if isinstance(meta, dict) else None) or self.root.parent.name}"
+
+    def command(self, stage: str, *args: str) -> str:
+        """``python -m stages.<stage> <this dataset's arguments> <args>``: a command an error line suggests."""
+        return stage_command(stage, self.selection, *args)
 
     @cached_property
     def meta(self) -> dict:
@@ -120,10 +139,10 @@ class Rectified:
         try:
             meta = json.loads(path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise ArtifactError(f"{path}: corrupt rectified metadata ({exc.__class__.__name__}); re-run `python -m "
-                             f"stages.rectify`") from None
+            raise ArtifactError(f"{path}: corrupt rectified metadata ({exc.__class__.__name__}); re-run "
+                                f"`{self._rerun}`") from None
         if not isinstance(meta, dict) or "eval_width" not in meta:
-            raise ArtifactError(f"{path}: not a rectified metadata file; re-run `python -m stages.rectify`")
+            raise ArtifactError(f"{path}: not a rectified metadata file; re-run `{self._rerun}`")
         return meta
 
     @property
@@ -138,7 +157,7 @@ class Rectified:
         got = tables_digest(self.root)
         if got != want:
             raise ArtifactError(f"{self.root}: records.csv, pairs.csv or folds.json differ from what meta.json "
-                             f"describes (truncated or replaced); re-run `python -m stages.rectify`")
+                                f"describes (truncated or replaced); re-run `{self._rerun}`")
 
     def check_unchanged(self) -> None:
         """Raise unless the artifact on disk is still the one opened: a rectify run that swapped the folder while
@@ -153,7 +172,8 @@ class Rectified:
 
     def check_made_from(self, artifact: Path, recorded: str | None, rerun: str) -> None:
         """One line unless ``artifact`` records this rectified artifact's identity (masks from another rectify, a
-        stale alignment against a newer rectify)."""
+        stale alignment against a newer rectify). ``rerun`` gets this dataset's arguments where it names none."""
+        rerun = with_dataset(rerun, self.selection)
         if self.identity is None:
             return
         if recorded != self.identity:
@@ -229,7 +249,7 @@ class Rectified:
 
     @property
     def _rerun(self) -> str:
-        return f"python -m stages.rectify dataset={self.meta.get('dataset', '<name>')}"
+        return self.command("stages.rectify")
 
     def _checked(self, path: Path, image_id: str, kind: str) -> bytes:
         """The file's bytes, after checking them against what rectify recorded (a replaced, resized or truncated

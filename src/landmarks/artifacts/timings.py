@@ -42,23 +42,42 @@ def merged(docs: Mapping[str, Mapping], timings: Mapping[str, Mapping] | None) -
     return {name: {**doc, **timings.get(name, {})} for name, doc in docs.items()}
 
 
-def read_timing(path: Path) -> dict | None:
+# The stages whose timing files are ``<timing>/<stage>/<method>.json`` (Layout.masks_timing, training_timing,
+# detections_timing); the last two under a seed's folder, ``<seeds>/<seed>/<timing>/<stage>/``.
+_TIMED_STAGES = {"generate_masks": False, "train": True, "infer": True}
+
+
+def timing_command(path: Path) -> str:
+    """The command that rewrites the timing file ``path``, as far as its place in the layout tells (the stage, the
+    method, the seed; the dataset's arguments are the caller's): what :func:`read_timing` suggests by default."""
+    path = Path(path)
+    stage = path.parent.name
+    if stage in _TIMED_STAGES:
+        args = [f"+method={path.stem}"]
+        if _TIMED_STAGES[stage] and path.parents[2].name.isdigit():
+            args.append(f"seed={path.parents[2].name}")
+        return " ".join([f"python -m stages.{stage}", *args])
+    return "python -m stages.score"  # timings.json, beside scores.json
+
+
+def read_timing(path: Path, command: str | None = None) -> dict | None:
     """A timing file's JSON, or None where it is absent (a run that timed nothing, or an older one); one line naming
-    the file when it is unreadable."""
+    the file and ``command``, the one that rewrites it (default: :func:`timing_command`), when it is unreadable."""
     path = Path(path)
     if not path.is_file():
         return None
     try:
         return json.loads(path.read_text())
     except ValueError as exc:
-        raise ArtifactError(f"{path}: unreadable timings ({exc}); re-run the stage that writes it") from None
+        raise ArtifactError(f"{path}: unreadable timings ({exc}); re-run `{command or timing_command(path)}`") from None
 
 
-def read_scores(scores_path: Path, timings_path: Path) -> dict:
+def read_scores(scores_path: Path, timings_path: Path, command: str = "python -m stages.score") -> dict:
     """``scores.json`` with each combination's timings (``timings.json``, the score stage's other file) merged back,
-    as the report and the navigation plan read them. The caller has checked that ``scores_path`` exists."""
+    as the report and the navigation plan read them. The caller has checked that ``scores_path`` exists.
+    ``command``: the score stage's command for this dataset, which an unreadable file's line suggests."""
     try:
         scores = json.loads(Path(scores_path).read_text())
     except ValueError as exc:
-        raise ArtifactError(f"{scores_path}: unreadable scores ({exc}); re-run `python -m stages.score`") from None
-    return merged(scores, read_timing(timings_path))
+        raise ArtifactError(f"{scores_path}: unreadable scores ({exc}); re-run `{command}`") from None
+    return merged(scores, read_timing(timings_path, command))

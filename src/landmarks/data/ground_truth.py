@@ -11,6 +11,7 @@ file with the same line.
 from __future__ import annotations
 
 import csv
+import re
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -19,6 +20,7 @@ import numpy as np
 from landmarks.data.records import DataError, Pair
 
 HEADER = "traversal,place,shift_px"
+_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
 
 
 def read_shifts(gt_path: Path, place_key: Callable[[str], object], ids: Mapping) -> dict:
@@ -26,8 +28,9 @@ def read_shifts(gt_path: Path, place_key: Callable[[str], object], ids: Mapping)
 
     ``place_key`` turns a row's ``place`` text into the loader's key (raising ``ValueError`` on text that is no
     number, ``DataError`` with its own reason on a number that is no place); ``ids`` maps ``(traversal, key)`` to
-    an image id. Refused in one line naming the file and line: a missing column, a value that is not a number or
-    not finite, more values than the header names (a decimal comma), a row naming no image, the same image listed
+    an image id. Refused in one line naming the file and line: an empty file, a header that lacks a column (line 1:
+    a ';'-separated export, a file without its header line), no data rows, a value that is not a number or not
+    finite, more values than the header names (a decimal comma), a row naming no image, the same image listed
     twice (even with the same shift), a file that is not UTF-8 text. A byte-order mark (a spreadsheet's export) is
     read as such, not as part of the header."""
     try:
@@ -35,8 +38,10 @@ def read_shifts(gt_path: Path, place_key: Callable[[str], object], ids: Mapping)
     except UnicodeDecodeError:
         raise DataError(f"{gt_path}: not a text file (expected columns {HEADER})") from None
     reader = csv.DictReader(lines)
-    if reader.fieldnames:
-        reader.fieldnames = [f.strip() for f in reader.fieldnames]  # "traversal, place, shift_px" is the header too
+    if not reader.fieldnames:
+        raise DataError(f"{gt_path}: empty file (expected header {HEADER!r}, then one row per image)")
+    reader.fieldnames = [f.strip() for f in reader.fieldnames]  # "traversal, place, shift_px" is the header too
+    _check_header(gt_path, reader.fieldnames)
     shifts, line_of = {}, {}
     for lineno, row in enumerate(reader, start=2):
         if None in row:  # a decimal comma: "run1,1,5,5" would silently read shift 5
@@ -56,7 +61,23 @@ def read_shifts(gt_path: Path, place_key: Callable[[str], object], ids: Mapping)
             raise DataError(f"{gt_path}:{lineno}: traversal {key[0]!r} at place {row['place'].strip()} listed "
                             f"twice (first on line {line_of[key]})")
         shifts[key], line_of[key] = shift, lineno
+    if not shifts:
+        raise DataError(f"{gt_path}: no data rows (expected header {HEADER!r}, then one row per image)")
     return shifts
+
+
+def _check_header(gt_path: Path, fields: list[str]) -> None:
+    """The header names the three columns (more are allowed); else one line naming it and, where it is one, the
+    cause: another separator (a ';' export) or no header at all (the first row is data)."""
+    if set(HEADER.split(",")) <= set(fields):
+        return
+    header = ",".join(fields)
+    hint = ""
+    if set(HEADER.split(",")) <= {f.strip() for f in re.split(r"[;\t|]", header)}:
+        hint = " (comma-separated)"
+    elif any(_NUMBER.fullmatch(f) for f in fields):
+        hint = " (the first line is a data row: the header line is missing)"
+    raise DataError(f"{gt_path}:1: header {header!r}, expected {HEADER!r}{hint}")
 
 
 def pairs_of(gt_path: Path, shifts: Mapping, ids: Mapping, order: Sequence[str], map_traversal: str) -> list[Pair]:

@@ -20,7 +20,7 @@ import numpy as np
 
 from landmarks.data.ground_truth import pairs_of, read_shifts
 from landmarks.data.imageio import read_rgb
-from landmarks.data.records import DataError, Dataset, ImageRecord, Pair, dataset_name_of
+from landmarks.data.records import DataError, Dataset, ImageRecord, Pair, dataset_name_of, existing_root
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".ppm", ".tif", ".tiff")
 
@@ -80,7 +80,7 @@ def load_visits_table(
     place is an evaluation pair with map = visit i, query = visit j and ``gt = shift[j] - shift[i]``.
     Visit v gets ``time = start_time + (v - 1) * interval_s`` (the source stores only the order).
     """
-    root = Path(root)
+    root = existing_root(root)
     table = _read_number_rows(root / shifts_file)
     if not table:
         raise DataError(f"{root / shifts_file}: no ground-truth rows")
@@ -121,7 +121,7 @@ def load_seasons(
     Pairs: for each other season s and place i, map = reference image i, query = season s image i,
     ``gt = dx_s[i] - dx_ref[i]``. Season k gets ``time = start_time + k * interval_s``.
     """
-    root = Path(root)
+    root = existing_root(root)
     seasons = sorted(p for p in root.glob(season_glob) if p.is_dir())
     if len(seasons) < 2:
         raise DataError(f"{root}: expected at least two season folders matching {season_glob!r}, found {len(seasons)}")
@@ -185,12 +185,15 @@ def load_folders(
     listed image of a non-map traversal is paired with the map traversal's image of the same place, with
     ``gt = shift(query) - shift(map)`` (the map's own shift is 0 when it is not listed).
     """
-    root = Path(root)
+    root = existing_root(root)
     times_path = root / times_file
     if not times_path.is_file():
         raise DataError(f"{times_path}: times file is missing (columns: traversal,time)")
     times, labels = _read_times(times_path)
     order = sorted(times, key=times.get)
+    if map_traversal is not None and map_traversal not in order:
+        raise DataError(f"dataset.loader.map_traversal={map_traversal!r}: not a traversal of {times_path} (it lists "
+                        f"{', '.join(order[:10])}{', ...' if len(order) > 10 else ''})")
     warnings: list[str] = []
     place_keys: set[float] = set()
     per_trav: dict[str, dict[float, Path]] = {}
@@ -218,7 +221,7 @@ def load_folders(
     return Dataset(name or dataset_name_of(root), tuple(records), tuple(pairs), size[0], size[1],
                    _file_reader(paths, size),
                    meta={"source": str(root), "format": "folders", "places": places, "traversals": order,
-                         "warnings": warnings,
+                         "warnings": warnings, "ground_truth_file": ground_truth_file,
                          "conditions": {r.image_id: labels[order[r.traversal]] for r in records} if labels else None})
 
 
@@ -239,6 +242,7 @@ def _read_times(times_path: Path) -> tuple[dict[str, float], dict[str, str]]:
     times: dict[str, float] = {}
     labels: dict[str, str] = {}
     line_of: dict[str, int] = {}
+    at_time: dict[float, str] = {}
     for lineno, row in enumerate(reader, start=2):
         if None in row:  # e.g. a decimal comma: "run1,1,5" would silently read time 1
             raise DataError(f"{times_path}:{lineno}: more values than the header 'traversal,time' names")
@@ -252,15 +256,18 @@ def _read_times(times_path: Path) -> tuple[dict[str, float], dict[str, str]]:
             raise DataError(f"{times_path}:{lineno}: {trav!r} is not a traversal folder name")
         if trav in times:
             raise DataError(f"{times_path}:{lineno}: traversal {trav!r} listed twice (first on line {line_of[trav]})")
-        times[trav], line_of[trav] = t, lineno
+        if t in at_time:
+            raise DataError(f"{times_path}:{lineno}: two traversals share the same time {row['time'].strip()}: "
+                            f"{trav!r} and {at_time[t]!r} (line {line_of[at_time[t]]})")
+        times[trav], line_of[trav], at_time[t] = t, lineno, trav
         if (row.get("condition") or "").strip():
             labels[trav] = row["condition"].strip()
     if labels and len(labels) != len(times):
-        raise DataError(f"{times_path}: the condition column is filled for some traversals only")
+        blank = next(t for t in times if t not in labels)
+        raise DataError(f"{times_path}:{line_of[blank]}: the condition column is filled for some traversals only: "
+                        f"{blank!r} has none (fill it for every traversal, or for none)")
     if not times:
         raise DataError(f"{times_path}: no traversals listed (header only; one row a traversal: traversal,time)")
-    if len(set(times.values())) != len(times):
-        raise DataError(f"{times_path}: two traversals share the same time")
     return times, labels
 
 
@@ -306,8 +313,6 @@ def _place_key_in(path: Path) -> float:
 def _folder_pairs(gt_path: Path, ids: dict, order: list[str], map_trav: str) -> list[Pair]:
     if not gt_path.is_file():
         return []
-    if map_trav not in order:
-        raise DataError(f"{gt_path}: map traversal {map_trav!r} is not in the times file")
     return pairs_of(gt_path, read_shifts(gt_path, _ground_truth_place, ids), ids, order, map_trav)
 
 

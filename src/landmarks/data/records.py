@@ -86,8 +86,9 @@ class Dataset:
 
     @property
     def has_ground_truth(self) -> bool:
-        """False when the pairs carry no ground truth (gt_px NaN): they are aligned, not scored."""
-        return not any(np.isnan(p.gt_px) for p in self.pairs)
+        """False when the pairs carry no ground truth (gt_px NaN: they are aligned, not scored), and when there is no
+        pair at all (a recording without its ground-truth file: nothing to score)."""
+        return bool(self.pairs) and not any(np.isnan(p.gt_px) for p in self.pairs)
 
     def record(self, image_id: str) -> ImageRecord:
         return self._by_id()[image_id]
@@ -113,3 +114,12 @@ def dataset_name_of(root: str | Path) -> str:
     a results folder unless a name is given."""
     name = re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(os.path.abspath(root)).name).strip("._")
     return name or "folders"
+
+
+def existing_root(root: str | Path) -> Path:
+    """A loader's ``dataset.loader.root``, refused in one line naming the key when it is no folder (rather than a
+    later "file is missing" about something inside it)."""
+    path = Path(root)
+    if not path.is_dir():
+        raise DataError(f"dataset.loader.root={root}: {'not a folder' if path.exists() else 'folder does not exist'}")
+    return path

@@ -87,9 +87,19 @@ def check_evaluated(dataset: Dataset, folds: list[Fold]) -> None:
     """Ground truth given but no pair evaluated (e.g. a split whose evaluation traversals have no pair): an error,
     not a "mean error nan". A recording without ground truth is aligned, not scored: no check."""
     n_eval = sum(len(f.eval_pair_ids) for f in folds)
-    if dataset.pairs and dataset.has_ground_truth and n_eval == 0:
-        raise DataError(f"{dataset.meta.get('source', dataset.name)}: {len(dataset.pairs)} pairs with ground truth, "
-                        f"but the split evaluates none of them (check dataset.split and the map traversal)")
+    if not (dataset.pairs and dataset.has_ground_truth and n_eval == 0):
+        return
+    source = dataset.meta.get("source", dataset.name)
+    trained = {dataset.record(i).traversal for f in folds for i in f.train_ids}
+    held_out = [t for t in dataset.traversals if t not in trained]
+    if held_out and not any(dataset.record(p.query_id).traversal in held_out for p in dataset.pairs):
+        names = dataset.meta.get("traversals")
+        raise DataError(f"{source}: {len(dataset.pairs)} pairs with ground truth, but the held-out traversals "
+                        f"({', '.join(str(names[t] if names else t) for t in held_out)}) have no rows in "
+                        f"{dataset.meta.get('ground_truth_file', 'the ground truth')}; add them or lower "
+                        "dataset.split.n_eval_traversals")
+    raise DataError(f"{source}: {len(dataset.pairs)} pairs with ground truth, but the split evaluates none of them "
+                    "(check dataset.split and the map traversal)")
 
 
 @dataclass(frozen=True)

@@ -13,9 +13,9 @@ image gets the distance at its stamp (linear between odometry messages), and pla
 ``k * place_spacing_m``, so place k of every traversal is k spacings from its start. A place whose nearest image
 is more than half a spacing away is kept, with a warning naming the bag and the places; so are images outside the
 odometry's time span, which are left out with a warning (``meta["odometry_coverage"]``: the share covered, per
-traversal). Times are the images'
-header stamps (UNIX seconds). Traversals are ordered by the stamp of their first image; the first (or
-``map_traversal``, by bag name) is the map.
+traversal). Warnings go to ``meta["warnings"]``, as the folders loader's (rectify prints them, meta.json keeps
+them). Times are the images' header stamps (UNIX seconds). Traversals are ordered by the stamp of their first
+image; the first (or ``map_traversal``, by bag name) is the map.
 
 Ground truth (optional) as in the ``folders`` format: ``ground_truth.csv`` with ``traversal,place,shift_px``, the
 traversal being the bag's name (file stem or ROS 2 folder name) and place its distance in metres from the start
@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import math
 import re
-import warnings
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,17 +39,13 @@ import numpy as np
 from tqdm import tqdm
 
 from landmarks.data.ground_truth import pairs_of, read_shifts
-from landmarks.data.records import DataError, Dataset, ImageRecord, Pair
+from landmarks.data.records import DataError, Dataset, ImageRecord, Pair, existing_root
 
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
 ODOMETRY_TYPE = "nav_msgs/msg/Odometry"
 CAMERA_INFO_TYPE = "sensor_msgs/msg/CameraInfo"
 SUPPORTED_DISTORTION = ("plumb_bob", "rational_polynomial", "")
 _PLACE_TOL = 1e-6  # ground-truth places must be multiples of the spacing to this relative tolerance
-
-
-class BagWarning(UserWarning):
-    """A bag that loads but deserves a look (places whose nearest image is more than half a spacing away)."""
 
 
 @dataclass(frozen=True)
@@ -64,20 +59,18 @@ class FrameRef:
     ordinal: int
 
 
-def bag_paths(root: str | Path) -> list[Path]:
+def bag_paths(root: str | Path, warnings: list[str] | None = None) -> list[Path]:
     """The bags under ``root``: ``*.bag`` files (ROS 1) and folders with a ``metadata.yaml`` (ROS 2). An unfinished
     recording (``*.bag.active``: rosbag record was stopped before it closed the bag) is left out with a warning
-    naming it (``rosbag reindex`` then renaming it repairs it)."""
-    root = Path(root)
-    if not root.is_dir():
-        raise DataError(f"{root}: rosbag dataset folder is missing")
+    naming it (``rosbag reindex`` then renaming it repairs it), appended to ``warnings``."""
+    root = existing_root(root)
     found = [p for p in sorted(root.iterdir())
              if (p.is_file() and p.suffix == ".bag") or (p.is_dir() and (p / "metadata.yaml").is_file())]
     active = [p.name for p in sorted(root.glob("*.bag.active"))]
-    if active:
-        warnings.warn(f"{root}: {len(active)} unfinished recording(s) left out ({', '.join(active[:5])}"
-                      f"{', ...' if len(active) > 5 else ''}): `rosbag reindex` them and drop the .active suffix to "
-                      "use them", BagWarning, stacklevel=2)
+    if active and warnings is not None:
+        warnings.append(f"{root}: {len(active)} unfinished recording(s) left out ({', '.join(active[:5])}"
+                        f"{', ...' if len(active) > 5 else ''}): `rosbag reindex` them and drop the .active suffix "
+                        "to use them")
     for p in sorted(root.iterdir()):  # a ROS 2 recording that lost its index is refused, not silently left out
         storage = p.is_dir() and (any(p.glob("*.db3")) or any(p.glob("*.mcap")))
         if storage and not (p / "metadata.yaml").is_file():
@@ -194,6 +187,7 @@ class _Traversal:
     compressed: bool
     odometry_coverage: float  # the share of its images that lie within the odometry's time span
     parts: tuple  # the bag files it was read from (several: a split recording)
+    warnings: tuple  # lines for meta["warnings"]: images the odometry does not cover, places without a near image
 
 
 def _read_part(path: Path, image_topic: str, odometry_topic: str, camera_info_topic: str | None,
@@ -241,6 +235,7 @@ def _scan_bag(parts: list[Path], image_topic: str, odometry_topic: str, camera_i
     """One traversal from its bag, or from the parts of a split recording in order (their stamps must run on:
     a part that starts before the previous one ended is refused in one line naming both)."""
     path = parts[0]
+    notes = []
     read = [_read_part(p, image_topic, odometry_topic, camera_info_topic, progress) for p in parts]
     for prev, cur, a, b in zip(parts, parts[1:], read, read[1:]):
         if a["img_t"] and b["img_t"] and b["img_t"][0] < a["img_t"][-1]:
@@ -270,10 +265,9 @@ def _scan_bag(parts: list[Path], image_topic: str, odometry_topic: str, camera_i
                         f"({odom_t[0]:.3f}-{odom_t[-1]:.3f} s)")
     before, after = int((img_t < odom_t[0]).sum()), int((img_t > odom_t[-1]).sum())
     if before or after:
-        warnings.warn(f"{path}: the odometry covers {odom_t[0] - img_t[0]:.2f}-{odom_t[-1] - img_t[0]:.2f} s of the "
-                      f"images' {img_t[-1] - img_t[0]:.2f} s: {before} image(s) before it starts and {after} after it "
-                      "ends are left out (places count from the first image the odometry covers)",
-                      BagWarning, stacklevel=3)
+        notes.append(f"{path}: the odometry covers {odom_t[0] - img_t[0]:.2f}-{odom_t[-1] - img_t[0]:.2f} s of the "
+                     f"images' {img_t[-1] - img_t[0]:.2f} s: {before} image(s) before it starts and {after} after it "
+                     "ends are left out (places count from the first image the odometry covers)")
     idx = np.flatnonzero(inside)
     img_d = np.interp(img_t[idx], odom_t, dist)
     first, travelled = float(img_d[0]), float(img_d[-1] - img_d[0])
@@ -287,13 +281,13 @@ def _scan_bag(parts: list[Path], image_topic: str, odometry_topic: str, camera_i
     far = np.flatnonzero(gaps > 0.5 * place_spacing_m)
     if far.size:
         listed = ", ".join(f"{k * place_spacing_m:g} m" for k in far[:5]) + (", ..." if far.size > 5 else "")
-        warnings.warn(f"{path}: {far.size} place(s) have no image within half a spacing ({listed}; "
-                      f"the farthest is {gaps.max():.2f} m away)", BagWarning, stacklevel=3)
+        notes.append(f"{path}: {far.size} place(s) have no image within half a spacing ({listed}; "
+                     f"the farthest is {gaps.max():.2f} m away)")
     chosen = idx[nearest]
     calibration = _calibration(path, info, camera_info_topic) if camera_info_topic else None
     return _Traversal(traversal_name(parts), path, [img_refs[i] for i in chosen], [float(img_t[i]) for i in chosen],
                       [float(d - first) for d in img_d[nearest]], calibration, compressed,
-                      float(inside.mean()), tuple(str(p) for p in parts))
+                      float(inside.mean()), tuple(str(p) for p in parts), tuple(notes))
 
 
 def _calibration(path: Path, info, topic: str):
@@ -406,14 +400,20 @@ def load_rosbag(
     """One bag per traversal under ``root`` (see the module docstring), or one split recording's parts
     (:func:`traversal_parts`); images are read lazily from the bags. ``min_step_m``: the odometry's distance grows
     only once the pose has moved that far (:func:`travelled_distance`: pose noise while standing still is not
-    distance)."""
+    distance). Warnings (bags left out, images the odometry misses, places without a near image) go to
+    ``meta["warnings"]``, as the folders loader's do."""
+    if not (_number(place_spacing_m) and place_spacing_m > 0):
+        raise DataError(f"dataset.loader.place_spacing_m={place_spacing_m!r}: expected a positive number of metres")
+    if not (_number(min_step_m) and 0 <= min_step_m < place_spacing_m):
+        raise DataError(f"dataset.loader.min_step_m={min_step_m!r}: expected at least 0 and less than "
+                        f"dataset.loader.place_spacing_m ({place_spacing_m:g} m)")
+    warnings: list[str] = []
+    groups = traversal_parts(bag_paths(root, warnings))
     root = Path(root)
-    if not place_spacing_m > 0:
-        raise DataError(f"{root}: place_spacing_m must be positive, got {place_spacing_m}")
-    if not (math.isfinite(min_step_m) and 0 <= min_step_m < place_spacing_m):
-        raise DataError(f"{root}: min_step_m must be at least 0 and less than place_spacing_m ({place_spacing_m:g}), "
-                        f"got {min_step_m}")
-    groups = traversal_parts(bag_paths(root))
+    names = sorted(traversal_name(parts) for parts in groups)
+    if map_traversal is not None and map_traversal not in names:
+        raise DataError(f"dataset.loader.map_traversal={map_traversal!r}: not one of the bags in {root} "
+                        f"({', '.join(names[:10])}{', ...' if len(names) > 10 else ''})")
     travs = []
     with tqdm(total=len(groups), desc=f"{name}: bags", unit="bag", disable=not progress or len(groups) < 2) as bar:
         for parts in groups:
@@ -430,8 +430,6 @@ def load_rosbag(
             raise DataError(f"{b.path}: starts at the same stamp as {a.path.name} ({a.times[0]:.9f} s)")
     order = [t.name for t in travs]
     map_name = map_traversal if map_traversal is not None else order[0]
-    if map_name not in order:
-        raise DataError(f"{root}: map traversal {map_name!r} is not one of the bags ({', '.join(order)})")
     records, frames, ids = [], {}, {}
     for j, t in enumerate(travs):
         for k, (ref, time) in enumerate(zip(t.frames, t.times)):
@@ -449,12 +447,18 @@ def load_rosbag(
     size = (probe.shape[1], probe.shape[0])
     return Dataset(name, tuple(records), tuple(pairs), size[0], size[1], BagImageReader(frames, calibrations, size),
                    meta={"source": str(root), "format": "rosbag", "traversals": order, "map_traversal": map_name,
+                         "warnings": warnings + [w for t in travs for w in t.warnings],
+                         "ground_truth_file": ground_truth_file,
                          "place_spacing_m": float(place_spacing_m), "ground_truth": gt_path.is_file(),
                          "compressed": any(t.compressed for t in travs),
                          "calibrated": any(t.calibration is not None for t in travs),
                          "place_distances_m": {t.name: t.distances for t in travs},
                          "odometry_coverage": {t.name: t.odometry_coverage for t in travs},
                          "bag_parts": {t.name: [Path(p).name for p in t.parts] for t in travs}})
+
+
+def _number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _pairs_without_ground_truth(ids: dict, order: list[str], map_name: str) -> list[Pair]:

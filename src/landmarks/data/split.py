@@ -39,9 +39,11 @@ class TemporalCut:
     def __call__(self, dataset: Dataset) -> list[Fold]:
         traversals = dataset.traversals
         if len(traversals) <= self.n_eval_traversals:
-            raise DataError(
-                f"{dataset.name}: {len(traversals)} traversals cannot hold out {self.n_eval_traversals} for evaluation"
-            )
+            names = dataset.meta.get("traversals") or traversals
+            listed = ", ".join(map(str, names[:10])) + (", ..." if len(names) > 10 else "")
+            raise DataError(f"{dataset.name}: {len(traversals)} traversal(s) ({listed}) cannot hold out "
+                            f"dataset.split.n_eval_traversals={self.n_eval_traversals} for evaluation: it needs more "
+                            "traversals than that")
         held_out = set(traversals[-self.n_eval_traversals:])
         train = tuple(r.image_id for r in dataset.records if r.traversal not in held_out)
         pairs = tuple(
@@ -63,7 +65,8 @@ class PlaceFolds:
     def __call__(self, dataset: Dataset) -> list[Fold]:
         places = dataset.places
         if len(places) < self.n_folds:
-            raise DataError(f"{dataset.name}: {len(places)} places cannot make {self.n_folds} folds")
+            raise DataError(f"{dataset.name}: {len(places)} place(s) cannot make dataset.split.n_folds={self.n_folds} "
+                            "folds: it needs at least as many places as folds")
         blocks = np.array_split(np.asarray(places), self.n_folds)
         folds = []
         for k, block in enumerate(blocks):
@@ -88,16 +91,17 @@ def check_folds(dataset: Dataset, folds: list[Fold]) -> None:
                 raise DataError(f"{dataset.name}: fold {fold.index} trains on evaluation query {by_id[pid].query_id}")
 
 
-def spread_subset(records, max_images: int | None) -> list[str]:
+def spread_subset(records, max_images: int | None, key: str = "dataset.max_train_images") -> list[str]:
     """At most ``max_images`` image ids of ``records``, spread evenly over places and traversals (deterministic).
 
     Records are ordered by (traversal, place) and every k-th is taken, so each place and each traversal keeps a
-    share. ``None`` (or a limit at least the number of records) keeps them all.
+    share. ``None`` (or a limit at least the number of records) keeps them all. Any other value than an integer >= 1
+    is refused in one line naming ``key``, the config key it comes from.
     """
+    if max_images is not None and (isinstance(max_images, bool) or not isinstance(max_images, int) or max_images < 1):
+        raise DataError(f"{key}={max_images!r}: expected an integer >= 1, or null for all images")
     ordered = sorted(records, key=lambda r: (r.traversal, r.place))
     if max_images is None or max_images >= len(ordered):
         return [r.image_id for r in ordered]
-    if max_images < 1:
-        raise ValueError("max_images must be at least 1")
     picks = np.linspace(0, len(ordered) - 1, max_images).round().astype(int)
     return [ordered[i].image_id for i in picks]

@@ -34,11 +34,18 @@ def build_detector(spec: DetectorSpec) -> MaskRCNN:
     return spec.builder(weights=str(spec.weights) if spec.weights is not None else None)
 
 
-def load_detector(spec: DetectorSpec, path: Path) -> MaskRCNN:
+def train_command(spec: DetectorSpec, path: Path) -> str:
+    """The train stage's command that writes the fold model ``path`` (``<models>/<method>/<fold>.pt``, of
+    ``spec``'s seed); without the dataset's arguments (``Rectified.command`` adds them)."""
+    return f"python -m stages.train +method={Path(path).parent.name} seed={spec.seed}"
+
+
+def load_detector(spec: DetectorSpec, path: Path, rerun: str | None = None) -> MaskRCNN:
     """The trained detector of ``path`` (a fold's ``.pt``), in eval mode. Built exactly as for training (same
     pretrained layout, e.g. frozen batch norm), then the trained weights. ``WeightsError`` (one line naming the
-    file) for a damaged file or one that does not fit the model."""
-    require(path, "python -m stages.train")
+    file) for a damaged file or one that does not fit the model. ``rerun``: the command that trains it (default:
+    ``train_command``), which a missing file's line names."""
+    require(path, rerun or train_command(spec, path))
     model = build_detector(spec)
     try:
         model.load_state_dict(load_state_dict(path))

@@ -24,10 +24,17 @@ from landmarks.artifacts.atomic import atomic_dir, write_json_atomic
 from landmarks.artifacts.errors import require
 from landmarks.artifacts.layout import Layout
 from landmarks.artifacts.rectified import Rectified
-from landmarks.detect.checkpoint import checkpoint_path, load_checkpoint, save_torch
+from landmarks.detect.checkpoint import checkpoint_path, resume_or_restart, save_torch
 from landmarks.detect.detector import DetectorSpec, build_detector
 from landmarks.detect.train import fit, split_train_val
-from landmarks.detect.train_folds import POOLED_WEIGHTS, TrainingFailed, TrainingSettings, load_masks, training_samples
+from landmarks.detect.train_folds import (
+    POOLED_WEIGHTS,
+    TrainingFailed,
+    TrainingSettings,
+    check_trainable,
+    load_masks,
+    training_samples,
+)
 
 
 @dataclass(frozen=True)
@@ -46,8 +53,8 @@ def pooled_sources(target: str, datasets_available: Sequence[str]) -> list[str]:
 
 def mask_files(source: PooledSource, method: str) -> list[Path]:
     """The source's mask file of every fold, in fold order; a missing one: one line naming it and its command."""
-    command = f"python -m stages.generate_masks dataset={source.name} +method={method}"
-    return [require(source.layout.masks_of(method) / f"{source.layout.fold(f.index)}.json", command)
+    command = source.rect.command("stages.generate_masks", f"+method={method}")
+    return [require(source.layout.masks_of(method) / f"{source.layout.fold(f.index)}.json", command, dvc=False)
             for f in source.rect.folds]
 
 
@@ -102,10 +109,16 @@ def train_pooled(target: str, sources: Sequence[PooledSource], method: str, dete
     train_idx, val_idx = split_train_val(len(samples), settings.val_fraction, settings.seed)
     model = build_detector(detector)
     ckpt = checkpoint_path(settings.checkpoints, f"pooled-{target}", method, "pooled", digest)
-    resume = load_checkpoint(ckpt)
+    train_samples = [samples[i] for i in train_idx]
+    check_trainable(train_samples, settings, f"pooled {method} model of {target}", f"its sources {list(counts)}",
+                    [s.layout.masks_of(method) / s.layout.names["gallery"] for s in sources])
+
+    def run(resume: dict | None) -> dict:
+        return fit(model, train_samples, [samples[i] for i in val_idx], resume_state=resume,
+                   on_epoch=lambda epoch, st: save_torch(ckpt, st), **settings.fit_kwargs())
+
     try:
-        state = fit(model, [samples[i] for i in train_idx], [samples[i] for i in val_idx],
-                    resume_state=resume, on_epoch=lambda epoch, st: save_torch(ckpt, st), **settings.fit_kwargs())
+        state = resume_or_restart(ckpt, run, f"the pooled {method} model of {target}")
     except (FloatingPointError, ValueError) as exc:
         raise TrainingFailed(f"pooled {method} model of {target} (sources {list(counts)}): training failed: {exc}") \
             from None

@@ -24,7 +24,7 @@ from landmarks.artifacts.rectified import PROVENANCE_JSON, Rectified
 from landmarks.artifacts.timings import TRAINING_TIMING_KEYS, split_each
 from landmarks.data.records import DataError
 from landmarks.detect.augment import PhotometricAugmentation
-from landmarks.detect.checkpoint import checkpoint_path, load_checkpoint, save_torch, training_key
+from landmarks.detect.checkpoint import checkpoint_path, resume_or_restart, save_torch, training_key
 from landmarks.detect.detector import DetectorSpec, build_detector
 from landmarks.detect.infer import predict
 from landmarks.detect.metrics import mean_average_precision_by
@@ -90,20 +90,25 @@ class TrainingSettings:
                    checkpoints=Path(checkpoints), depends_on=depends_on)
 
 
+def masks_command(path: Path, rect: Rectified) -> str:
+    """The generate_masks command that writes the mask file ``path`` (``<masks>/<method>/<fold>.json``)."""
+    return rect.command("stages.generate_masks", f"+method={Path(path).parent.name}")
+
+
 def load_masks(path: Path, rect: Rectified) -> dict:
     """A fold's COCO masks (image id -> (N, H, W) bool), checked against the rectified images (one-line DataError
     naming the file)."""
-    require(path, "python -m stages.generate_masks")
+    rerun = masks_command(path, rect)
+    require(path, rerun, dvc=False)
     try:
         doc = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
         raise DataError(f"{path}: unreadable mask file ({exc})") from None
     info = doc.get("info") if isinstance(doc, dict) else None
-    rect.check_made_from(path, info.get("rectified") if isinstance(info, dict) else None,
-                         "python -m stages.generate_masks")
+    rect.check_made_from(path, info.get("rectified") if isinstance(info, dict) else None, rerun)
     masks = from_coco(doc, source=str(path))
     if not masks:
-        raise DataError(f"{path}: mask file lists no images")
+        raise DataError(f"{path}: mask file lists no images; re-run `{rerun}`")
     w, h = rect.meta["working_size"]
     for image_id, m in masks.items():
         if image_id not in rect.record_by_id:
@@ -163,33 +168,42 @@ def train_fold(layout: Layout, rect: Rectified, method: str, fold: int, detector
     if settings.start not in START_CHOICES:
         raise TrainingFailed(f"train.start={settings.start!r}: not one of {', '.join(START_CHOICES)}")
     if settings.start == "pooled":
-        pooled_digest = start_from_pooled(model, layout, method)
+        pooled_digest = start_from_pooled(model, layout, method, rect)
         depends_on = {**depends_on, "pooled": pooled_digest}  # another pooled model: another checkpoint
     ckpt = checkpoint_path(settings.checkpoints, rect.meta["dataset"], method, stem,
                            training_key(depends_on, masks_file, fold))
-    resume = load_checkpoint(ckpt)
-    live = Live(dir=str(layout.training_of(method) / stem), save_dvc_exp=False, dvcyaml=None, report=None)
-    for past in (resume or {}).get("history", []):  # replay a resumed run's epochs so the curves are whole
-        log_epoch(live, past)
-    epoch_seconds = list((resume or {}).get("epoch_seconds", []))
-    started = time.perf_counter()
+    train_samples = [samples[i] for i in train_idx]
+    check_trainable(train_samples, settings, masks_file, f"fold {fold}",
+                    [layout.masks_of(method) / layout.names["gallery"]])
+    epoch_seconds: list[float] = []
 
-    def on_epoch(epoch: int, state: dict) -> None:
-        nonlocal started
-        epoch_seconds.append(time.perf_counter() - started)
-        state["epoch_seconds"] = list(epoch_seconds)
-        save_torch(ckpt, state)
-        log_epoch(live, state["metrics"])
+    def run(resume: dict | None) -> dict:
+        """``fit`` from ``resume`` (None: from the start), its curves logged from the first epoch."""
+        live = Live(dir=str(layout.training_of(method) / stem), save_dvc_exp=False, dvcyaml=None, report=None)
+        for past in (resume or {}).get("history", []):  # replay a resumed run's epochs so the curves are whole
+            log_epoch(live, past)
+        epoch_seconds[:] = list((resume or {}).get("epoch_seconds", []))
         started = time.perf_counter()
 
-    if resume is not None:
-        print(f"{method} fold {fold}: resuming after epoch {resume['epoch']} from {ckpt}")
+        def on_epoch(epoch: int, state: dict) -> None:
+            nonlocal started
+            epoch_seconds.append(time.perf_counter() - started)
+            state["epoch_seconds"] = list(epoch_seconds)
+            save_torch(ckpt, state)
+            log_epoch(live, state["metrics"])
+            started = time.perf_counter()
+
+        if resume is not None:
+            print(f"{method} fold {fold}: resuming after epoch {resume['epoch']} from {ckpt}")
+        state = fit(model, train_samples, [samples[i] for i in val_idx], resume_state=resume, on_epoch=on_epoch,
+                    **settings.fit_kwargs())
+        live.end()
+        return state
+
     try:
-        state = fit(model, [samples[i] for i in train_idx], [samples[i] for i in val_idx],
-                    resume_state=resume, on_epoch=on_epoch, **settings.fit_kwargs())
+        state = resume_or_restart(ckpt, run, f"{method} fold {fold}")
     except (FloatingPointError, ValueError) as exc:  # a diverged run, or a bad train.* value; epochs done are kept
         raise TrainingFailed(f"{masks_file}: training {method} fold {fold} failed: {exc}") from None
-    live.end()
     save_torch(out / f"{stem}.pt", state["model"])
     final = state["metrics"]
     metrics = {"start": settings.start, "n_images": len(samples), "n_train": len(train_idx), "n_val": len(val_idx),
@@ -205,14 +219,27 @@ def train_fold(layout: Layout, rect: Rectified, method: str, fold: int, detector
     return metrics, ckpt
 
 
-def start_from_pooled(model, layout: Layout, method: str) -> str:
+def check_trainable(train_samples: list[tuple], settings: TrainingSettings, source, part: str,
+                    galleries: list[Path] = ()) -> None:
+    """One line (``TrainingFailed``) naming ``source`` (the masks file) and why no sample of ``part`` (``fold 0``)
+    is left to train on, before ``fit`` says only "no training samples": no training image at all, or none with a
+    mask while ``train.skip_empty`` drops those (the masks' ``galleries`` show what the method found)."""
+    if not train_samples:
+        raise TrainingFailed(f"{source}: no training image in {part} (all went to validation: "
+                             f"train.val_fraction={settings.val_fraction}); lower train.val_fraction")
+    if settings.skip_empty and not any(len(masks) for _, masks in train_samples):
+        see = f"; see {', '.join(map(str, galleries))}" if galleries else ""
+        raise TrainingFailed(f"{source}: no training image of {part} has a mask (train.skip_empty=true drops "
+                             f"them){see}")
+
+
+def start_from_pooled(model, layout: Layout, method: str, rect: Rectified) -> str:
     """Load the dataset's pooled ``method`` model into ``model`` (``train.start: pooled``); returns the digest it
     records. No pooled model there (missing, or the imagenet marker): ``TrainingFailed`` naming the file and the
     command that makes it."""
     folder = layout.pooled_model_of(method)
     weights = folder / POOLED_WEIGHTS
-    command = (f"python -m stages.pretrain dataset={layout.root.name} +method={method} seed={layout.seed} "
-               "train.start=pooled")
+    command = rect.command("stages.pretrain", f"+method={method}", f"seed={layout.seed}", "train.start=pooled")
     if not weights.is_file():
         raise TrainingFailed(f"{weights}: no pooled model to start from (train.start=pooled); run `{command}`")
     try:

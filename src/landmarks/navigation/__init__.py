@@ -22,9 +22,9 @@ from landmarks.navigation.metrics import RunMetrics, StepErrors, run_metrics, st
 from landmarks.navigation.odometry import OdometryError, Slip, arc_step
 from landmarks.navigation.path import TaughtPath, wrap_angle
 from landmarks.navigation.repeat import RepeatSettings, Trajectory, correction_rate, repeat, start_pose
+from landmarks.navigation.route_map import Detector, FrameTiming, RouteMap
 from landmarks.navigation.sensors import AlignerSensor, Frame, Measurement, NoCorrection, PerfectSensor, Sensor
 from landmarks.navigation.teach import MapFrame, RenderFn, Teach, teach
-from landmarks.navigation.route_map import Detector, FrameTiming, RouteMap
 
 __all__ = [
     "plot_convergence", "plot_trajectories", "DelayQueue", "next_start", "RunMetrics", "StepErrors", "run_metrics",

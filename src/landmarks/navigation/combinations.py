@@ -9,7 +9,6 @@ highest auc_at_threshold in scores.json).
 from __future__ import annotations
 
 import math
-
 from collections.abc import Callable, Mapping, Sequence
 
 from landmarks.data.records import DataError

@@ -33,9 +33,9 @@ from landmarks.navigation.metrics import run_metrics, step_errors
 from landmarks.navigation.odometry import OdometryError
 from landmarks.navigation.path import TaughtPath
 from landmarks.navigation.repeat import RepeatSettings, Trajectory, repeat
+from landmarks.navigation.route_map import Detector, RouteMap
 from landmarks.navigation.sensors import AlignerSensor, Frame, NoCorrection, PerfectSensor, Sensor
 from landmarks.navigation.teach import RenderFn, Teach, teach
-from landmarks.navigation.route_map import Detector, RouteMap
 
 REFERENCES = ("perfect", "none")  # the upper bound (exact shifts) and odometry only: no aligner
 

@@ -26,8 +26,8 @@ from typing import Protocol
 import numpy as np
 
 from landmarks.navigation.path import wrap_angle
-from landmarks.navigation.teach import MapFrame
 from landmarks.navigation.route_map import Detector, RouteMap
+from landmarks.navigation.teach import MapFrame
 
 
 @dataclass(frozen=True)
