@@ -84,7 +84,7 @@ def run(cfg: DictConfig) -> None:
     places = [Place(r.image_id, r.place * spacing, float(r.time)) for r in records]
     images = {r.image_id: rect.eval_image(r.image_id) for r in records}
     provenance = {"commit": git_revision(), "dataset": cfg.dataset.name, "rectified": rect.identity,
-                  "traversal": traversal, "combination": combo.name, "seed": int(cfg.seed),
+                  "traversal": traversal, "combination": combo.name, "seed": int(cfg.seed), "place_spacing_m": spacing,
                   "settings_hash": aligner_settings_hash(cfg, combo.aligner),
                   "detector_sha256": sha256_file(model_path) if model_path else None,
                   "rectify": {"working_size": rect.meta["working_size"], "pyramid_levels": rect.meta["pyramid_levels"],

@@ -81,9 +81,9 @@ def _record_messages(log: Path) -> None:
         cls.__init__ = init
     original_warn = warnings.warn
 
-    def warn(*args, **kwargs):
+    def warn(message, category=None, stacklevel=1, **kwargs):
         site(2)
-        return original_warn(*args, **kwargs)
+        return original_warn(message, category, stacklevel + 1, **kwargs)  # the caller's line, not this one
     warnings.warn = warn
 
 

@@ -230,8 +230,25 @@ def _read_part(path: Path, image_topic: str, odometry_topic: str, camera_info_to
     return part
 
 
-def _scan_bag(parts: list[Path], image_topic: str, odometry_topic: str, camera_info_topic: str | None,
-              place_spacing_m: float, progress: bool, min_step_m: float = 0.0) -> _Traversal:
+@dataclass(frozen=True)
+class RecordedImages:
+    """Every image of one traversal that its odometry covers, in stamp order: its reference, UNIX stamp and odometry
+    distance (m) from the first of them; what a repeat replays frame by frame (``landmarks.robot``)."""
+
+    name: str
+    path: Path
+    refs: list
+    stamps: np.ndarray
+    distances_m: np.ndarray
+    calibration: tuple | None
+    compressed: bool
+    odometry_coverage: float
+    parts: tuple
+    notes: tuple
+
+
+def recorded_images(parts: list[Path], image_topic: str, odometry_topic: str, camera_info_topic: str | None,
+                    progress: bool, min_step_m: float = 0.0) -> RecordedImages:
     """One traversal from its bag, or from the parts of a split recording in order (their stamps must run on:
     a part that starts before the previous one ended is refused in one line naming both)."""
     path = parts[0]
@@ -270,12 +287,23 @@ def _scan_bag(parts: list[Path], image_topic: str, odometry_topic: str, camera_i
                      "ends are left out (places count from the first image the odometry covers)")
     idx = np.flatnonzero(inside)
     img_d = np.interp(img_t[idx], odom_t, dist)
-    first, travelled = float(img_d[0]), float(img_d[-1] - img_d[0])
+    calibration = _calibration(path, info, camera_info_topic) if camera_info_topic else None
+    return RecordedImages(traversal_name(parts), path, [img_refs[i] for i in idx], img_t[idx], img_d - img_d[0],
+                          calibration, compressed, float(inside.mean()), tuple(str(p) for p in parts), tuple(notes))
+
+
+def _scan_bag(parts: list[Path], image_topic: str, odometry_topic: str, camera_info_topic: str | None,
+              place_spacing_m: float, progress: bool, min_step_m: float = 0.0) -> _Traversal:
+    """One traversal's places: of its covered images (:func:`recorded_images`), the one nearest each multiple of
+    ``place_spacing_m`` along the odometry."""
+    rec = recorded_images(parts, image_topic, odometry_topic, camera_info_topic, progress, min_step_m)
+    path, notes, img_d = rec.path, list(rec.notes), rec.distances_m
+    travelled = float(img_d[-1])
     if travelled < place_spacing_m:
         raise DataError(f"{path}: the traversal covers {travelled:.3f} m between its first and last image, "
                         f"less than one place spacing ({place_spacing_m:g} m)")
     n_places = int(math.floor(travelled / place_spacing_m + 1e-9)) + 1
-    targets = first + place_spacing_m * np.arange(n_places)
+    targets = place_spacing_m * np.arange(n_places)
     nearest = np.abs(img_d[None, :] - targets[:, None]).argmin(axis=1)
     gaps = np.abs(img_d[nearest] - targets)
     far = np.flatnonzero(gaps > 0.5 * place_spacing_m)
@@ -283,11 +311,9 @@ def _scan_bag(parts: list[Path], image_topic: str, odometry_topic: str, camera_i
         listed = ", ".join(f"{k * place_spacing_m:g} m" for k in far[:5]) + (", ..." if far.size > 5 else "")
         notes.append(f"{path}: {far.size} place(s) have no image within half a spacing ({listed}; "
                      f"the farthest is {gaps.max():.2f} m away)")
-    chosen = idx[nearest]
-    calibration = _calibration(path, info, camera_info_topic) if camera_info_topic else None
-    return _Traversal(traversal_name(parts), path, [img_refs[i] for i in chosen], [float(img_t[i]) for i in chosen],
-                      [float(d - first) for d in img_d[nearest]], calibration, compressed,
-                      float(inside.mean()), tuple(str(p) for p in parts), tuple(notes))
+    return _Traversal(rec.name, path, [rec.refs[i] for i in nearest], [float(rec.stamps[i]) for i in nearest],
+                      [float(img_d[i]) for i in nearest], rec.calibration, rec.compressed, rec.odometry_coverage,
+                      rec.parts, tuple(notes))
 
 
 def _calibration(path: Path, info, topic: str):

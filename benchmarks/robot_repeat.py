@@ -1,0 +1,137 @@
+"""The study on the robot, measured on the synthetic world: teach a route map, replay a held-out repeat as a bag.
+
+    python benchmarks/robot_repeat.py [--combinations none-sift none-aliked ...] [--rates 0.5 5 15 30]
+
+Needs the default study's synthetic results (rectify, and for a landmark combination its trained detector:
+``dvc repro`` or the stages by hand). For each combination and scenario (teach Sunday 10:00, repeat Sunday 22:00;
+teach Saturday 22:00, repeat Monday 04:00, the world's held-out night before dawn), it
+
+1. teaches the map with ``python -m stages.teach`` (the map file's size per place, its load time);
+2. writes the repeat traversal's images as a bag with the project's bag writer (``landmarks.data.rosbag.write_bag``),
+   one frame per place with its odometry exactly there, stamped ``1 / rate`` apart, and the ground truth relative
+   to the taught traversal (both shifts are the world's own);
+3. replays it with ``landmarks-repeat`` offline (the per-frame error and the latency distribution) and in real time
+   at each camera rate (frames dropped, latency);
+4. replays it once more as a robot that lost its place (odometry ``LOST_PLACES`` places off, no ground truth): how
+   many frames the failing-repeat flag marks there, against the good repeat (its false alarms).
+
+Prints one markdown table and writes it to ``docs/robot_figures.md`` (generated: do not edit). About 2 minutes for
+SIFT on 2 cores; a learned backbone or a landmark detector adds its network's time per frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "results" / "synthetic"
+# (name, teach traversal, repeat traversal): the synthetic schedule's traversals (conf/dataset/synthetic.yaml:
+# Saturday 04:00 plus 2 h each); the repeats are in the held-out last 8.
+SCENARIOS = (("day to night", 15, 21), ("night to dawn", 9, 24))
+# A robot that lost its place: every frame compared with the place this many places (metres) further on.
+LOST_PLACES = 15
+
+
+def teach(combination: str, traversal: int, out: Path) -> float:
+    method, aligner = combination.split("-", 1)
+    cmd = [sys.executable, "-m", "stages.teach", f"+method={method}", f"+aligner={aligner}",
+           f"teach.traversal={traversal}", f"teach.out={out}"]
+    start = time.perf_counter()
+    subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True)
+    return time.perf_counter() - start
+
+
+def repeat_bag(rect, teach_trav: int, repeat_trav: int, rate_hz: float, folder: Path,
+               lost_places: int = 0) -> tuple[Path, Path]:
+    """The repeat traversal as a bag at ``rate_hz`` and its ground truth against the taught traversal;
+    ``lost_places``: the odometry off by that many places (around the closed route), a robot that lost its place."""
+    from landmarks.data.rosbag import write_bag
+
+    records = sorted((r for r in rect.records if r.traversal == repeat_trav), key=lambda r: r.place)
+    stamps = [int(1_700_000_000e9 + k * 1e9 / rate_hz) for k in range(len(records))]
+    spacing = float(rect.meta["source_meta"].get("place_spacing_m", 1.0))
+    n = len(records)
+    bag = write_bag(folder / f"repeat_{repeat_trav}_{rate_hz:g}hz_{lost_places}.bag",
+                    [(t, rect.image(r.image_id)) for t, r in zip(stamps, records)],
+                    [(t, k * spacing, 0.0, 0.0) for k, t in enumerate(stamps)])
+    if lost_places:  # the same frames, in the order of places lost_places further on: odometry that lies
+        order = [(k + lost_places) % n for k in range(n)]
+        bag.unlink()
+        bag = write_bag(bag, [(t, rect.image(records[j].image_id)) for t, j in zip(stamps, order)],
+                        [(t, k * spacing, 0.0, 0.0) for k, t in enumerate(stamps)])
+        return bag, None
+    # pairs.csv: gt = shift(query) - shift(map traversal 0) at the evaluation width; relative to the taught
+    # traversal: the difference of two, in source pixels
+    scale = rect.meta["gt_scale_source_to_eval"]
+    by = {(rect.record_by_id[p.query_id].traversal, rect.record_by_id[p.query_id].place): p.gt_px / scale
+          for p in rect.pairs}
+    rows = [f"{bag.stem},{r.place * spacing:g},{by[(repeat_trav, r.place)] - by.get((teach_trav, r.place), 0.0)!r}"
+            for r in records if (repeat_trav, r.place) in by]
+    gt = folder / f"ground_truth_{teach_trav}_{repeat_trav}_{rate_hz:g}.csv"
+    gt.write_text("traversal,place,shift_px\n" + "\n".join(rows) + "\n")
+    return bag, gt
+
+
+def replay(map_path: Path, bag: Path, gt: Path | None, out: Path, realtime: bool) -> dict:
+    from landmarks.robot.cli import parser, run
+
+    args = parser().parse_args([str(map_path), str(bag), "--out", str(out),
+                                *(["--ground-truth", str(gt)] if gt else []), *(["--realtime"] if realtime else [])])
+    return run(args)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--combinations", nargs="+", default=["none-sift", "none-aliked"])
+    p.add_argument("--rates", nargs="+", type=float, default=[0.5, 5.0, 15.0, 30.0])
+    p.add_argument("--out", type=Path, default=ROOT / "docs" / "robot_figures.md")
+    args = p.parse_args()
+    from landmarks.artifacts.rectified import Rectified
+    from landmarks.navigation.route_map import RouteMap
+
+    rect = Rectified.open(RESULTS / "rectified")
+    lines = ["| combination | scenario | map kB / place | load s | mean error px | median | > 10 px | latency "
+             "median / p95 / max ms | flagged: good / lost | " + " | ".join(f"dropped at {r:g} Hz" for r in args.rates)
+             + " |", "|---" * (9 + len(args.rates)) + "|"]
+    with tempfile.TemporaryDirectory() as scratch:
+        scratch = Path(scratch)
+        for combination in args.combinations:
+            for name, teach_trav, repeat_trav in SCENARIOS:
+                map_path = scratch / f"{combination}_{teach_trav}.routemap"
+                teach(combination, teach_trav, map_path)
+                start = time.perf_counter()
+                route = RouteMap.load(map_path)
+                load_s = time.perf_counter() - start
+                per_place = map_path.stat().st_size / len(route.places) / 1e3
+                bag, gt = repeat_bag(rect, teach_trav, repeat_trav, 1.0, scratch)
+                off = replay(map_path, bag, gt, scratch / "offline", realtime=False)
+                lost_bag, _ = repeat_bag(rect, teach_trav, repeat_trav, 1.0, scratch, lost_places=LOST_PLACES)
+                lost = replay(map_path, lost_bag, None, scratch / "lost", realtime=False)
+                dropped = []
+                for rate in args.rates:
+                    bag_r, gt_r = repeat_bag(rect, teach_trav, repeat_trav, rate, scratch)
+                    rt = replay(map_path, bag_r, gt_r, scratch / f"rt{rate:g}", realtime=True)
+                    dropped.append(f"{rt['dropped']} / {rt['frames']}")
+                lat = " / ".join(f"{off[k] * 1e3:.0f}" for k in ("latency_median_s", "latency_p95_s", "latency_max_s"))
+                row = (f"| {combination} | {name} ({teach_trav} -> {repeat_trav}) | {per_place:.0f} | {load_s:.2f} | "
+                       f"{off['mean_error_px']:.2f} | {off['median_error_px']:.2f} | {off['share_over_10px']:.1%} | "
+                       f"{lat} | {off['flagged']} / {lost['flagged']} of {off['frames']} | " + " | ".join(dropped) + " |")
+                print(row, flush=True)
+                lines.append(row)
+    text = ("Generated by `python benchmarks/robot_repeat.py` on the default study's synthetic results (docs/robot.md "
+            "says how); do not edit.\n\n" + "\n".join(lines) + "\n")
+    args.out.write_text(text)
+    print(text)
+    print(json.dumps({"cpu_threads": __import__("torch").get_num_threads(), "numpy": np.__version__}))
+
+
+if __name__ == "__main__":
+    main()
