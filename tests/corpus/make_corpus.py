@@ -186,6 +186,8 @@ def cases() -> dict[str, dict]:
     c["times_wrong_header"] = case({"times.csv": "trav,t\nrun0,1\nrun1,2\nrun2,3\n"}, "error header", "times.csv:1")
     c["times_no_header"] = case({"times.csv": "run0,1650000000\nrun1,1650007200\nrun2,1650014400\n"}, "error header",
                                 "times.csv:1")
+    c["times_semicolons"] = case({"times.csv": "traversal;time\n" + "".join(f"{t};{v}\n" for t, v in TIMES.items())},
+                                 "error expected 'traversal,time' (comma-separated)", "times.csv:1")
     c["times_binary"] = case({"times.csv": b"\xff\xfe\x00\x81garbage"}, "error not a text file", "times.csv")
     c["duplicate_times"] = case({"times.csv": times_csv({**TIMES, "run2": TIMES["run1"]})},
                                 f"error two traversals share the same time {TIMES['run1']}: 'run2' and 'run1' (line 3)",

@@ -237,7 +237,9 @@ def _read_times(times_path: Path) -> tuple[dict[str, float], dict[str, str]]:
         raise DataError(f"{times_path}: empty times file (expected a header 'traversal,time' and one row a traversal)")
     fields = [f.strip() for f in reader.fieldnames if f is not None]
     if "traversal" not in fields or "time" not in fields:
-        raise DataError(f"{times_path}:1: header {','.join(fields)!r}, expected 'traversal,time'")
+        header = ",".join(fields)
+        hint = " (comma-separated)" if any(sep in header for sep in ";\t") else ""
+        raise DataError(f"{times_path}:1: header {header!r}, expected 'traversal,time'{hint}")
     reader.fieldnames = fields
     times: dict[str, float] = {}
     labels: dict[str, str] = {}

@@ -58,7 +58,8 @@ def detect_method(layout: Layout, rect: Rectified, method: str, detector: Detect
     pairs = {p.pair_id: p for p in rect.pairs}
     models = layout.model_of(method)
     if models.is_dir():
-        rect.check_made_from(models, read_provenance(models), f"python -m stages.train +method={method}")
+        rect.check_made_from(models, read_provenance(models),
+                             f"python -m stages.train +method={method} seed={layout.seed}")
     seconds, counts = [], []
     timing: dict[str, dict[str, float]] = {}
     every: dict[str, Detections] = {}
