@@ -61,7 +61,7 @@ def _record_messages(log: Path) -> None:
     from landmarks.detect.train_folds import TrainingFailed
     from stages.cli import StageError
 
-    def site(depth: int) -> None:
+    def site(depth: int, message="") -> None:
         frame = sys._getframe(depth)
         while (frame is not None and frame.f_code.co_name == "__init__"
                and isinstance(frame.f_locals.get("self"), BaseException)):
@@ -70,19 +70,20 @@ def _record_messages(log: Path) -> None:
         if path is None or not path.is_relative_to(PROJECT_ROOT) or path.is_relative_to(PROJECT_ROOT / "tests"):
             return
         event = {"file": path.relative_to(PROJECT_ROOT).as_posix(), "line": frame.f_lineno,
+                 "function": frame.f_code.co_qualname, "message": str(message).split("\n")[0][:500],
                  "test": os.environ.get("PYTEST_CURRENT_TEST", "")}
         with open(log, "a") as f:  # one short append per event: whole lines, even from several workers
             f.write(json.dumps(event) + "\n")
 
     for cls in (DataError, StageError, TrainingFailed):
         def init(self, *args, _original=cls.__init__, **kwargs):
-            site(2)
+            site(2, args[0] if args else "")
             _original(self, *args, **kwargs)
         cls.__init__ = init
     original_warn = warnings.warn
 
     def warn(message, category=None, stacklevel=1, **kwargs):
-        site(2)
+        site(2, message)
         return original_warn(message, category, stacklevel + 1, **kwargs)  # the caller's line, not this one
     warnings.warn = warn
 
