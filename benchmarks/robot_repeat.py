@@ -59,14 +59,13 @@ def repeat_bag(rect, teach_trav: int, repeat_trav: int, rate_hz: float, folder: 
     stamps = [int(1_700_000_000e9 + k * 1e9 / rate_hz) for k in range(len(records))]
     spacing = float(rect.meta["source_meta"].get("place_spacing_m", 1.0))
     n = len(records)
-    bag = write_bag(folder / f"repeat_{repeat_trav}_{rate_hz:g}hz_{lost_places}.bag",
-                    [(t, rect.image(r.image_id)) for t, r in zip(stamps, records)],
-                    [(t, k * spacing, 0.0, 0.0) for k, t in enumerate(stamps)])
-    if lost_places:  # the same frames, in the order of places lost_places further on: odometry that lies
-        order = [(k + lost_places) % n for k in range(n)]
-        bag.unlink()
-        bag = write_bag(bag, [(t, rect.image(records[j].image_id)) for t, j in zip(stamps, order)],
-                        [(t, k * spacing, 0.0, 0.0) for k, t in enumerate(stamps)])
+    # lost: the same frames in the order of the places lost_places further on, so the odometry lies about them
+    order = [(k + lost_places) % n for k in range(n)]
+    bag = folder / f"repeat_{repeat_trav}_{rate_hz:g}hz_{lost_places}.bag"
+    if not bag.exists():  # the same traversal, rate and offset: the same bag (for every combination)
+        write_bag(bag, [(t, rect.image(records[j].image_id)) for t, j in zip(stamps, order)],
+                  [(t, k * spacing, 0.0, 0.0) for k, t in enumerate(stamps)])
+    if lost_places:
         return bag, None
     # pairs.csv: gt = shift(query) - shift(map traversal 0) at the evaluation width; relative to the taught
     # traversal: the difference of two, in source pixels

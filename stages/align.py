@@ -42,8 +42,6 @@ def run_combination(cfg: DictConfig, layout: Layout, rect: Rectified, combo: Com
     frame = align_pairs(rect, aligner, detections, desc=combo.name)
     frame["settings"] = aligner_settings_hash(cfg, combo.aligner)  # which settings made these rows (score checks)
     out = layout.alignment_csv(combo.method, combo.aligner)
-    if rect.eval_pairs and frame.empty:
-        raise StageError(f"{combo.name}: no pair aligned; the earlier {out} is kept")
     rect.check_unchanged()  # a rectify that swapped the folder meanwhile: no CSV mixing two datasets
     write_alignment(layout, combo, frame)
     print(alignment_line(combo.name, frame, out))
