@@ -137,6 +137,11 @@ def test_seasons_format_and_missing_lines(tmp_path):
         (tmp_path / f"season_{k:02d}" / "displacements.txt").write_text("".join(f"{dx} 0\n" for dx in dxs))
     ds = load_seasons(tmp_path, name="tiny")
     assert [p.gt_px for p in ds.pairs] == [6, -4]
+    assert [p.gt_px for p in load_seasons(tmp_path, reference_season=1).pairs] == [-6, 4]
+    for bad in (2, -1, "a"):  # an IndexError (or a silent wrap-around) before
+        with pytest.raises(DataError, match=f"dataset.loader.reference_season={bad!r}: expected the index of one of "
+                                            "the 2 season folders"):
+            load_seasons(tmp_path, reference_season=bad)
     (tmp_path / "season_01" / "displacements.txt").write_text("6 0\n")
     with pytest.raises(DataError, match="1 lines for 2 images"):
         load_seasons(tmp_path)

@@ -125,6 +125,10 @@ def load_seasons(
     seasons = sorted(p for p in root.glob(season_glob) if p.is_dir())
     if len(seasons) < 2:
         raise DataError(f"{root}: expected at least two season folders matching {season_glob!r}, found {len(seasons)}")
+    if isinstance(reference_season, bool) or not isinstance(reference_season, int) \
+            or not 0 <= reference_season < len(seasons):
+        raise DataError(f"dataset.loader.reference_season={reference_season!r}: expected the index of one of the "
+                        f"{len(seasons)} season folders of {root} (0-{len(seasons) - 1})")
     records, paths, dx = [], {}, []
     n_places = None
     for k, folder in enumerate(seasons):
