@@ -131,6 +131,9 @@ def manifest_edit(**changes):
     (lambda p: rewrite(p, "manifest.json", manifest_edit(format="other")), "format 'other', expected"),
     (lambda p: rewrite(p, "manifest.json", manifest_edit(aligner__max_dy_px=99)), "do not hash to the recorded"),
     (lambda p: p.unlink(), "no such map file"),
+    (lambda p: rewrite(p, "manifest.json", lambda b: json.dumps({k: v for k, v in json.loads(b).items()
+                                                                  if k != "provenance"}).encode()),
+     "unreadable route map (KeyError"),
 ])
 def test_a_damaged_map_file_is_one_line_naming_it(tmp_path, damage, line):
     path = tmp_path / "route.routemap"

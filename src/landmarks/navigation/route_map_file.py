@@ -202,6 +202,7 @@ def load_route_map(path: Path, expect_settings_hash: str | None = None) -> Route
             arrays = {k: npz[k] for k in npz.files}
         taught = {p.key: _unflatten(manifest["taught"][p.key], arrays) for p in places}
         aligner = build(_with_weights(manifest["aligner"], _extracted(path, manifest, members)))
+        info = {k: manifest[k] for k in ("aligner", "detector", "provenance", "settings_hash", "version")}
     except DataError:
         raise
     except (KeyError, TypeError, ValueError, AttributeError, ImportError) as exc:
@@ -209,7 +210,6 @@ def load_route_map(path: Path, expect_settings_hash: str | None = None) -> Route
     detector = None
     if manifest.get("detector") is not None:
         detector = _detector(path, manifest["detector"], members.get("detector.pt"))
-    info = {k: manifest[k] for k in ("aligner", "detector", "provenance", "settings_hash", "version")}
     route = RouteMap(images, detector=detector, places=places, aligner=aligner, taught=taught, info=info)
     return route
 
