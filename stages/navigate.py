@@ -23,7 +23,7 @@ from landmarks.navigation.combinations import detector_methods
 from landmarks.navigation.experiment import REFERENCES, Condition, NavigationSettings, navigate, parse_time
 from landmarks.navigation.report import navigation_report, provenance
 from stages.cli import StageError, build_component, component, git_revision, layout_of, params_hash, stage_main
-from stages.detector_glue import detector_spec
+from stages.detector_glue import live_detector_of
 
 
 def settings_of(cfg: DictConfig) -> NavigationSettings:
@@ -53,19 +53,12 @@ def aligner_of(cfg: DictConfig, name: str):
 
 
 def detector_of(cfg: DictConfig, layout: Layout, method: str):
-    import torch
-
-    from landmarks.detect.detector import live_detector, load_detector  # torch: once a model is there
     from landmarks.detect.weights import WeightsError
 
-    torch.set_num_threads(int(cfg.infer.threads))
     try:
-        model = load_detector(detector_spec(cfg), layout.model_of(method) / f"{layout.fold(cfg.navigate.fold)}.pt")
+        return live_detector_of(cfg, layout.model_of(method) / f"{layout.fold(cfg.navigate.fold)}.pt")[0]
     except WeightsError as exc:
         raise StageError(str(exc)) from None
-    inf = cfg.infer
-    return live_detector(model, min_score=inf.min_score, max_area_fraction=inf.max_area_fraction,
-                         mask_threshold=inf.mask_threshold, precision=inf.precision)
 
 
 def check_plan(cfg: DictConfig, layout: Layout, plan: dict, configured: dict) -> None:

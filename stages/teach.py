@@ -31,7 +31,7 @@ from stages.cli import (
     task_overrides,
     uses_detections,
 )
-from stages.detector_glue import detector_spec
+from stages.detector_glue import live_detector_of
 
 
 def taught_records(rect: Rectified, traversal: int | None):
@@ -49,19 +49,12 @@ def taught_records(rect: Rectified, traversal: int | None):
 
 
 def detector_of(cfg: DictConfig, layout, method: str):
-    import torch
-
-    from landmarks.detect.detector import live_detector, load_detector
-
+    """The detector of ``teach.fold``, its weights and the settings the map records, and its file."""
     path = layout.model_of(method) / f"{layout.fold(cfg.teach.fold)}.pt"
-    torch.set_num_threads(int(cfg.infer.threads))
-    model = load_detector(detector_spec(cfg), path)
-    inf = cfg.infer
-    filters = {"min_score": float(inf.min_score), "max_area_fraction": float(inf.max_area_fraction),
-               "mask_threshold": float(inf.mask_threshold), "precision": str(inf.precision)}
+    detector, model, filters = live_detector_of(cfg, path)
     spec = {"builder": OmegaConf.to_container(cfg.model.builder, resolve=True),
             "pretrained": cfg.model.get("weights") is not None, "filters": filters}
-    return live_detector(model, **filters), model.state_dict(), spec, path
+    return detector, model.state_dict(), spec, path
 
 
 def run(cfg: DictConfig) -> None:

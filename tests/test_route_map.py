@@ -9,10 +9,10 @@ import subprocess
 import sys
 import zipfile
 
-import cv2
 import numpy as np
 import pytest
 from conftest import PROJECT_ROOT
+from test_align_xfeat import textured
 
 from landmarks.artifacts.settings import settings_hash
 from landmarks.data.records import DataError
@@ -22,21 +22,12 @@ from landmarks.navigation.route_map_file import build
 H, W = 160, 320
 
 
-def textured(seed: int, w: int = W + 80) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    img = np.zeros((H, w), np.float32)
-    for sigma in (1.0, 3.0, 8.0):
-        img += cv2.GaussianBlur(rng.random((H, w), np.float32), (0, 0), sigma) * sigma
-    img = cv2.normalize(img, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
-    return np.repeat(img[:, :, None], 3, axis=2)
-
-
 STEP = 40  # px of the panorama between neighbouring places: neighbours see most of one scene, as along a path
 
 
 @functools.lru_cache(maxsize=4)
 def panorama(seed: int) -> np.ndarray:
-    return textured(seed, w=W + 80 + 200 * STEP)
+    return textured(seed, h=H, w=W + 80 + 200 * STEP)
 
 
 def view(place: int, shift: int = 0, seed: int = 0) -> np.ndarray:
