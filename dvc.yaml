@@ -335,3 +335,97 @@ stages:
     outs:
       - ${pipeline.results}/synthetic/${pipeline.layout.navigation}
       - ${pipeline.results}/${pipeline.layout.timing}/navigate/synthetic.json
+
+  # The studies behind the results page (conf/studies/): each a pure function of the pipeline's outputs, written
+  # under <dataset>/studies/. The synthetic-only ones need the world's labels or its schedule.
+  ceiling:
+    cmd: python -m stages.ceiling dataset=synthetic
+    deps:
+      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}
+      - ${pipeline.results}/synthetic/${pipeline.layout.alignment}/${pipeline.baseline.method}-${pipeline.baseline.aligner}.csv
+      - ${pipeline.results}/synthetic/${pipeline.layout.alignment}/${pipeline.baseline.method}-sift.csv
+      - ${pipeline.results}/${pipeline.layout.code}/ceiling.json
+      # the aligners it runs (its own digest holds only its imports) and the learned backend's weights
+      - ${pipeline.results}/${pipeline.layout.code}/align/steered.json
+      - ${pipeline.results}/${pipeline.layout.code}/align/steered_aliked.json
+      - ${pipeline.results}/${pipeline.layout.code}/align/sift_masked.json
+      - ${pipeline.results}/${pipeline.layout.code}/align/fused.json
+      - ${feature_weights.aliked_n16}
+    params:
+      - studies.ceiling
+      - aligners.steered
+      - aligners.steered_aliked
+      - aligners.sift_masked
+      - aligners.fused
+      - score.failure_px
+      - score.reference_width
+      - score.bootstrap
+      - pipeline.baseline
+    outs:
+      - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.ceiling.name}.json
+      - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.ceiling.name}.md
+      - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.ceiling.name}
+      - ${pipeline.results}/${pipeline.layout.timing}/${studies.ceiling.name}/synthetic
+
+  versus_baseline:
+    foreach: ${pipeline.datasets}
+    do:
+      cmd: python -m stages.versus_baseline dataset=${item}
+      deps:
+        - ${pipeline.results}/${item}/${pipeline.layout.rectified}
+        - ${pipeline.results}/${item}/${pipeline.layout.alignment}
+        - ${pipeline.results}/${item}/${pipeline.layout.seeds}
+        - ${pipeline.results}/${pipeline.layout.code}/versus_baseline.json
+      params:
+        - studies.versus_baseline
+        - pipeline.seeds
+        - pipeline.baseline
+        - pipeline.baselines
+        - pipeline.methods
+        - pipeline.aligners
+        - pipeline.extra_aligners
+      outs:
+        - ${pipeline.results}/${item}/${pipeline.layout.studies}/${studies.versus_baseline.name}.json
+        - ${pipeline.results}/${item}/${pipeline.layout.studies}/${studies.versus_baseline.name}.md
+        - ${pipeline.results}/${item}/${pipeline.layout.studies}/${studies.versus_baseline.name}.png
+
+  baseline_by_hour:
+    cmd: python -m stages.baseline_by_hour dataset=synthetic
+    deps:
+      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}
+      - ${pipeline.results}/${pipeline.layout.code}/baseline_by_hour.json
+      # the aligners it builds from conf: its own digest does not hold their code
+      - ${pipeline.results}/${pipeline.layout.code}/align/sift.json
+      - ${pipeline.results}/${pipeline.layout.code}/align/sift_study.json
+    params:
+      - studies.baseline_by_hour
+      - aligners.sift
+      - aligners.sift_study
+      - pipeline.baseline.method
+    outs:
+      - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.baseline_by_hour.name}.json
+      - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.baseline_by_hour.name}.md
+
+  # The results page and the README's answer, across datasets (as the summary, the datasets' files are listed here:
+  # add a dataset's lines when you add it to pipeline.datasets). The page and its facts are committed to git
+  # (cache: false); the stage also rewrites the answer block of README.md, between its markers.
+  results_page:
+    cmd: python -m stages.results_page
+    deps:
+      - ${pipeline.results}/synthetic/${pipeline.layout.scores}
+      - ${pipeline.results}/synthetic/${pipeline.layout.stats}
+      - ${pipeline.results}/synthetic/${pipeline.layout.report}
+      - ${pipeline.results}/synthetic/${pipeline.layout.timing_report}
+      - ${pipeline.results}/synthetic/${pipeline.layout.studies}
+      - ${pipeline.results}/${pipeline.layout.code}/results_page.json
+    params:
+      - results_page
+      - studies
+      - pipeline.baseline
+      - pipeline.datasets
+    outs:
+      - ${results_page.markdown}:
+          cache: false
+    metrics:
+      - ${results_page.facts}:
+          cache: false

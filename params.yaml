@@ -24,6 +24,7 @@ pipeline:
     navigation: navigation
     navigation_plan: navigation_plan.json
     code: code
+    studies: studies
     summary: summary.md
     method_metrics: method_metrics.json
     metrics: metrics.json
@@ -220,6 +221,58 @@ teach:
   fold: 0
   place_spacing_m: 1.0
   out: null
+studies:
+  ceiling:
+    name: ceiling
+    aligners:
+    - steered
+    - steered_aliked
+    - sift_masked
+    - fused
+    min_area_fraction: 0.001
+    max_area_fraction: 0.3333333333
+    references:
+    - aliked
+    - sift
+  versus_baseline:
+    name: versus_baseline
+    against:
+    - aliked
+    - sift
+    extra_combinations: []
+    failure_px: 70.0
+    reference_width: 320
+    cdf_max_px: 70.0
+    alpha: 0.05
+    alternative: two-sided
+    bootstrap:
+      resamples: 2000
+      level: 0.95
+      seed: 0
+    figure_best: 6
+  detector_crossval:
+    name: detector_crossval
+    max_images_per_fold: 60
+    min_score: 0.5
+    mask_threshold: 0.5
+    precision: auto
+    threads: 2
+  detector_labels:
+    name: detector_labels
+    max_area_fraction: 0.3333333333
+    max_mask_images: 200
+  baseline_by_hour:
+    name: baseline_by_hour
+    aligners:
+    - sift
+    - sift_study
+    every: 1
+    failure_px: 70.0
+    reference_width: 320
+results_page:
+  markdown: docs/results.md
+  facts: docs/results.json
+  readme: README.md
 seed: 0
 n_jobs: 2
 weights_file: weights/mobilenet_v2-b0353104.pth
@@ -305,6 +358,31 @@ datasets:
     conditions: null
     calibration: null
     max_train_images: 160
+    method_overrides: {}
+  synthetic_tiny:
+    name: synthetic_tiny
+    loader:
+      _target_: landmarks.data.synthetic.synthetic_dataset
+      name: synthetic_tiny
+      seed: 0
+      n_places: 6
+      n_traversals: 5
+      start_time: 1651291200.0
+      interval_s: 7200.0
+      width: 320
+      height: 160
+      hfov_deg: 70.0
+      heading_std_deg: 5.0
+      lateral_std_m: 0.25
+      along_std_m: 0.15
+      closed: true
+      map_traversal: 0
+    split:
+      _target_: landmarks.data.split.TemporalCut
+      n_eval_traversals: 1
+    conditions: null
+    calibration: null
+    max_train_images: 10
     method_overrides: {}
 methods:
   autodidact32:

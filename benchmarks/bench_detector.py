@@ -1,6 +1,6 @@
 """CPU speed of the detector at the evaluation resolution (320 x 160, half of 640 x 320), per backbone.
 
-    PYTHONPATH=src python benchmarks/bench_detector.py [--threads 2] [--reps 5] [--precisions float32 bfloat16]
+    python -m benchmarks.bench_detector [--threads 2] [--reps 5] [--precisions float32 bfloat16] [key=value ...]
 
 Prints, for each backbone with ``build_model``'s defaults and each precision (``landmarks.detect.precision``:
 bfloat16 mixed precision is native on CPUs with AMX or AVX512-BF16, emulated and slow elsewhere), with the
@@ -9,7 +9,8 @@ weights in channels-last layout unless ``--no-channels-last`` (as ``conf/train.y
 - inference seconds per image, two ways: ``predict`` with every detection the model returns (up to
   box_detections_per_img; a randomly initialised model fills them all, so this is the worst case, dominated by
   the mask head), and ``detect`` with no detection above the score threshold (backbone, RPN and box head
-  only: the best case);
+  only: the best case; masks binarised at the composed infer.mask_threshold, ``key=value`` overrides as a stage
+  takes them);
 - training seconds per batch of two images with four landmarks each (forward, backward, SGD step).
 
 The backbones are built as with pretrained weights (frozen batch norm, 3 of 5 stages training), which is how
@@ -23,21 +24,19 @@ import argparse
 import os
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
 import torchvision
-from omegaconf import OmegaConf
 
+from benchmarks import add_overrides, parse_args
 from landmarks.detect.infer import detect, predict
 from landmarks.detect.model import BACKBONES, build_model
 from landmarks.detect.precision import PRECISIONS, mixed_precision, native_bfloat16
 from landmarks.detect.train import make_target
+from stages.cli import compose_config
 
 H, W = 160, 320
-#: detect's mask binarisation, as the pipeline's (conf/infer.yaml).
-MASK_THRESHOLD = float(OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "infer.yaml").mask_threshold)
 
 
 def median_seconds(fn, reps: int) -> float:
@@ -74,7 +73,10 @@ def main() -> None:
     parser.add_argument("--backbones", nargs="+", default=list(BACKBONES), choices=BACKBONES)
     parser.add_argument("--precisions", nargs="+", default=["float32", "bfloat16"], choices=PRECISIONS)
     parser.add_argument("--no-channels-last", dest="channels_last", action="store_false")
-    args = parser.parse_args()
+    add_overrides(parser)
+    args = parse_args(parser)
+    with compose_config(args.overrides) as cfg:
+        mask_threshold = float(cfg.infer.mask_threshold)  # detect's mask binarisation, as the pipeline's
     torch.set_num_threads(args.threads)
     rng = np.random.default_rng(0)
     print(f"torch {torch.__version__}, {args.threads} threads, input {W} x {H}, channels-last {args.channels_last}, "
@@ -90,7 +92,7 @@ def main() -> None:
         n_dets = len(predict(model, [image], precision=precision)[0])
         worst = median_seconds(lambda: predict(model, [image], precision=precision), args.reps)
         best = median_seconds(lambda: detect(model, [image], min_score=1.01, max_area_fraction=1.0,
-                                             mask_threshold=MASK_THRESHOLD, precision=precision), args.reps)
+                                             mask_threshold=mask_threshold, precision=precision), args.reps)
 
         samples = [synthetic_sample(rng) for _ in range(2)]
         images = [torch.from_numpy(i).permute(2, 0, 1).float() / 255 for i, _ in samples]

@@ -2,7 +2,8 @@
 baseline, in the same run, on a dataset's evaluation pairs, with the map images' detections computed once at
 teach time (``landmarks.realtime.RouteMap``), as a robot would.
 
-    python benchmarks/bench_realtime.py [--dataset synthetic] [--method autodidact32] [--pairs 60] [--profiles 0,3]
+    python -m benchmarks.bench_realtime [--method autodidact32] [--pairs 60] [--profiles 0,3] [key=value ...]
+    (e.g. dataset=stromovka; the configuration is composed with these overrides as a stage composes it)
 
 Needs the pipeline's rectified images and the method's trained detector (`dvc repro`, or the stages). For each
 speed profile (the levers, cumulative from the pipeline's own settings) it prints and writes, per aligner: seconds
@@ -23,24 +24,21 @@ import dataclasses
 import json
 import os
 import statistics
-import sys
 import time
 from functools import partial
 from pathlib import Path
 
 import numpy as np
 import torch
-from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
+from benchmarks import add_overrides, parse_args
 from landmarks.artifacts.atomic import write_json_atomic
-from landmarks.artifacts.rectified import Rectified  # noqa: E402
-from landmarks.detect.detector import DetectorSpec, load_detector  # noqa: E402
-from landmarks.realtime import FastDetector, RouteMap, SpeedProfile, onnx_export  # noqa: E402
-from landmarks.realtime.in_flight import align_in_flight, repeat_in_flight  # noqa: E402
-from stages.cli import CONFIG_DIR, layout_of, resolve_path  # noqa: E402
+from landmarks.artifacts.rectified import Rectified
+from landmarks.detect.detector import DetectorSpec, load_detector
+from landmarks.realtime import FastDetector, RouteMap, SpeedProfile, onnx_export
+from landmarks.realtime.in_flight import align_in_flight, repeat_in_flight
+from stages.cli import build_component, component, compose_config, layout_of, resolve_path
 
 PROFILES = [  # the levers README's table reports; the first is the pipeline's own setting (precision: infer.precision)
     SpeedProfile("pipeline (eager, 2 threads)", threads=2, precision="auto"),
@@ -71,7 +69,6 @@ def accuracy(estimates: list[float], gts: list[float], threshold: float) -> dict
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--dataset", default="synthetic")
     parser.add_argument("--method", default="autodidact32")
     parser.add_argument("--pairs", type=int, default=60, help="evaluation pairs (spread over fold 0's pairs)")
     parser.add_argument("--profiles", default=None, help="comma-separated indices into PROFILES (default: all)")
@@ -79,12 +76,13 @@ def main() -> None:
     parser.add_argument("--in-flight", type=int, default=IN_FLIGHT_PROFILE,
                         help="PROFILES index run with --workers frames in flight, 1 thread each (-1: skip)")
     parser.add_argument("--workers", type=int, default=2)
-    args = parser.parse_args()
+    add_overrides(parser)
+    args = parse_args(parser)
 
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"dataset={args.dataset}"])
-        aligner_cfgs = {name: compose(config_name="config", overrides=[f"+aligner={name}"]).aligner
+    with compose_config(args.overrides) as cfg:
+        aligner_cfgs = {name: component(cfg, "aligner", name)
                         for name in [*cfg.pipeline.aligners, *cfg.pipeline.extra_aligners, "sift"]}
+    dataset = cfg.dataset.name
     layout = layout_of(cfg)
     rect = Rectified.open(layout.rectified)
     fold = rect.folds[0]
@@ -95,12 +93,12 @@ def main() -> None:
     maps = {p.map_id: images[p.map_id] for p in pairs}
     threshold = float(cfg.score.failure_px) * rect.meta["eval_width"] / float(cfg.score.reference_width)
     gts = [p.gt_px for p in pairs]
-    aligners = {name: instantiate(c.impl) for name, c in aligner_cfgs.items()}
+    aligners = {name: build_component(c.impl) for name, c in aligner_cfgs.items()}  # as the align stage builds them
     weights = cfg.model.get("weights")  # the detector built as the infer stage builds it
     spec = DetectorSpec(partial(instantiate, cfg.model.builder, _convert_="all"),
                         resolve_path(weights) if weights else None, int(cfg.seed))
     model = load_detector(spec, layout.model_of(args.method) / f"{layout.fold(fold.index)}.pt")
-    print(f"{args.dataset}, {args.method} detector (fold {fold.index}), {len(pairs)} pairs, {len(maps)} map images, "
+    print(f"{dataset}, {args.method} detector (fold {fold.index}), {len(pairs)} pairs, {len(maps)} map images, "
           f"evaluation size {images[pairs[0].map_id].shape[1]}x{images[pairs[0].map_id].shape[0]}, "
           f"torch {torch.__version__}, {os.cpu_count()} CPUs")
 
@@ -119,7 +117,7 @@ def main() -> None:
         return sift.repeat(map_features[p.map_id], images[p.query_id]), time.perf_counter() - start
 
     sift_s = statistics.mean(seconds for _, seconds in map(sift_frame, pairs))
-    report = {"dataset": args.dataset, "method": args.method, "pairs": len(pairs), "cpus": os.cpu_count(),
+    report = {"dataset": dataset, "method": args.method, "pairs": len(pairs), "cpus": os.cpu_count(),
               "sift": {"s_per_pair": statistics.mean(sift_times), "s_per_pair_map_precomputed": sift_s,
                        "pairs_per_s_map_precomputed": 1 / sift_s, **accuracy(sift_est, gts, threshold)},
               "profiles": []}

@@ -1,7 +1,7 @@
 """Benchmark: loading ROS bags (landmarks.data.rosbag), and the round trip synthetic world -> bag -> loader.
 
-    PYTHONPATH=src python benchmarks/bench_rosbag.py [--places 30] [--traversals 3] [--frames-per-place 5]
-                                                     [--odometry-per-place 20] [--width 640] [--height 320]
+    python -m benchmarks.bench_rosbag [--places 30] [--traversals 3] [--frames-per-place 5]
+                                      [--odometry-per-place 20] [--width 640] [--height 320]
 
 Writes the synthetic world's traversals as bags in four formats (ROS 1 / ROS 2, raw rgb8 / JPEG at quality 95),
 with ``frames-per-place`` camera frames and ``odometry-per-place`` odometry messages per metre (1 m/s: a 5 Hz camera

@@ -1,6 +1,6 @@
 """Benchmark: calibration of the meaningfulness tests. Pass rates of the study's test and the calibrated one.
 
-    PYTHONPATH=src python benchmarks/calibration.py [--draws 500] [--permutations 199] [--seed 0]
+    python -m benchmarks.calibration [--draws 500] [--permutations 199] [--seed 0] [key=value ...]
 
 The issue's simulation: 180 pairs from 60 places (3 queries each, one map image per place), ground truth
 ~ N(0, 23 px). Cases whose estimate is independent of the ground truth (the test's null hypothesis: a valid test
@@ -10,29 +10,28 @@ truth plus 10 px noise with 10 % uniform failures (a test should pass it). Each 
 0.05 and at the Šidák level of five representatives (0.0102), by
 
 - the study's test (``landmarks.evaluate.stats.meaningfulness_test``: OLS of the estimate on the ground truth with
-  the pairs beyond the 70 px failure threshold removed, two-sided F-test),
+  the pairs beyond the failure threshold removed, score.failure_px, 70 px; two-sided F-test),
 - the calibrated test (``landmarks.evaluate.inference.rank_meaningfulness_test``: one-sided Spearman on all pairs,
   place-block permutation null), and the same rank test with pairs taken as independent (plain permutations), to show
   what the place blocks are for.
 
 Prints one markdown table. The tests' suite checks the calibrated test's rows (tests/test_evaluate_inference.py).
+The threshold is the composed configuration's (``key=value`` overrides, as a stage takes them).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
-from omegaconf import OmegaConf
 
+from benchmarks import add_overrides, parse_args
 from landmarks.evaluate.inference import rank_meaningfulness_pvalues
 from landmarks.evaluate.stats import meaningfulness_test, sidak_level
+from stages.cli import compose_config
 
 N_PLACES, PER_PLACE, GT_SD = 60, 3, 23.0
-#: The study's failure threshold (the simulation's pixels are at the reference width): conf/score.yaml's.
-FAILURE_PX = float(OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "score.yaml").failure_px)
 
 
 def simulate(case: str, draws: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -62,7 +61,11 @@ def main() -> None:
     ap.add_argument("--draws", type=int, default=500)
     ap.add_argument("--permutations", type=int, default=199)
     ap.add_argument("--seed", type=int, default=0)
-    args = ap.parse_args()
+    add_overrides(ap)
+    args = parse_args(ap)
+    with compose_config(args.overrides) as cfg:
+        # the study's failure threshold; the simulation's pixels are at the reference width, where it is stated
+        failure_px = float(cfg.score.failure_px)
     family, sidak = 0.05, sidak_level(0.05, 5)
     places = np.repeat(np.arange(N_PLACES), PER_PLACE)
     rng = np.random.default_rng(args.seed)
@@ -74,7 +77,7 @@ def main() -> None:
     print("|---|---|---:|---:|---:|---:|---:|")
     for case in CASES:
         est, gt = simulate(case, args.draws, rng)
-        study = np.array([meaningfulness_test(a, g, threshold_px=FAILURE_PX).p_value for a, g in zip(est, gt)])
+        study = np.array([meaningfulness_test(a, g, threshold_px=failure_px).p_value for a, g in zip(est, gt)])
         study = np.where(np.isfinite(study), study, 1.0)
         _, cal = rank_meaningfulness_pvalues(est[:, None, :], gt, places=places, n_permutations=args.permutations,
                                              seed=args.seed + 1)

@@ -4,7 +4,7 @@ The long version of tests/test_faults.py (which kills at fixed points; the check
 generation, training and alignment are killed at random moments of their uninterrupted duration, `dvc repro` runs
 again, and every output must equal an uninterrupted run's.
 
-    PYTHONPATH=src:. python benchmarks/fault_soak.py [--kills 10] [--stage masks --stage train --stage align]
+    python -m benchmarks.fault_soak [--kills 10] [--stage masks --stage train --stage align]
 
 Prints, per stage, how many kills, how often training resumed from a checkpoint and how often a kill truncated
 DVC's dvc.lock (restored as the README's Faults section says); exits non-zero on any failed check. Takes about

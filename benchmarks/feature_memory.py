@@ -2,11 +2,13 @@
 process that builds it and aligns the first pairs of stromovka, each baseline in a process of its own (as
 ``benchmarks/sift_memory.py`` measures SIFT: ``ru_maxrss``).
 
-    PYTHONPATH=src:. python benchmarks/feature_memory.py [--aligners sift,xfeat,...] [--data ../shared/data] \
-        [--pairs 20]
+    python -m benchmarks.feature_memory [--aligners sift,xfeat,...] [--data ../shared/data] [--pairs 20] \
+        [key=value ...]
 
 Prints per aligner: its weights files' megabytes, the process's peak resident memory before the aligner is built
-(Python, torch, OpenCV, the images) and after it aligned ``--pairs`` pairs, and their difference.
+(Python, torch, OpenCV, the images) and after it aligned ``--pairs`` pairs, and their difference. The pairs are the
+pipeline's (``benchmarks.sift_speed.real_groups``), the aligner is conf's, both composed with the ``key=value``
+overrides as a stage composes them (``stages.cli.compose_config``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ import resource
 import subprocess
 import sys
 from pathlib import Path
+
+from benchmarks import add_overrides, parse_args
 
 ROOT = Path(__file__).resolve().parents[1]
 BASELINES = "sift,xfeat,aliked,aliked_lightglue,disk_lightglue,xfeat_lighterglue"
@@ -30,45 +34,50 @@ def weights_of(node) -> list[str]:
     return []
 
 
-def one(name: str, data: Path, pairs: int) -> dict:
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from hydra import compose, initialize_config_dir
+def one(name: str, data: Path | None, pairs: int, overrides: list[str]) -> dict | None:
     from omegaconf import OmegaConf
-    from sift_speed import real_groups
 
-    from stages.cli import CONFIG_DIR, build_component
+    from benchmarks.sift_speed import real_groups
+    from stages.cli import build_component, compose_config, resolve_path
 
-    group = real_groups(data)[1]  # stromovka
+    groups = real_groups(data, overrides)
+    if groups is None:
+        return None
+    group = groups[1]  # stromovka
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        node = compose(config_name="config", overrides=[f"+aligner={name}"]).aligner.impl
-    aligner = build_component(node)
+    with compose_config([f"+aligner={name}", *overrides]) as cfg:
+        node = cfg.aligner.impl
+        aligner = build_component(node)
     for m, q, _ in group.pairs[:pairs]:
         aligner(group.images[m], group.images[q])
     after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    files = [ROOT / w for w in weights_of(OmegaConf.to_container(node, resolve=True))]
+    files = [resolve_path(w) for w in weights_of(OmegaConf.to_container(node, resolve=True))]
     return {"weights_mb": sum(f.stat().st_size for f in files) / 1e6, "before_mb": before, "after_mb": after}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--aligners", default=BASELINES)
-    parser.add_argument("--data", type=Path, default=ROOT / ".." / "shared" / "data")
+    parser.add_argument("--data", type=Path, default=None,
+                        help="a folder holding planetarium/ and stromovka/ (default: each conf's dataset.loader.root)")
     parser.add_argument("--pairs", type=int, default=20)
     parser.add_argument("--one", help=argparse.SUPPRESS)
-    args = parser.parse_args()
-    if not args.data.is_dir():
-        print(f"skipped: no data folder at {args.data} (see ../shared/data/README.md)")
-        return
+    add_overrides(parser)
+    args = parse_args(parser)
     if args.one:
-        print(json.dumps(one(args.one, args.data, args.pairs)))
+        print(json.dumps(one(args.one, args.data, args.pairs, args.overrides)))
         return
     print("| aligner | weights MB | peak RSS before / after MB | aligner's share MB |")
     print("|---|---|---|---|")
+    data = ["--data", str(args.data)] if args.data is not None else []
     for name in args.aligners.split(","):
-        out = subprocess.run([sys.executable, __file__, "--one", name, "--data", str(args.data),
-                              "--pairs", str(args.pairs)], capture_output=True, text=True, check=True)
+        out = subprocess.run([sys.executable, "-m", "benchmarks.feature_memory", "--one", name, *data,
+                              "--pairs", str(args.pairs), *args.overrides], cwd=ROOT, capture_output=True, text=True,
+                             check=True)
         r = json.loads(out.stdout.strip().splitlines()[-1])
+        if r is None:  # the data set is missing: the process said so
+            print(out.stdout.strip().splitlines()[0])
+            return
         print(f"| {name} | {r['weights_mb']:.1f} | {r['before_mb']:.0f} / {r['after_mb']:.0f} | "
               f"{r['after_mb'] - r['before_mb']:.0f} |", flush=True)
 

@@ -1,8 +1,8 @@
 """The frame-rate profile of the learned baselines (issue 31): where a pair's time goes and what precision, memory
 layout and threads change, measured as ``benchmarks/sift_speed.py`` measures SIFT.
 
-    PYTHONPATH=src:. python benchmarks/feature_profile.py [--backends aliked,xfeat] [--data ../shared/data] \
-        [--timed-pairs 50] [--runs 3]
+    python -m benchmarks.feature_profile [--backends aliked,xfeat] [--data ../shared/data] \
+        [--timed-pairs 50] [--runs 3] [key=value ...]
 
 For each backend (its conf aligner's settings) and variant (float32 / bfloat16 weights and image, contiguous /
 channels-last, 1 / 2 torch threads), over the first ``--timed-pairs`` pairs of each real set, the smallest mean of
@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import sys
 import time
 from pathlib import Path
 
@@ -26,13 +25,11 @@ import cv2
 import numpy as np
 import torch
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from local_features import build, loop_ms  # noqa: E402
-from sift_speed import real_groups  # noqa: E402
-
-from landmarks.align.features.base import Features  # noqa: E402
-from landmarks.align.features.network import image_tensor  # noqa: E402
+from benchmarks import add_overrides, parse_args
+from benchmarks.local_features import build, loop_ms
+from benchmarks.sift_speed import real_groups
+from landmarks.align.features.base import Features
+from landmarks.align.features.network import image_tensor
 
 
 class Variant:
@@ -87,22 +84,23 @@ class Variant:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--backends", default="aliked,xfeat", help="conf aligners over XFeat or ALIKED")
-    parser.add_argument("--data", type=Path, default=ROOT / ".." / "shared" / "data")
+    parser.add_argument("--data", type=Path, default=None,
+                        help="a folder holding planetarium/ and stromovka/ (default: each conf's dataset.loader.root)")
     parser.add_argument("--timed-pairs", type=int, default=50)
     parser.add_argument("--runs", type=int, default=3)
-    args = parser.parse_args()
-    if not args.data.is_dir():
-        print(f"skipped: no data folder at {args.data} (see ../shared/data/README.md)")
-        return
+    add_overrides(parser)
+    args = parse_args(parser)
     cv2.setNumThreads(1)
-    groups = real_groups(args.data)
+    groups = real_groups(args.data, args.overrides)
+    if groups is None:
+        return
     print(f"torch {torch.__version__}; ms per pair over the first {args.timed_pairs} pairs of each set, the smallest "
           f"of {args.runs} runs (parts: one extra run's means); errors in px at 320 wide")
     print("| backend | precision | layout | threads | set | teach ms (network + selection + matching) | call ms |"
           " mean error tune / held |")
     print("|---|---|---|---|---|---|---|---|")
     for name in args.backends.split(","):
-        aligner = build(name)
+        aligner = build(name, args.overrides)
         for dtype, channels_last, threads in itertools.product((torch.float32, torch.bfloat16), (False, True), (1, 2)):
             if name != "xfeat" and dtype != torch.float32:
                 continue

@@ -1,6 +1,6 @@
 """Where a landmark combination helps and where it hurts, against SIFT on the same pairs: two galleries.
 
-    PYTHONPATH=src python benchmarks/help_hurt_gallery.py results/synthetic autodidact64-steered \
+    python -m benchmarks.help_hurt_gallery results/synthetic autodidact64-steered \
         [--condition night-day] [--seed 0] [-n 4] [--out figures_dir]
 
 Ranks the pairs (of one condition label, or all) by SIFT's error minus the combination's and draws the ``n`` pairs

@@ -1,6 +1,6 @@
 """Issue 33's examples, run as a new user would, with what each prints now: a markdown table.
 
-    python benchmarks/hostile_examples.py [--out hostile_examples.md]
+    python -m benchmarks.hostile_examples [--out hostile_examples.md]
 
 Each example is a real command line (``python -m stages.rectify ...``) on a copy of the bad-input corpus's valid
 dataset (tests/corpus/base) with the one change the example names, in a scratch folder; the table shows the exit

@@ -1,15 +1,16 @@
 """Local-feature baselines side by side (issue 31): SIFT and the learned backends, each as conf/aligner/ builds it.
 
-    PYTHONPATH=src:. python benchmarks/local_features.py [--aligners sift,xfeat] [--data ../shared/data] \
-        [--synthetic results/synthetic/rectified] [--threads 2]
+    python -m benchmarks.local_features [--aligners sift,xfeat] [--data ../shared/data] \
+        [--synthetic results/synthetic/rectified] [--threads 2] [key=value ...]
 
 The pairs and groups of ``benchmarks/sift_speed.py``: planetarium places 1-3 and stromovka places 0-50 (``tune``:
 where SIFT's default was tuned) against planetarium places 4-5 and stromovka 51-100 (``held``); the synthetic
 world's daylight and night queries against its 04:00 night map (never tuned on). Per aligner and group: mean /
-median absolute error (px at 320 wide) and failure rate (error > 70 px); ``teach`` ms: a repeat loop with the map
+median absolute error (px at 320 wide) and failure rate (error > score.failure_px, 70 px at 320 wide); ``teach`` ms: a repeat loop with the map
 features computed once at teach time (query extraction, matching, voting), ``call`` ms: whole calls (both
 extractions); each the smallest mean of ``--runs`` runs over the first ``--timed-pairs`` pairs of each real set.
-Nothing is tuned here: the aligners run with conf's settings (weights: ``python -m stages.fetch_weights``).
+Nothing is tuned here: the aligners run with conf's settings (weights: ``python -m stages.fetch_weights``), composed
+with the ``key=value`` overrides as a stage composes them (``stages.cli.compose_config``).
 ``xfeat_star`` (not a conf aligner: a candidate) is kornia's semi-dense XFeat* (``match_xfeat_star``: coarse
 matches refined to sub-cell positions) with ``xfeat``'s vertical limit and vote; it has no teach-time half, so its
 ``teach`` column is a whole call too.
@@ -18,7 +19,6 @@ matches refined to sub-cell positions) with ``xfeat``'s vertical limit and vote;
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
@@ -26,10 +26,9 @@ import cv2
 import numpy as np
 import torch
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from sift_speed import real_groups, synthetic_group  # noqa: E402
-from tune_sift import FAIL_PX  # noqa: E402
+from benchmarks import add_overrides, parse_args
+from benchmarks.sift_speed import real_groups, synthetic_group
+from stages.cli import build_component, compose_config, layout_of
 
 
 class XFeatStar:
@@ -62,14 +61,9 @@ class XFeatStar:
 
 def build(name: str, overrides: tuple[str, ...] = ()):
     """The aligner conf/aligner/<name>.yaml builds (with Hydra ``overrides``), or the ``xfeat_star`` candidate."""
-    from hydra import compose, initialize_config_dir
-
-    from stages.cli import CONFIG_DIR, build_component
-
     conf_name = "xfeat" if name == "xfeat_star" else name
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"+aligner={conf_name}", *overrides])
-    aligner = build_component(cfg.aligner.impl)
+    with compose_config([f"+aligner={conf_name}", *overrides]) as cfg:
+        aligner = build_component(cfg.aligner.impl)
     return XFeatStar(aligner) if name == "xfeat_star" else aligner
 
 
@@ -95,35 +89,38 @@ def run(aligner, group, timed: int, runs: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--aligners", default="sift,xfeat", help="conf aligners, or xfeat_star")
-    parser.add_argument("--data", type=Path, default=ROOT / ".." / "shared" / "data")
-    parser.add_argument("--synthetic", type=Path, default=ROOT / "results" / "synthetic" / "rectified")
+    parser.add_argument("--data", type=Path, default=None,
+                        help="a folder holding planetarium/ and stromovka/ (default: each conf's dataset.loader.root)")
+    parser.add_argument("--synthetic", type=Path, default=None,
+                        help="a rectified synthetic artifact (default: the synthetic dataset's, in the results layout)")
     parser.add_argument("--threads", type=int, default=2, help="OpenCV, BLAS and torch threads")
     parser.add_argument("--timed-pairs", type=int, default=50)
     parser.add_argument("--runs", type=int, default=3)
-    args = parser.parse_args()
-    if not args.data.is_dir():
-        print(f"skipped: no data folder at {args.data} (see ../shared/data/README.md)")
-        return
+    add_overrides(parser)
+    args = parse_args(parser)
     cv2.setNumThreads(args.threads)
     torch.set_num_threads(args.threads)
-    groups = real_groups(args.data)
-    synthetic = synthetic_group(args.synthetic)
+    groups = real_groups(args.data, args.overrides)
+    if groups is None:
+        return
+    with compose_config(["dataset=synthetic", *args.overrides]) as cfg:
+        synthetic = synthetic_group(args.synthetic or layout_of(cfg).rectified, cfg)
     if synthetic is not None:
         groups.append(synthetic)
     names = args.aligners.split(",")
     print(f"OpenCV {cv2.__version__}, torch {torch.__version__}, {args.threads} threads; ms per pair over the first "
           f"{args.timed_pairs} pairs of each real set, the smallest of {args.runs} runs; errors in px at 320 wide, "
-          f"failures: error > {FAIL_PX:g} px")
+          f"failures: error > {groups[0].fail_px:g} px")
     print("| aligner | set | pairs | mean / median px, failures | teach ms | call ms |")
     print("|---|---|---|---|---|---|")
     for name in names:
-        aligner = build(name)
+        aligner = build(name, args.overrides)
         for group in groups:
             result = run(aligner, group, args.timed_pairs, args.runs)
             for subset, keep in group.subsets.items():
                 e = result["err"][keep]
                 print(f"| {name} | {group.name} {subset} | {keep.sum()} | {e.mean():.2f} / {np.median(e):.2f}, "
-                      f"{100 * np.mean(e > FAIL_PX):.1f} % | {result['teach_ms']:.1f} | {result['call_ms']:.1f} |")
+                      f"{100 * np.mean(e > group.fail_px):.1f} % | {result['teach_ms']:.1f} | {result['call_ms']:.1f} |")
 
 
 if __name__ == "__main__":

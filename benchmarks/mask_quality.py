@@ -1,13 +1,14 @@
 """Mask quality of the four mask methods on the synthetic world, Temporal under both bands (issue 17).
 
-    PYTHONPATH=src:. python benchmarks/mask_quality.py [--seed 0] [--every 2] [--max-images 160] [--workers 2]
+    python -m benchmarks.mask_quality [--every 2] [--workers 2] [--methods ...] [key=value ...]
+    (e.g. dataset.loader.seed=1 for another world, dataset.max_train_images=60)
 
-Renders the default synthetic dataset (conf/dataset/synthetic.yaml's loader; ``--every K`` keeps every K-th place
-of the default world), holds out its evaluation traversals as the split does (``TemporalCut``: the last 8), and
-runs each method (instantiated from conf/method/<name>.yaml with the dataset's ``method_overrides``) on the
-training images at the working resolution (conf/rectify.yaml), drawing masks on at most ``--max-images`` of them
-spread over places and traversals (``spread_subset``, as ``generate_masks``; every training image still serves as
-context). Temporal runs twice: the default band of conf/method/temporal.yaml (the study's, longest period
+Renders the synthetic dataset (conf/dataset/synthetic.yaml composed with the ``key=value`` overrides as a stage
+composes it; ``--every K`` keeps every K-th place of that world), holds out its evaluation traversals as the split
+does (``TemporalCut``: the last 8), and runs each method (composed from conf/method/<name>.yaml with the dataset's
+``method_overrides``, as ``generate_masks`` composes it) on the training images at the working resolution
+(rectify.width), drawing masks on at most dataset.max_train_images of them spread over places and traversals
+(``spread_subset``, as ``generate_masks``; every training image still serves as context). Temporal runs twice: the default band of conf/method/temporal.yaml (the study's, longest period
 3.5-12 h) and the 24 h band (``period_max`` 86400). Quality against the world's labels as ``generate_masks``
 computes it (upper half of the image): precision = mask area on static structure, recall = static area covered,
 dynamic = mask area on dynamic objects, periodic = mask area on the periodic objects (staff cars, the service
@@ -18,29 +19,27 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 from hydra.utils import instantiate
 from joblib import Parallel, delayed
 from omegaconf import OmegaConf
 
+from benchmarks import add_overrides, parse_args
 from landmarks.data.rectify import rectify_image, working_size
 from landmarks.data.split import spread_subset
 from landmarks.data.synthetic import is_dynamic, is_periodic, is_static
 from landmarks.masks.base import restrict_targets
 from landmarks.masks.quality import mask_quality, quality_ratios
+from stages.cli import compose_config
+from stages.generate_masks import method_config
 
-ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("autodidact32", "autodidact64", "optflow", "temporal")
 
 
-def method_impl(name: str, dataset_conf, seed: int) -> dict:
-    conf = OmegaConf.merge({"seed": seed}, OmegaConf.load(ROOT / f"conf/method/{name}.yaml"))
-    overrides = (dataset_conf.get("method_overrides") or {}).get(name)
-    if overrides:
-        conf = OmegaConf.merge(conf, {"impl": overrides})
-    return OmegaConf.to_container(conf.impl, resolve=True)
+def method_impl(cfg, name: str) -> dict:
+    """The method's ``impl`` as ``generate_masks`` composes it (the dataset's ``method_overrides`` merged in)."""
+    return OmegaConf.to_container(method_config(cfg, name).impl, resolve=True)
 
 
 def render_chunk(loader: dict, size, ids: list[str]):
@@ -61,23 +60,22 @@ def run_jobs(impl: dict, jobs, images: dict, records: dict):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seed", type=int, default=None, help="world seed (default: the conf's)")
-    parser.add_argument("--every", type=int, default=2, help="use every K-th place of the default world")
-    parser.add_argument("--max-images", type=int, default=None, help="default: the dataset conf's max_train_images")
+    parser.add_argument("--every", type=int, default=2, help="use every K-th place of the world")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--methods", nargs="+", default=list(METHODS))
-    args = parser.parse_args()
-    dataset_conf = OmegaConf.load(ROOT / "conf/dataset/synthetic.yaml")
-    loader = OmegaConf.to_container(dataset_conf.loader, resolve=True)
-    if args.seed is not None:
-        loader["seed"] = args.seed
-    rectify = OmegaConf.load(ROOT / "conf/rectify.yaml")
-    max_images = args.max_images if args.max_images is not None else dataset_conf.max_train_images
+    add_overrides(parser)
+    args = parse_args(parser)
+    with compose_config(["dataset=synthetic", *args.overrides]) as cfg:
+        loader = OmegaConf.to_container(cfg.dataset.loader, resolve=True)
+        split = cfg.dataset.split
+        rectify = cfg.rectify
+        max_images = cfg.dataset.max_train_images
+        impls = {name: method_impl(cfg, name) for name in args.methods}
     t0 = time.perf_counter()
 
     ds = instantiate(loader)
     places = set(range(0, loader["n_places"], max(1, args.every)))
-    fold = instantiate(dataset_conf.split)(ds)[0]
+    fold = instantiate(split)(ds)[0]
     train = [ds.record(i) for i in fold.train_ids if ds.record(i).place in places]
     records = {r.image_id: r for r in train}
     size = working_size(ds.width, ds.height, rectify.width, rectify.height)
@@ -94,8 +92,7 @@ def main() -> None:
           f"masks on {len(chosen)}); rendered in {render_s:.0f} s")
 
     runs = []
-    for name in args.methods:
-        impl = method_impl(name, dataset_conf, 0)
+    for name, impl in impls.items():
         if name == "temporal":
             runs.append((f"temporal, study band {impl['period_min'] / 3600:g}-{impl['period_max'] / 3600:g} h", impl))
             runs.append(("temporal, 24 h band (period_max 86400)", {**impl, "period_max": 86400.0}))

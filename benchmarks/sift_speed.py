@@ -1,7 +1,7 @@
 """The SIFT baseline's speed levers: where the time goes, and what each lever does to time and accuracy.
 
-    PYTHONPATH=src python benchmarks/sift_speed.py [--data ../shared/data] [--synthetic results/synthetic/rectified]
-                                                   [--levers default,band,...] [--threads 2] [--profile-only]
+    python -m benchmarks.sift_speed [--data ../shared/data] [--synthetic results/synthetic/rectified]
+                                    [--levers default,band,...] [--threads 2] [--profile-only] [key=value ...]
 
 1. Profile (stromovka's first 40 images): per number of octave layers, at contrast threshold 0, with and without a
    budget, the keypoints per image and the milliseconds of detection (``detect``), descriptors (``descr``:
@@ -21,7 +21,11 @@
    - planetarium places 4-5, stromovka places 51-100: held out from the tuning (``held``);
    - the synthetic world (never tuned on), its queries against the 04:00 night map: daylight queries (12:00,
      14:00; cross-condition) and night queries (02:00, 04:00 of the next night; same condition). It reads the
-     rectify stage's artifact (``python -m stages.rectify`` first); the group is skipped without it.
+     rectify stage's artifact (``python -m stages.rectify`` first; default: the synthetic dataset's in the results
+     layout); the group is skipped without it.
+   The real sets' pairs and images are the pipeline's (``benchmarks.tune_sift.real_sets``: each dataset's loader,
+   split and rectification); every lever starts from the composed conf/aligner/sift.yaml (or sift_study.yaml), and
+   the failure threshold is score.failure_px, all composed with the ``key=value`` overrides as a stage composes them.
 Timings are wall-clock, under the OpenCV version the table's header prints; the serial loops run ``--threads``
 OpenCV and BLAS threads (the robot's 2 cores; the banded matcher itself runs BLAS on one thread,
 ``landmarks.align.matching``).
@@ -34,10 +38,8 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _set_threads(argv: list[str]) -> None:
@@ -52,23 +54,23 @@ def _set_threads(argv: list[str]) -> None:
         os.environ[var] = n
 
 
-_set_threads(sys.argv)
+if __name__ == "__main__":  # run as a script (python -m benchmarks.sift_speed), not when imported
+    _set_threads(sys.argv)
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+from omegaconf import DictConfig  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from tune_sift import FAIL_PX, conf_settings, load_planetarium, load_stromovka  # noqa: E402
-
+from benchmarks import add_overrides, parse_args  # noqa: E402
+from benchmarks.tune_sift import EvalSet, failure_px, real_sets, sift_settings  # noqa: E402
 from landmarks.align.base import Alignment, TeachRepeat  # noqa: E402
 from landmarks.align.matching import euclidean_distances, match_positions  # noqa: E402
 from landmarks.align.regions import gray  # noqa: E402
 from landmarks.align.sift import SiftAligner, SiftFeatures  # noqa: E402
-from landmarks.data.imageio import read_rgb  # noqa: E402
-from landmarks.data.rectify import pyramid_down  # noqa: E402
+from landmarks.artifacts.rectified import Rectified  # noqa: E402
 from landmarks.data.synthetic.lighting import lighting_at  # noqa: E402
 from landmarks.realtime import repeat_in_flight  # noqa: E402
+from stages.cli import compose_config, layout_of  # noqa: E402
 
 OLD = dict(n_octave_layers=5, keypoints_per_kpx=0.0)  # the default before this benchmark
 # name -> (SiftAligner keyword arguments, matching: "dense" | "band" | "flann" | "float16")
@@ -95,45 +97,45 @@ LEVERS: dict[str, tuple[dict, str]] = {
 }
 
 
-@dataclass
-class Group:
-    name: str
-    images: dict[str, np.ndarray]
-    pairs: list[tuple[str, str, float]]
-    subsets: dict[str, np.ndarray] = field(default_factory=dict)  # subset name -> bool mask over pairs
+# A group of pairs: its images, pairs (map id, query id, gt px at the evaluation width), failure threshold and the
+# subsets the table reports (``EvalSet``: the real sets as the pipeline pairs and rectifies them).
+Group = EvalSet
+# The last place (0-based, path order) SIFT's default was tuned on: planetarium places 1-3, stromovka 0-50.
+TUNE_PLACES = {"planetarium": 2, "stromovka": 50}
 
 
-def real_groups(data: Path) -> list[Group]:
-    groups = []
-    images, pairs = load_planetarium(data / "planetarium")
-    place = np.array([int(m[2:]) for m, _, _ in pairs])  # ids are VVPP: visit, place (1-based)
-    groups.append(Group("planetarium", images, pairs, {"tune": place <= 3, "held": place >= 4}))
-    images, pairs = load_stromovka(data / "stromovka")
-    place = np.array([int(m.split("/")[1]) for m, _, _ in pairs])
-    groups.append(Group("stromovka", images, pairs, {"tune": place <= 50, "held": place >= 51}))
+def real_groups(data: Path | None = None, overrides: list[str] = ()) -> list[Group] | None:
+    """The real sets (``real_sets``; None where one is missing), each split into the places SIFT's default was
+    tuned on (``tune``) and the held-out ones (``held``), by the query's place."""
+    groups = real_sets(data, overrides)
+    for g in groups or []:
+        last = TUNE_PLACES[g.name]
+        g.subsets = {"tune": g.places <= last, "held": g.places > last}
     return groups
 
 
-def synthetic_group(rectified: Path, traversals: tuple[int, ...] = (4, 5, 11, 12)) -> Group | None:
-    """The rectify stage's synthetic pairs of the chosen query traversals, labelled by the query's daylight."""
+def synthetic_group(rectified: Path, cfg: DictConfig, traversals: tuple[int, ...] = (4, 5, 11, 12)) -> Group | None:
+    """The rectify stage's synthetic pairs of the chosen query traversals, labelled by the query's daylight; the
+    failure threshold is the composed ``cfg``'s at the artifact's evaluation width."""
     if not (rectified / "pairs.csv").is_file():
         print(f"synthetic: skipped (no rectified artifact at {rectified}; run python -m stages.rectify)")
         return None
-    meta = json.loads((rectified / "meta.json").read_text())
-    records = pd.read_csv(rectified / "records.csv", dtype={"image_id": str}).set_index("image_id")
-    pairs_df = pd.read_csv(rectified / "pairs.csv", dtype={"map_id": str, "query_id": str})
-    pairs_df = pairs_df[records.loc[pairs_df.query_id, "traversal"].isin(traversals).to_numpy()]
-    seed = int(meta["source_meta"]["seed"])
-    levels = int(meta["pyramid_levels"])
-    images, pairs, day = {}, [], []
-    for r in pairs_df.itertuples():
-        for image_id in (r.map_id, r.query_id):
+    rect = Rectified.open(rectified)
+    seed = int(rect.meta["source_meta"]["seed"])
+    records = rect.record_by_id
+    images, pairs, day, places = {}, [], [], []
+    for p in rect.pairs:
+        if records[p.query_id].traversal not in traversals:
+            continue
+        for image_id in (p.map_id, p.query_id):
             if image_id not in images:
-                images[image_id] = pyramid_down(read_rgb(rectified / "images" / f"{image_id}.png"), levels)
-        pairs.append((r.map_id, r.query_id, float(r.gt_px)))
-        day.append(lighting_at(float(records.loc[r.query_id, "time"]), seed).sun_dir[2] > 0)
+                images[image_id] = rect.eval_image(image_id)
+        pairs.append((p.map_id, p.query_id, float(p.gt_px)))
+        places.append(records[p.query_id].place)
+        day.append(lighting_at(records[p.query_id].time, seed).sun_dir[2] > 0)
     day = np.array(day)
-    return Group("synthetic", images, pairs, {"day-vs-night": day, "night-vs-night": ~day})
+    return Group("synthetic", images, pairs, np.array(places), failure_px(cfg, int(rect.meta["eval_width"])),
+                 {"day-vs-night": day, "night-vs-night": ~day})
 
 
 @dataclass(frozen=True)
@@ -165,12 +167,13 @@ class WholeCalls:
         return self.lever(map_img, query_img)
 
 
-def make_lever(kwargs: dict, matching: str) -> Lever:
-    """The lever's aligners: the same one on both sides unless ``query`` overrides the query's extraction."""
+def make_lever(kwargs: dict, matching: str, bases: dict[str, dict]) -> Lever:
+    """The lever's aligners: the same one on both sides unless ``query`` overrides the query's extraction.
+    ``bases``: the composed SiftAligner settings of ``sift`` and ``sift_study`` (``sift_settings``)."""
     kwargs = dict(kwargs)
     query = kwargs.pop("query", None)
     # Every lever starts from conf/aligner/sift.yaml (the tuned baseline) or sift_study.yaml (the study's).
-    base = conf_settings("sift_study" if kwargs.pop("study", False) else "sift")
+    base = bases["sift_study" if kwargs.pop("study", False) else "sift"]
     aligner = SiftAligner(**{**base, **kwargs})
     return Lever(aligner, SiftAligner(**{**base, **kwargs, **query}) if query else aligner, matching)
 
@@ -256,7 +259,7 @@ def run_lever(lever: Lever, group: Group, timed: int, runs: int, workers: int) -
             **{f"{k}_ms": 1e3 * min(v, default=float("nan")) for k, v in times.items()}}
 
 
-def profile(images: list[np.ndarray]) -> None:
+def profile(images: list[np.ndarray], base: dict) -> None:
     """Detection, descriptors, matching and voting per number of octave layers, contrast threshold 0."""
     print(f"\nprofile: {len(images)} stromovka images at {images[0].shape[1]}x{images[0].shape[0]}, contrast 0")
     print(f"{'layers':>6s} {'kpx':>4s} {'keypts':>7s} {'detect':>7s} {'descr':>7s} {'dense':>7s} {'band':>7s} "
@@ -272,7 +275,7 @@ def profile(images: list[np.ndarray]) -> None:
             t0 = time.perf_counter()
             desc = [sift.compute(g, k)[1] for g, k in zip(grays, kps)]
             descr = (time.perf_counter() - t0) / len(grays)
-            aligner = SiftAligner(**{**conf_settings("sift"), "n_octave_layers": layers, "root_sift": False})
+            aligner = SiftAligner(**{**base, "n_octave_layers": layers, "root_sift": False})
             feats = [SiftFeatures(np.array([k.pt for k in kp], np.float32), d.astype(np.float32))
                      for kp, d in zip(kps, desc)]
             pairs = list(zip(feats[0::2], feats[1::2]))
@@ -296,8 +299,10 @@ def profile(images: list[np.ndarray]) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", type=Path, default=ROOT / ".." / "shared" / "data")
-    parser.add_argument("--synthetic", type=Path, default=ROOT / "results" / "synthetic" / "rectified")
+    parser.add_argument("--data", type=Path, default=None,
+                        help="a folder holding planetarium/ and stromovka/ (default: each conf's dataset.loader.root)")
+    parser.add_argument("--synthetic", type=Path, default=None,
+                        help="a rectified synthetic artifact (default: the synthetic dataset's, in the results layout)")
     parser.add_argument("--levers", default=",".join(LEVERS), help="comma-separated: " + ", ".join(LEVERS))
     parser.add_argument("--threads", type=int, default=2, help="OpenCV and BLAS threads")
     parser.add_argument("--profile-only", action="store_true")
@@ -305,20 +310,23 @@ def main() -> None:
     parser.add_argument("--timed-pairs", type=int, default=50, help="pairs per real set in the timing loops")
     parser.add_argument("--runs", type=int, default=3, help="timing runs (the smallest mean counts)")
     parser.add_argument("--workers", type=int, default=2, help="frames in flight in the flight loops")
-    args = parser.parse_args()
+    add_overrides(parser)
+    args = parse_args(parser)
     cv2.setNumThreads(args.threads)
-    if not args.data.is_dir():
-        print(f"skipped: no data folder at {args.data} (see ../shared/data/README.md)")
-        return
     unknown = [v for v in args.levers.split(",") if v not in LEVERS]
     if unknown:
         raise SystemExit(f"unknown levers {unknown}; known: {list(LEVERS)}")
+    with compose_config(["dataset=synthetic", *args.overrides]) as cfg:
+        bases = {name: sift_settings(cfg, name) for name in ("sift", "sift_study")}
+        rectified = args.synthetic or layout_of(cfg).rectified
 
-    groups = real_groups(args.data)
-    profile(list(groups[1].images.values())[:40])
+    groups = real_groups(args.data, args.overrides)
+    if groups is None:
+        return
+    profile(list(groups[1].images.values())[:40], bases["sift"])
     if args.profile_only:
         return
-    synthetic = synthetic_group(args.synthetic)
+    synthetic = synthetic_group(rectified, cfg)
     if synthetic is not None:
         groups.append(synthetic)
     for g in groups:
@@ -333,7 +341,7 @@ def main() -> None:
           + "  ".join(f"{'mean/med/fail%':20s}" for _ in columns))
     table = {}
     for name in args.levers.split(","):
-        lever = make_lever(*LEVERS[name])
+        lever = make_lever(*LEVERS[name], bases)
         results = {g.name: run_lever(lever, g, args.timed_pairs if g.name != "synthetic" else 0, args.runs,
                                      args.workers) for g in groups}
         # Timings over the real sets' pairs (the robot's images, 320 x 120); accuracy per group.
@@ -342,8 +350,9 @@ def main() -> None:
         timing = {k: float(np.mean([r[k] for r in real])) for k in keys}
         cells, row = [], dict(timing)
         for g, s in columns:
-            err = results[g]["err"][next(x for x in groups if x.name == g).subsets[s]]
-            mean, med, fail = float(err.mean()), float(np.median(err)), float(100 * np.mean(err > FAIL_PX))
+            group = next(x for x in groups if x.name == g)
+            err = results[g]["err"][group.subsets[s]]
+            mean, med, fail = float(err.mean()), float(np.median(err)), float(100 * np.mean(err > group.fail_px))
             cells.append(f"{mean:6.2f}/{med:5.2f}/{fail:5.1f}   ")
             row[f"{g}/{s}"] = {"mean_px": mean, "median_px": med, "failure_pct": fail}
         table[name] = row

@@ -2,21 +2,22 @@
 on planetarium places 1-3 and stromovka places 0-50, the places SIFT's default was tuned on (``sift_speed``'s
 ``tune`` subsets); the held-out places and the synthetic world are never read here.
 
-    PYTHONPATH=src:. python benchmarks/tune_learned.py --aligner aliked_lightglue \
-        --grid 'backend.detection_threshold=0.2,0.05' --grid 'glue.filter_threshold=0.1,0.3' [--data ../shared/data]
+    python -m benchmarks.tune_learned --aligner aliked_lightglue \
+        --grid 'backend.detection_threshold=0.2,0.05' --grid 'glue.filter_threshold=0.1,0.3' [--data ../shared/data] \
+        [key=value ...]
 
 Each ``--grid`` is ``<key under aligner.impl>=<v1>,<v2>,...`` (or a whole key from ``aligner.``, for a value
 that the aligner's conf interpolates from a part it composes); every combination of the grids runs (the first value
 of each is conf's, so the first row is the aligner as conf has it). Prints per variant: mean / median absolute error
-(px at 320 wide) and failures (error > 70 px) on each set's tune pairs and on both pooled (the objective: the
-lowest pooled mean wins), and the mean ms of a repeat with the map side at teach time.
+(px at 320 wide) and failures (error > score.failure_px, 70 px at 320 wide) on each set's tune pairs and on both
+pooled (the objective: the lowest pooled mean wins), and the mean ms of a repeat with the map side at teach time.
+The ``key=value`` overrides (Hydra's, as the stages take them) apply to every variant and to the data sets.
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
-import sys
 import time
 from pathlib import Path
 
@@ -24,11 +25,9 @@ import cv2
 import numpy as np
 import torch
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from local_features import build  # noqa: E402
-from sift_speed import real_groups  # noqa: E402
-from tune_sift import FAIL_PX  # noqa: E402
+from benchmarks import add_overrides, parse_args
+from benchmarks.local_features import build
+from benchmarks.sift_speed import real_groups
 
 
 def tune_errors(aligner, group) -> tuple[np.ndarray, float]:
@@ -45,29 +44,31 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--aligner", required=True)
     parser.add_argument("--grid", action="append", default=[], help="key=v1,v2 under aligner.impl (repeatable)")
-    parser.add_argument("--data", type=Path, default=ROOT / ".." / "shared" / "data")
+    parser.add_argument("--data", type=Path, default=None,
+                        help="a folder holding planetarium/ and stromovka/ (default: each conf's dataset.loader.root)")
     parser.add_argument("--threads", type=int, default=2, help="OpenCV, BLAS and torch threads")
-    args = parser.parse_args()
-    if not args.data.is_dir():
-        print(f"skipped: no data folder at {args.data} (see ../shared/data/README.md)")
-        return
+    add_overrides(parser)
+    args = parse_args(parser)
     cv2.setNumThreads(args.threads)
     torch.set_num_threads(args.threads)
-    groups = real_groups(args.data)
+    groups = real_groups(args.data, args.overrides)
+    if groups is None:
+        return
+    fail_px = groups[0].fail_px
     keys = [g.split("=", 1)[0] for g in args.grid]
     values = [g.split("=", 1)[1].split(",") for g in args.grid]
-    print(f"{args.aligner} on the tune places; errors in px at 320 wide, failures: error > {FAIL_PX:g} px")
+    print(f"{args.aligner} on the tune places; errors in px at 320 wide, failures: error > {fail_px:g} px")
     print("| variant | " + " | ".join(f"{g.name} tune" for g in groups) + " | pooled | ms per repeat |")
     print("|---|" + "---|" * (len(groups) + 2))
     for combo in itertools.product(*values) if keys else [()]:
         overrides = [f"{k if k.startswith('aligner.') else 'aligner.impl.' + k}={v}" for k, v in zip(keys, combo)]
-        aligner = build(args.aligner, overrides)
+        aligner = build(args.aligner, [*args.overrides, *overrides])
         errs, secs = zip(*(tune_errors(aligner, g) for g in groups))
-        cells = [f"{e.mean():.2f} / {np.median(e):.2f}, {100 * np.mean(e > FAIL_PX):.1f} %" for e in errs]
+        cells = [f"{e.mean():.2f} / {np.median(e):.2f}, {100 * np.mean(e > fail_px):.1f} %" for e in errs]
         pooled = np.concatenate(errs)
         label = ", ".join(f"{k}={v}" for k, v in zip(keys, combo)) or "conf"
         print(f"| {label} | " + " | ".join(cells) + f" | {pooled.mean():.2f} / {np.median(pooled):.2f}, "
-              f"{100 * np.mean(pooled > FAIL_PX):.1f} % | {1e3 * np.mean(secs):.1f} |", flush=True)
+              f"{100 * np.mean(pooled > fail_px):.1f} % | {1e3 * np.mean(secs):.1f} |", flush=True)
 
 
 if __name__ == "__main__":

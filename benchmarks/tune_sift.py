@@ -1,48 +1,131 @@
 """Tune the SIFT baseline on the real data sets: error and speed of each variant, and the sign convention check.
 
-    PYTHONPATH=src python benchmarks/tune_sift.py [--data ../shared/data] [--variants default,study-ratio]
-                                                  [--datasets planetarium,stromovka] [--limit N]
+    python -m benchmarks.tune_sift [--variants default,study-ratio] [--datasets planetarium,stromovka] [--limit N]
+                                   [--data ../shared/data] [key=value ...]
 
-Data (../shared/data/README.md): all images 1024 x 384, preprocessed as the pipeline does (resize to 640 wide,
-INTER_AREA, then one pyrDown: 320 x 120); ground truth in px at 1024 wide, scaled by 320 / 1024.
+Each data set is the pipeline's: conf/dataset/<name>.yaml composed with the overrides as a stage composes it
+(``stages.cli.compose_config``), its loader's images and pairs split into folds as the rectify stage splits them (the
+pairs a fold evaluates; with PlaceFolds every pair), each image resized to the working width (rectify.width,
+INTER_AREA) and brought down the pyramid (rectify.pyramid_levels) to the evaluation width, the ground truth scaled
+alike (``landmarks.data.rectify_dataset.plan_rectify``). ``--data DIR`` reads each set from DIR/<name> instead of
+its conf's ``dataset.loader.root``. On ../shared/data (its README): 1024 x 384 images, evaluated at 320 x 120;
 - planetarium: 5 places x 12 visits; every pair of visits i < j of a place (330 pairs): map = visit i,
-  query = visit j, gt = angles[place][j] - angles[place][i].
-- stromovka: map season_00/N, query season_01/N, gt = dx of line N of season_01/displacements.txt (101 pairs).
+  query = visit j, gt = angles[place][j] - angles[place][i];
+- stromovka: map season_00/N, query season_01/N, gt = dx of line N of season_01/displacements.txt minus
+  season_00's (zero) (101 pairs).
 
-Prints per variant and data set: mean / median absolute error (px at 320 wide), failure rate (error > 70 px),
-undecided count and seconds per pair (aligner call: extraction + matching + voting). Then checks the sign of the
-ground truth: the default variant's estimates must agree with +gt, not -gt.
+Prints per variant and data set: mean / median absolute error (px at the evaluation width, 320), failure rate
+(error > score.failure_px, 70 px at 320 wide), undecided count and seconds per pair (aligner call: extraction +
+matching + voting). Then checks the sign of the ground truth: the default variant's estimates must agree with +gt,
+not -gt.
 """
 
 from __future__ import annotations
 
 import argparse
-import itertools
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
 import numpy as np
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
 
-from omegaconf import OmegaConf
-
+from benchmarks import add_overrides, parse_args
 from landmarks.align.sift import SiftAligner
+from landmarks.data.rectify import pyramid_down, rectify_image
+from landmarks.data.rectify_dataset import calibration_from, plan_rectify, rectify_labels, rectify_params
+from stages.cli import component, compose_config, resolve_path
+from stages.rectify import load_dataset
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
-#: The width the pixel parameters are stated at (conf/rectify.yaml, the one value).
-REFERENCE_WIDTH = int(OmegaConf.load(CONF / "rectify.yaml").reference_width)
+REAL_SETS = ("planetarium", "stromovka")
 
 
-def conf_settings(aligner: str) -> dict:
-    """``SiftAligner`` keyword arguments of conf/aligner/<aligner>.yaml (a file without a defaults list)."""
-    impl = OmegaConf.to_container(OmegaConf.load(CONF / "aligner" / f"{aligner}.yaml").impl, resolve=False)
+@dataclass
+class EvalSet:
+    """A data set's evaluated pairs at the evaluation width, as the pipeline pairs and rectifies them."""
+
+    name: str
+    images: dict[str, np.ndarray]  # image id -> RGB at the evaluation width
+    pairs: list[tuple[str, str, float]]  # (map id, query id, gt px at the evaluation width), in pair-id order
+    places: np.ndarray  # each pair's query place (0-based, path order)
+    fail_px: float  # score.failure_px at the evaluation width
+    subsets: dict[str, np.ndarray] = field(default_factory=dict)  # subset name -> bool mask over pairs
+    labels: dict[str, np.ndarray] | None = None  # image id -> label image at the working size (synthetic world)
+
+
+def failure_px(cfg: DictConfig, eval_width: int) -> float:
+    """The failure threshold (score.failure_px, stated at score.reference_width) at ``eval_width``."""
+    return float(cfg.score.failure_px) * eval_width / float(cfg.score.reference_width)
+
+
+def sift_settings(cfg: DictConfig, aligner: str = "sift") -> dict:
+    """``SiftAligner`` keyword arguments of the composed conf/aligner/<aligner>.yaml (sift: the baseline, sift_study:
+    the study's), resolved as the stages resolve them."""
+    impl = OmegaConf.to_container(component(cfg, "aligner", aligner).impl, resolve=True)
     impl.pop("_target_")
-    return {**impl, "reference_width": REFERENCE_WIDTH}
+    return impl
 
-WIDTH = 320
-SOURCE_WIDTH = 1024
-FAIL_PX = float(OmegaConf.load(CONF / "score.yaml").failure_px)  # the failure threshold at REFERENCE_WIDTH
+
+def evaluation_set(cfg: DictConfig, limit: int = 0, spread: bool = False) -> EvalSet:
+    """The composed dataset's evaluated pairs and their images at the evaluation width: its loader, split and
+    rectification as the rectify stage has them (without writing anything). ``limit``: only the first ``limit``
+    pairs (0: all), or with ``spread`` that many spread evenly over them. Where the dataset has label images (the
+    synthetic world), ``labels`` holds each image's at the working size, as the rectified artifact stores them."""
+    params = rectify_params(OmegaConf.to_container(cfg.rectify, resolve=True))
+    raw = cfg.dataset.get("calibration")
+    calibration = calibration_from(OmegaConf.to_container(raw, resolve=True) if isinstance(raw, DictConfig) else raw)
+    dataset = load_dataset(cfg)
+    plan = plan_rectify(dataset, instantiate(cfg.dataset.split), params, calibration)
+    evaluated = sorted(pid for fold in plan.folds for pid in fold.eval_pair_ids)
+    if limit and spread:
+        evaluated = [evaluated[i] for i in np.unique(np.linspace(0, len(evaluated) - 1, limit).round().astype(int))]
+    elif limit:
+        evaluated = evaluated[:limit]
+    table = plan.pairs.set_index("pair_id").loc[evaluated]
+    images: dict[str, np.ndarray] = {}
+    labels: dict[str, np.ndarray] | None = {} if dataset.read_labels is not None else None
+    for image_id in (i for r in table.itertuples() for i in (r.map_id, r.query_id)):
+        if image_id not in images:
+            working = rectify_image(dataset.read_image(image_id), plan.size, plan.calibration)
+            images[image_id] = pyramid_down(working, params.pyramid_levels)
+            if labels is not None:
+                labels[image_id] = rectify_labels(dataset.read_labels(image_id), plan.size)
+    pairs = [(r.map_id, r.query_id, float(r.gt_px)) for r in table.itertuples()]
+    places = np.array([dataset.record(q).place for _, q, _ in pairs], int)
+    return EvalSet(dataset.name, images, pairs, places, failure_px(cfg, plan.eval_width), labels=labels)
+
+
+def dataset_overrides(name: str, data: Path | None, overrides: list[str]) -> list[str]:
+    """The overrides that compose data set ``name``: ``dataset=<name>``, its root in ``data`` when given, the rest."""
+    root = [f"dataset.loader.root={(data / name).resolve()}"] if data is not None else []
+    return [f"dataset={name}", *root, *overrides]
+
+
+def missing_root(cfg: DictConfig) -> str | None:
+    """One line where the composed dataset's folder is not there (the script is then skipped, not failed)."""
+    root = cfg.dataset.loader.get("root")
+    if root is None or resolve_path(root).is_dir():
+        return None
+    return f"skipped: no {cfg.dataset.name} data at {resolve_path(root)} (see ../shared/data/README.md)"
+
+
+def real_sets(data: Path | None = None, overrides: list[str] = (), names=REAL_SETS,
+              limit: int = 0) -> list[EvalSet] | None:
+    """The real data sets' evaluated pairs (``evaluation_set``), each composed with ``overrides``; None, having said
+    so in one line, where a set's folder is missing."""
+    sets = []
+    for name in names:
+        with compose_config(dataset_overrides(name, data, list(overrides))) as cfg:
+            line = missing_root(cfg)
+            if line:
+                print(line)
+                return None
+            sets.append(evaluation_set(cfg, limit))
+    return sets
+
 
 # name -> constructor keyword arguments of SiftAligner. PLAIN is OpenCV's SIFT at contrast threshold 0 (the study's
 # extraction); each line changes one thing against a neighbour, so the table reads as an ablation: matching rule,
@@ -70,50 +153,7 @@ VARIANTS: dict[str, dict] = {
 }
 
 
-def preprocess(rgb: np.ndarray) -> np.ndarray:
-    """The pipeline's evaluation resolution: resize to 640 wide (aspect kept, INTER_AREA), then pyrDown."""
-    h, w = rgb.shape[:2]
-    half = cv2.resize(rgb, (2 * WIDTH, int(round(h * 2 * WIDTH / w))), interpolation=cv2.INTER_AREA)
-    return cv2.pyrDown(half)
-
-
-def read_rgb(path: Path) -> np.ndarray:
-    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if bgr is None:
-        raise SystemExit(f"{path}: cannot read image")
-    return preprocess(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
-
-
-Pairs = list[tuple[str, str, float]]  # (map id, query id, gt px at WIDTH)
-
-
-def load_planetarium(root: Path) -> tuple[dict[str, np.ndarray], Pairs]:
-    angles = np.loadtxt(root / "ground_truth" / "angles.txt")  # (place, visit)
-    images, pairs = {}, []
-    for place in range(angles.shape[0]):
-        for visit in range(angles.shape[1]):
-            name = f"{visit + 1:02d}{place + 1:02d}"
-            images[name] = read_rgb(root / "images" / f"{name}.png")
-        for i, j in itertools.combinations(range(angles.shape[1]), 2):
-            gt = (angles[place, j] - angles[place, i]) * WIDTH / SOURCE_WIDTH
-            pairs.append((f"{i + 1:02d}{place + 1:02d}", f"{j + 1:02d}{place + 1:02d}", gt))
-    return images, pairs
-
-
-def load_stromovka(root: Path) -> tuple[dict[str, np.ndarray], Pairs]:
-    dx = np.loadtxt(root / "season_01" / "displacements.txt")[:, 0]
-    images, pairs = {}, []
-    for i, d in enumerate(dx):
-        images[f"s0/{i}"] = read_rgb(root / "season_00" / f"{i:09d}.png")
-        images[f"s1/{i}"] = read_rgb(root / "season_01" / f"{i:09d}.png")
-        pairs.append((f"s0/{i}", f"s1/{i}", d * WIDTH / SOURCE_WIDTH))
-    return images, pairs
-
-
-LOADERS = {"planetarium": load_planetarium, "stromovka": load_stromovka}
-
-
-def evaluate(aligner, images: dict[str, np.ndarray], pairs: Pairs) -> dict:
+def evaluate(aligner, images: dict[str, np.ndarray], pairs: list[tuple[str, str, float]]) -> dict:
     """Estimates, errors, undecided count and mean seconds per pair of ``aligner`` on ``pairs``."""
     est, gt, ok, seconds = [], [], [], 0.0
     for map_id, query_id, g in pairs:
@@ -144,36 +184,40 @@ def sign_check(name: str, r: dict) -> bool:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    default_data = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
-    parser.add_argument("--data", type=Path, default=default_data)
+    parser.add_argument("--data", type=Path, default=None,
+                        help="a folder holding the data sets (DIR/<name>; default: each conf's dataset.loader.root)")
     parser.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated names: " + ", ".join(VARIANTS))
-    parser.add_argument("--datasets", default="planetarium,stromovka")
+    parser.add_argument("--datasets", default=",".join(REAL_SETS))
     parser.add_argument("--limit", type=int, default=0, help="use only the first N pairs of each data set (0: all)")
-    args = parser.parse_args()
+    add_overrides(parser)
+    args = parse_args(parser)
 
-    if not args.data.is_dir():
-        print(f"skipped: no data folder at {args.data} (see ../shared/data/README.md)")
-        return
     unknown = [v for v in args.variants.split(",") if v not in VARIANTS]
     if unknown:
         raise SystemExit(f"unknown variants {unknown}; known: {list(VARIANTS)}")
     cv2.setNumThreads(1)  # timings per pair on one core, comparable between variants and machines
 
-    data = {}
+    data, base = {}, {}
     for name in args.datasets.split(","):
-        images, pairs = LOADERS[name](args.data / name)
-        data[name] = (images, pairs[: args.limit] if args.limit else pairs)
-        print(f"{name}: {len(data[name][1])} pairs, images {next(iter(images.values())).shape}")
+        with compose_config(dataset_overrides(name, args.data, args.overrides)) as cfg:
+            line = missing_root(cfg)
+            if line:
+                print(line)
+                return
+            data[name] = evaluation_set(cfg, args.limit)
+            base[name] = sift_settings(cfg)  # conf/aligner/sift.yaml: every variant overrides it
+        print(f"{name}: {len(data[name].pairs)} pairs, images {next(iter(data[name].images.values())).shape}")
 
     print(f"\n{'variant':26s} {'dataset':12s} {'mean':>7s} {'median':>7s} {'fail%':>6s} {'undec':>5s} {'s/pair':>7s}")
     results = {}
     for variant in args.variants.split(","):
-        aligner = SiftAligner(**{**conf_settings("sift"), **VARIANTS[variant]})
-        for name, (images, pairs) in data.items():
-            r = evaluate(aligner, images, pairs)
+        for name, evalset in data.items():
+            aligner = SiftAligner(**{**base[name], **VARIANTS[variant]})
+            r = evaluate(aligner, evalset.images, evalset.pairs)
             results[variant, name] = r
             print(f"{variant:26s} {name:12s} {r['err'].mean():7.2f} {np.median(r['err']):7.2f} "
-                  f"{100 * np.mean(r['err'] > FAIL_PX):6.1f} {r['undecided']:5d} {r['s_per_pair']:7.3f}", flush=True)
+                  f"{100 * np.mean(r['err'] > evalset.fail_px):6.1f} {r['undecided']:5d} {r['s_per_pair']:7.3f}",
+                  flush=True)
 
     variants = args.variants.split(",")
     check = "default" if "default" in variants else variants[0]

@@ -15,6 +15,13 @@ defaults:
   - report
   - navigate
   - teach
+  # the studies behind the results page, each a stage of its own (conf/studies/<name>.yaml)
+  - studies/ceiling
+  - studies/versus_baseline
+  - studies/detector_crossval
+  - studies/detector_labels
+  - studies/baseline_by_hour
+  - results_page
   # multirun launcher: local (joblib, default) or slurm (submitit); conf/hydra/launcher/
   - override hydra/launcher: local
   # Log to the terminal only: no log files in the project root.

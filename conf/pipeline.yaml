@@ -31,6 +31,7 @@ layout:
   navigation: navigation  # the navigate stage's folder
   navigation_plan: navigation_plan.json  # what navigate drives (plan_navigation: combinations, latencies, their inputs)
   code: code              # the code stage's digests: <results>/code/<stage>[/<plug-in>].json
+  studies: studies       # the studies' outputs: <dataset>/studies/<name>.{json,md} (and a folder of their own files)
   summary: summary.md     # across datasets, under <results>/
   method_metrics: method_metrics.json   # mask quality and detector mAP per method (DVC metrics)
   metrics: metrics.json   # inside a method's masks or models folder

@@ -9,6 +9,7 @@ defaults:
   - dataset@datasets.planetarium: planetarium
   - dataset@datasets.stromovka: stromovka
   - dataset@datasets.synthetic: synthetic
+  - dataset@datasets.synthetic_tiny: synthetic_tiny
   - method@methods.autodidact32: autodidact32
   - method@methods.autodidact64: autodidact64
   - method@methods.none: none

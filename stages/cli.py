@@ -1,26 +1,30 @@
-"""The stages' Hydra glue (not a stage): the entry point, the one-line error policy, the results layout of a
-composed config, which combinations a run covers, and what produced a result (commit, config hash).
+"""The stages' Hydra glue (not a stage): the entry point and the same composition in this process (``compose_config``,
+for scripts), the one-line error policy, the results layout of a composed config, which combinations a run covers,
+and what produced a result (commit, config hash).
 
 Everything else a stage needs is in the ``landmarks`` library; no stage imports another stage.
 """
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import functools
 import os
 import subprocess
 import sys
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Callable
 
 import hydra
 import hydra.utils
-from hydra import compose
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import InstantiationException
 from hydra.utils import get_class
-from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 
 from landmarks.artifacts import Combination, Layout
 from landmarks.artifacts.settings import settings_hash
@@ -95,6 +99,42 @@ def stage_main(fn: Callable[[DictConfig], None]) -> Callable[[], None]:
         _hydra_entry()
 
     return entry
+
+
+@contextlib.contextmanager
+def compose_config(overrides: Sequence[str] = (), check: bool = True) -> Iterator[DictConfig]:
+    """``with compose_config(["dataset=planetarium", "+aligner=sift"]) as cfg``: the configuration that
+    ``python -m stages.<name> <overrides>`` hands its stage, composed in this process (scripts that print figures,
+    e.g. ``benchmarks/``, use it; the stages themselves keep ``stage_main``).
+
+    As on the command line: ``method=x`` / ``aligner=x`` are read as ``+method=x`` / ``+aligner=x``; Hydra's own config
+    is registered (``HydraConfig``), so that ``component`` composes another method or aligner with these overrides;
+    with ``check``, the config is checked as a stage's is (``check_config``: ``StageError``, one line). Inside the block
+    Hydra is initialised on conf/ (``component`` and ``compose`` work there); afterwards Hydra's global state is as it
+    was. Only overrides, not Hydra's flags (``-m`` and the like): a multirun is the stages' own.
+    """
+    overrides = [str(o) for o in overrides]
+    flags = [o for o in overrides if o.startswith("-")]
+    if flags:
+        raise ValueError(f"{flags[0]}: compose_config takes Hydra overrides (key=value), not Hydra's flags")
+    saved = HydraConfig.instance().cfg
+    outer = GlobalHydra.instance().hydra  # a composition (or an in-process stage run) this one is nested in
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+            cfg = compose(config_name="config", overrides=_normalise_selection_overrides(overrides),
+                          return_hydra_config=True)
+            HydraConfig.instance().set_config(cfg)
+            with open_dict(cfg):
+                del cfg["hydra"]
+            if check:
+                check_config(cfg)
+            yield cfg
+    finally:
+        HydraConfig.instance().cfg = saved
+        GlobalHydra.instance().clear()
+        if outer is not None:
+            GlobalHydra.instance().initialize(outer)
 
 
 # Stage-level keys checked when the config is composed (issue 33): the key, a test of its value, what it must be,

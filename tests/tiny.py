@@ -18,23 +18,39 @@ from pathlib import Path
 
 from conftest import PROJECT_ROOT
 
+def _flat_overrides(node, prefix: str) -> list[str]:
+    """``key=value`` overrides of a YAML mapping's leaves (``null`` for None), keys under ``prefix``."""
+    out = []
+    for key, value in node.items():
+        if isinstance(value, dict):
+            out += _flat_overrides(value, f"{prefix}{key}.")
+        else:
+            out.append(f"{prefix}{key}={'null' if value is None else value}")
+    return out
+
+
+def _conf_overrides(relative: str, prefix: str) -> list[str]:
+    """A conf file's own values as overrides (its ``defaults`` and names left out): the tests' world is the one
+    ``make smoke`` runs, written once in conf/."""
+    import yaml
+
+    node = yaml.safe_load((PROJECT_ROOT / "conf" / relative).read_text())
+    node.pop("defaults", None)
+    node.pop("name", None)
+    node.get("loader", {}).pop("name", None)
+    return _flat_overrides(node, prefix)
+
+
+# The tiny world (conf/dataset/synthetic_tiny.yaml) and the smoke run's short training (conf/experiment/smoke.yaml),
+# under the default dataset's name: the tests' results folder is <results>/synthetic.
 TINY = [
     "dataset=synthetic",
-    "dataset.loader.n_places=6",
-    "dataset.loader.n_traversals=5",
-    "dataset.loader.width=320",
-    "dataset.loader.height=160",
-    "dataset.split.n_eval_traversals=1",
-    "dataset.max_train_images=10",
-    "rectify.width=320",
-    "train.epochs=1",
-    "train.warmup_iters=2",
-    "model.weights=null",
+    *_conf_overrides("dataset/synthetic_tiny.yaml", "dataset."),
+    *_conf_overrides("experiment/smoke.yaml", ""),
     # float32 wherever the tests run, whatever the CPU's bfloat16 kernels ("auto" picks bfloat16 only where they are
     # native); bfloat16 is forced in test_detect_train.py, test_detect_infer.py and test_detect_stability.py
     "train.precision=float32",
     "infer.precision=float32",
-    "n_jobs=1",
 ]
 # The shared tiny run (conftest's ``tiny_run``) covers two of the study's mask methods, every aligner for each, and
 # the baseline: every stage and every aligner is exercised, at half the cost of all four methods.
