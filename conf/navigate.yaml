@@ -29,14 +29,15 @@ repeat:
   abort_m: 3.0              # a run more than this far off the path is lost and stops
 # Fixed latencies (seconds from a view to its correction), per combination: an entry by name wins, else `sift` for
 # the SIFT-only combinations (none-*) and `landmark` for the others; perfect and none 0. Set once from measured
-# runs on 2 idle cores (README, bench_realtime: SIFT with teach-time map features 77 ms per pair; the detector
-# 98-109 ms per frame in bfloat16 plus matching ~50 ms).
+# runs on 2 idle cores: SIFT with teach-time map features, from bench_realtime's run before the SIFT speed work
+# (docs/benchmarks.md; docs/sift_speed.md measures today's default, faster); a landmark combination: the detector
+# per frame in bfloat16 plus matching (docs/benchmarks.md, the bench_realtime table).
 latencies:
   sift: 0.08
   landmark: 0.16
-  # The learned baselines' own (issue 31, docs/features.md), a pair with teach-time map features, 1 thread: XFeat
-  # 14.6-16.2 ms; ALIKED (the strongest, driven as the baseline representative) 93-94 ms channels-last, idle; the
-  # LightGlue ones (driven only when named) 616 and 903 ms on a loaded machine: upper bounds
+  # The learned baselines' own (issue 31, docs/features.md: "Frame rate" and "Threads"), a pair with teach-time map
+  # features, 1 thread: XFeat; ALIKED (the strongest, driven as the baseline representative) channels-last, idle;
+  # the LightGlue ones (driven only when named) from the tuning runs on a loaded machine: upper bounds
   none-xfeat: 0.016
   none-aliked: 0.094
   none-aliked_lightglue: 0.62

@@ -14,7 +14,7 @@ impl:
   window_px: 12.0
   min_votes: 1
   reference_width: ${rectify.reference_width}
-  keypoints_per_kpx: 0.0   # no keypoint budget: every keypoint of contrast threshold 0 counts (benchmarks/sift_speed.py)
+  keypoints_per_kpx: 0.0   # no keypoint budget: every keypoint of contrast threshold 0 counts (docs/sift_speed.md)
   contrast_threshold: 0.0
   edge_threshold: 10.0
   sigma: 1.6

@@ -17,7 +17,7 @@ conditions:
   _target_: landmarks.data.conditions.SeasonConditions
 calibration: null
 # Masks and training use at most this many training images per fold (null: all).
-max_train_images: 60        # per fold: keeps the four detectors within ~25 min on 2 CPU cores
+max_train_images: 60        # per fold: keeps the four detectors' training short on 2 CPU cores (results/stromovka/timing.md)
 # Per-dataset overrides of mask-method parameters (merged into conf/method/<name>.yaml impl).
 method_overrides:
   # Two visits (summer, winter) give a visibility series of two samples: no period can be told apart, so the

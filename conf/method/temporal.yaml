@@ -27,7 +27,7 @@ impl:
                             # bins and the day-night cycle (24 h) outside. The 24 h band, for one stage:
                             #   +method=temporal method.impl.period_max=86400
                             # for every stage of the pipeline: +dataset.method_overrides.temporal.period_max=86400
-                            # (README, "The synthetic world's night"; benchmarks/mask_quality.py measures both)
+                            # (docs/world.md; `python -m benchmarks.mask_quality` measures both)
   square: 40
   keep_top: 1.0
   refine:

@@ -3,7 +3,7 @@
 Two backbones, both with a four-level feature pyramid (strides 4, 8, 16, 32, plus the FPN's max-pooled
 fifth level), so both use the same anchor generator and RoI pooling:
 
-- ``"mobilenet_v2_fpn"``: MobileNetV2 features under an FPN; the faster on a CPU (``benchmarks/bench_detector.py``).
+- ``"mobilenet_v2_fpn"``: MobileNetV2 features under an FPN; the faster on a CPU (``python -m benchmarks.bench_detector``).
 - ``"resnet50_fpn"``: torchvision's ``maskrcnn_resnet50_fpn`` architecture.
 
 ``weights`` (a file path or an in-memory state dict) may be either

@@ -6,8 +6,8 @@ bfloat16, and hand float32 outputs on. Everything between them stays float32: an
 encoding, NMS, RoI pooling, the losses, and the weights themselves. (Autocast over the whole model would decode
 proposals in bfloat16, whose 8-bit mantissa rounds coordinates near 320 px to 2 px: degenerate boxes, and a
 NaN box loss within a few dozen training steps.) On a CPU with native bfloat16
-matrix units (Intel AMX or AVX512-BF16, used by oneDNN) this roughly halves the detector's inference time and
-cuts a training step by about a third (``benchmarks/bench_detector.py``); on a CPU without them bfloat16 is
+matrix units (Intel AMX or AVX512-BF16, used by oneDNN) this cuts the detector's inference time and a
+training step (docs/precision.md, ``python -m benchmarks.bench_detector``); on a CPU without them bfloat16 is
 emulated and slower, so ``"auto"`` picks it only where it is native. Results differ from float32 by rounding:
 the trained detectors and their scores are those of the precision the run used.
 """

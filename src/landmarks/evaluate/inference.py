@@ -7,7 +7,7 @@ correlated. Everything here takes **places as the units**: the place of a pair i
 
 - :func:`rank_meaningfulness_test`: one-sided test that an estimate carries positive information about the ground
   truth (Spearman's rank correlation on all pairs, place-block permutation null). Calibrated: see its docstring and
-  ``tests/test_evaluate_inference.py`` / ``benchmarks/calibration.py``.
+  ``tests/test_evaluate_inference.py`` / ``python -m benchmarks.calibration``.
 - :func:`place_means`: per-place mean of per-pair values (the unit of the paired tests).
 - :func:`wilcoxon_tests`: Wilcoxon signed-rank test of each combination against a reference on per-place mean
   errors, family corrected (Holm, statsmodels' ``multipletests``).

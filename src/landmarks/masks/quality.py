@@ -15,7 +15,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 # A static instance smaller than this share of the image is too small to count as missed (the masks' instance recall
-# here, the detections' in landmarks.detect.infer_folds; benchmarks/detector_world_labels.py's --min-area default).
+# here, the detections' in landmarks.detect.infer_folds and in the detector_labels study,
+# landmarks.evaluate.studies.detector_labels).
 MIN_INSTANCE_FRACTION = 0.001
 
 

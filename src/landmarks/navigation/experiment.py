@@ -5,12 +5,13 @@ Images: rendered at the camera's size and pyrDown'd to the evaluation size (``py
 does, or (``direct_render``) rendered at the evaluation size. Sensor noise, odometry error and start offset are
 seeded by (seed, condition, frame), so every combination of a condition sees the same world: a paired comparison.
 
-Cost model (wall time; 2 shared cores): each measurement renders one 640x320 view (~55 ms) and runs the sensor
-(SIFT ~0.1-0.25 s a pair; a landmark method ~0.3-0.5 s, mostly the network, on an idle machine); each landmark
-method also detects the map images it uses (~40 of 60, once). Frames per run = laps x 60 m x camera_hz /
-speed_mps. The defaults (1 m/s, a view every 2 m, 3 laps in the afternoon + 1 at night: 120 frames a run) take
-~50 s for perfect, none and SIFT together, and ~75 s per landmark combination at those costs; a loaded machine
-is slower, since every second of sensor time is a real second. With fixed latencies (``combinations.latencies``)
+Cost model (wall time; 2 shared cores): each measurement renders one 640x320 view (docs/world.md measures the
+renderer) and runs the sensor (SIFT: docs/sift_speed.md; a landmark method, mostly the network: docs/benchmarks.md;
+the run's own seconds per pair: ``results/<dataset>/timing.md``); each landmark method also detects the map images
+it uses (~40 of 60, once). Frames per run = laps x 60 m x camera_hz / speed_mps. The defaults (1 m/s, a view every
+2 m, 3 laps in the afternoon + 1 at night: 120 frames a run) take about frames x (render + sensor) per combination,
+plus the map's detections for a landmark one; a loaded machine is slower, since every second of sensor time is a
+real second. With fixed latencies (``combinations.latencies``)
 the trajectories are the same on any machine with the same detector precision; with measured ones (None) a run
 depends on the machine's speed and load, as a robot's would.
 """

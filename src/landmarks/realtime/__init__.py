@@ -2,7 +2,7 @@
 
 - :class:`SpeedProfile` / :func:`apply_profile`: inference-time levers on a trained Mask R-CNN (fewer RPN
   proposals, fewer detections, int8 dynamic quantisation of the box head's linear layers) that change no weight
-  the detector learned; whether accuracy holds is measured, not assumed (``benchmarks/bench_realtime.py``).
+  the detector learned; whether accuracy holds is measured, not assumed (``python -m benchmarks.bench_realtime``).
 - ``onnx_export.onnx_accelerated`` (``SpeedProfile(onnx=...)``): the detector's dense layers, or the whole graph,
   in ONNX Runtime: an inference-only export with the same detections (the optional extra ``[onnx]``).
 - :class:`RouteMap`: detections of the map images computed once, at teach time, so a frame costs one network run

@@ -11,9 +11,9 @@ Why only the dense parts: torchvision's exported whole-model graph merges the Ro
 ScatterElements that costs about as much as the box head, and pastes the masks in an ONNX Loop. Idle ONNX Runtime
 threads must not spin here, or they take the cores from the PyTorch operators in between.
 
-What it gives (2 CPU cores, 320 x 160, ``benchmarks/bench_realtime.py``): in isolation the backbone + FPN runs
-about twice as fast as in eager PyTorch (about 30 ms against 68 ms), but over a whole frame on 2 threads the
-gain measured nil (145 ms against 147 ms eager; the whole graph: 156 ms). It is kept as a lever to measure on
+What it gives (2 CPU cores, 320 x 160, ``python -m benchmarks.bench_realtime``; the figures: docs/benchmarks.md):
+in isolation the backbone + FPN runs faster than in eager PyTorch, but over a whole frame on 2 threads the gain
+measured nil, and the whole graph is slower than eager. It is kept as a lever to measure on
 other machines, not as a default, and so is an optional extra: ``pip install -e ".[onnx]"`` (``onnx`` and
 ``onnxruntime``, imported only when an export runs).
 """
