@@ -406,6 +406,39 @@ stages:
       - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.baseline_by_hour.name}.json
       - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.baseline_by_hour.name}.md
 
+  detector_crossval:
+    foreach: ${pipeline.datasets}
+    do:
+      cmd: python -m stages.detector_crossval dataset=${item}
+      deps:
+        - ${pipeline.results}/${item}/${pipeline.layout.rectified}
+        - ${pipeline.results}/${item}/${pipeline.layout.masks}
+        - ${pipeline.results}/${item}/${pipeline.layout.seeds}
+        - ${pipeline.results}/${pipeline.layout.code}/detector_crossval.json
+      params:
+        - studies.detector_crossval   # holds the resolved infer.min_score / mask_threshold / precision / threads
+        - model
+        - pipeline.methods
+        - pipeline.seeds
+      outs:
+        - ${pipeline.results}/${item}/${pipeline.layout.studies}/${studies.detector_crossval.name}.json
+        - ${pipeline.results}/${item}/${pipeline.layout.studies}/${studies.detector_crossval.name}.md
+
+  detector_labels:
+    cmd: python -m stages.detector_labels dataset=synthetic
+    deps:
+      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}
+      - ${pipeline.results}/synthetic/${pipeline.layout.masks}
+      - ${pipeline.results}/synthetic/${pipeline.layout.seeds}
+      - ${pipeline.results}/${pipeline.layout.code}/detector_labels.json
+    params:
+      - studies.detector_labels   # holds the resolved infer.max_area_fraction
+      - pipeline.methods
+      - pipeline.seeds
+    outs:
+      - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.detector_labels.name}.json
+      - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.detector_labels.name}.md
+
   # The results page and the README's answer, across datasets (as the summary, the datasets' files are listed here:
   # add a dataset's lines when you add it to pipeline.datasets). The page and its facts are committed to git
   # (cache: false); the stage also rewrites the answer block of README.md, between its markers.

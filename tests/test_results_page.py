@@ -87,7 +87,7 @@ def test_the_committed_readme_answer_is_the_committed_facts():
     assert read_block((PROJECT / "README.md").read_text()) == answer_markdown(facts), (
         "README.md's answer block differs from what `python -m stages.results_page` writes from docs/results.json: "
         "re-run the stage (never edit the block by hand)")
-    assert answer_markdown(facts).replace("](docs/", "](") in (PROJECT / "docs" / "results.md").read_text()
+    assert answer_markdown(facts, link=False) in (PROJECT / "docs" / "results.md").read_text()
 
 
 def test_the_stage_writes_the_page_facts_and_block_the_same_bytes_twice(tmp_path):
@@ -128,3 +128,14 @@ def test_no_scores_and_no_markers_are_one_line(tmp_path):
     (results / "synthetic" / "scores.json").write_text(json.dumps({"none-aliked": {}}))
     run = run_stage_inprocess("results_page", results, *out, check=False)
     assert run.returncode == 2 and "README.md: no answer block" in run.error
+
+
+def test_a_broken_scores_file_is_one_line_naming_it(tmp_path):
+    results = tmp_path / "results"
+    (results / "synthetic").mkdir(parents=True)
+    (results / "synthetic" / "scores.json").write_text('{"none-aliked": ')
+    out = [f"results_page.markdown={tmp_path / 'page.md'}", f"results_page.facts={tmp_path / 'facts.json'}",
+           f"results_page.readme={tmp_path / 'README.md'}"]
+    run = run_stage_inprocess("results_page", results, *out, check=False)
+    assert run.returncode == 2 and "scores.json: not valid JSON" in run.error and "re-run the stage" in run.error
+    assert not (tmp_path / "page.md").exists()

@@ -186,8 +186,8 @@ def _standing(best: Mapping | None) -> str:
     return "better" if iv["high"] < 0 else "worse" if iv["low"] > 0 else "no difference shown"
 
 
-def answer_markdown(facts: Mapping) -> str:
-    """The README's answer, from :func:`page_facts`' output alone."""
+def answer_markdown(facts: Mapping, *, link: bool = True) -> str:
+    """The README's answer, from :func:`page_facts`' output alone; ``link``: end with a link to the page."""
     strongest, sift = facts["strongest"], facts["sift"]
     cells = [(name, cond, c) for name, d in facts["datasets"].items() for cond, c in d["conditions"].items()]
     standings = [_standing(c["best_landmark"]) for _, _, c in cells]
@@ -221,7 +221,8 @@ def answer_markdown(facts: Mapping) -> str:
                 lines.append(f"  - `{method}`'s detector puts {_pct(det['detector_on_static'])} of its detected area "
                              f"on the world's static structure and finds {_pct(det['detector_recall'])} of its "
                              f"instances (its masks: {_pct(det['masks_on_static'])}, {_pct(det['masks_recall'])}).")
-    lines += ["", "Every figure: [docs/results.md](docs/results.md), written by `python -m stages.results_page`."]
+    if link:
+        lines += ["", "Every figure: [docs/results.md](docs/results.md), written by `python -m stages.results_page`."]
     return "\n".join(lines) + "\n"
 
 
@@ -230,7 +231,7 @@ def page_markdown(facts: Mapping, datasets: list[DatasetResults]) -> str:
     parts = ["# Results", "",
              "Written by `python -m stages.results_page` from the stages' outputs under `results/` (the "
              "`results_page` stage of `dvc.yaml`); do not edit. Every number here is a stage's output.", "",
-             "## The answer", "", answer_markdown(facts).replace("](docs/", "]("), ""]
+             "## The answer", "", answer_markdown(facts, link=False), ""]
     for d in datasets:
         parts += [f"## {d.name}", ""]
         if verdict_line(d.report_md):
