@@ -377,13 +377,11 @@ stages:
         - ${pipeline.results}/${item}/${pipeline.layout.seeds}
         - ${pipeline.results}/${pipeline.layout.code}/versus_baseline.json
       params:
+        # the roster's combinations reach it as files (the alignment folders), as they reach score: a new
+        # aligner or method re-runs it through its data, not through its definition
         - studies.versus_baseline
         - pipeline.seeds
         - pipeline.baseline
-        - pipeline.baselines
-        - pipeline.methods
-        - pipeline.aligners
-        - pipeline.extra_aligners
       outs:
         - ${pipeline.results}/${item}/${pipeline.layout.studies}/${studies.versus_baseline.name}.json
         - ${pipeline.results}/${item}/${pipeline.layout.studies}/${studies.versus_baseline.name}.md
@@ -418,7 +416,6 @@ stages:
       params:
         - studies.detector_crossval   # holds the resolved infer.min_score / mask_threshold / precision / threads
         - model
-        - pipeline.methods
         - pipeline.seeds
       outs:
         - ${pipeline.results}/${item}/${pipeline.layout.studies}/${studies.detector_crossval.name}.json
@@ -433,7 +430,6 @@ stages:
       - ${pipeline.results}/${pipeline.layout.code}/detector_labels.json
     params:
       - studies.detector_labels   # holds the resolved infer.max_area_fraction
-      - pipeline.methods
       - pipeline.seeds
     outs:
       - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.detector_labels.name}.json
