@@ -120,30 +120,30 @@ stages:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.masks}/${item.method}
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.timing}/generate_masks/${item.method}.json
 
-  # The pooled start of a dataset's detectors (issue 19, conf/train.yaml `start`): one detector trained on the masks
-  # of every train.pooled_sources dataset but this one. Its real inputs, the sources' masks, cannot be static deps
-  # here: the source list is a variable (a dependency list cannot come from a list variable), and a fresh machine
-  # has only the synthetic set, so a dep on a real set's masks would make the default run fail. So the stage runs
-  # every time (always_changed: a cheap check) and decides itself: with start=imagenet it writes only a marker; with
-  # start=pooled it retrains only when the digest of the sources' mask files and the settings changed. Its folder
-  # persists (DVC must not delete the previous model before the check), and its hash changes only when it
-  # retrains, so the train stage that depends on it stays cached otherwise.
+  # The pooled start (issue 19, train.start=pooled): one process for every (dataset, method, seed) of the sweep.
+  # Its real inputs, the sources' masks, cannot all be static deps: the sources (train.pooled_sources) are a list
+  # variable, and a fresh machine has only the synthetic set. So it runs on every `dvc repro` (always_changed, one
+  # process of about a second) and decides itself: with start=imagenet (the default) it writes only markers; with
+  # start=pooled it retrains a pooled model only when the digest of its sources' mask files and the settings
+  # changed. The synthetic world's rectified images and masks are deps only to run it after them. Its folder
+  # persists (DVC must not delete a pooled model before the check) and each train stage depends on its own
+  # subfolder, whose hash changes only when that model is retrained.
   pretrain:
-    matrix:
-      dataset: ${pipeline.datasets}
-      method: ${pipeline.methods}
-      seed: ${pipeline.seeds}
-    cmd: python -m stages.pretrain dataset=${item.dataset} +method=${item.method} seed=${item.seed}
+    cmd: python -m stages.pretrain
     always_changed: true
     deps:
-      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}
+      - ${pipeline.results}/synthetic/${pipeline.layout.masks}
       - ${weights_file}
       - ${pipeline.results}/${pipeline.layout.code}/pretrain.json
     params:
       - train
       - model
+      - pipeline.datasets
+      - pipeline.methods
+      - pipeline.seeds
     outs:
-      - ${pipeline.results}/${pipeline.layout.pooled}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.models}/${item.method}:
+      - ${pipeline.results}/${pipeline.layout.pooled}:
           persist: true
 
   # Training seeds (pipeline.yaml `seeds`) multiply train -> infer -> align; the masks and the world stay fixed.

@@ -150,9 +150,10 @@ def test_a_new_mask_method_changes_only_its_own_chain(project):
     pipeline = yaml.safe_load((project / "params.yaml").read_text())["pipeline"]
     new = {name for name in changed if name not in before}
     every = pipeline["aligners"] + pipeline["extra_aligners"]
-    assert new == ({"generate_masks@synthetic-brightest"} | _stage_names("pretrain", "synthetic", ["brightest"])
-                   | _stage_names("train", "synthetic", ["brightest"])
+    assert new == ({"generate_masks@synthetic-brightest"} | _stage_names("train", "synthetic", ["brightest"])
                    | _stage_names("infer", "synthetic", ["brightest"])
                    | _stage_names("align", "synthetic", ["brightest"], every))
     assert every == pipeline["method_aligners"]
-    assert changed - new == {"check_params", "code"}, sorted(changed - new)
+    # pretrain, one stage for the whole sweep, writes the new method's start marker (a second's work; the other
+    # methods' pooled folders keep their hashes, so their train stages stay cached)
+    assert changed - new == {"check_params", "code", "pretrain"}, sorted(changed - new)

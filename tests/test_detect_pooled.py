@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 import torch
 from test_detect_folds import NAMES, SPEC, settings
-from tiny import run_stage_inprocess
+from tiny import run_stage, run_stage_inprocess
 
 from landmarks.artifacts.layout import Layout
 from landmarks.artifacts.rectified import Rectified
@@ -113,6 +113,21 @@ def test_with_an_imagenet_start_the_stage_writes_only_the_marker(tmp_path):
     assert json.loads((folder / "metrics.json").read_text()) == {"start": "imagenet", "note": IMAGENET_MARKER}
     assert recorded_digest(folder, "metrics.json") is None
     assert "no pooled model" in run.stdout
+
+
+def test_one_run_writes_the_start_of_every_dataset_method_and_seed_unless_the_command_names_one(tmp_path):
+    """DVC runs pretrain once for the whole sweep (one process on every `dvc repro`, not one per triple); a command
+    that names its dataset and seed writes that one only."""
+    sweep = ("pipeline.datasets=[synthetic,planetarium]", "pipeline.methods=[optflow,temporal]", "pipeline.seeds=[0,2]")
+    run_stage("pretrain", tmp_path, *sweep, world=[])
+    written = sorted(p.relative_to(tmp_path / "pooled").parent.as_posix()
+                     for p in (tmp_path / "pooled").rglob("metrics.json"))
+    assert written == [f"{d}/seeds/{s}/models/{m}" for d in ("planetarium", "synthetic") for s in (0, 2)
+                       for m in ("optflow", "temporal")]
+    named = tmp_path / "named"
+    run_stage("pretrain", named, *sweep, "dataset=synthetic", "seed=2", "+method=temporal", world=[])
+    assert [p.relative_to(named / "pooled").parent.as_posix() for p in (named / "pooled").rglob("metrics.json")] \
+        == ["synthetic/seeds/2/models/temporal"]
 
 
 def test_a_missing_source_stops_the_stage_with_one_line_naming_it(tmp_path):
