@@ -29,10 +29,10 @@ from landmarks.evaluate.results_page import (
 PROJECT = Path(__file__).resolve().parent.parent
 
 
-def _row(name: str, mean: float, *, minus: tuple[float, float, float] | None = None) -> dict:
+def _row(name: str, mean: float, *, minus: tuple[float, float, float] | None = None, same: float = 0.25) -> dict:
     versus = {} if minus is None else {"none-aliked": {
         "better_in": int(minus[0] < 0), "difference_px": {"estimate": minus[0], "low": minus[1], "high": minus[2]},
-        "wilcoxon": {"p_adjusted": 0.01}}}
+        "wilcoxon": {"p_adjusted": 0.01}, "same_estimate": same}}
     return {"combination": name, "mean_error_px": mean, "median_error_px": mean, "failure_rate": 0.0,
             "sd_over_seeds": None, "versus": versus}
 
@@ -44,7 +44,8 @@ def _planted() -> DatasetResults:
             _row("none-aliked", 8.0), _row("none-sift", 11.0),
             _row("m-steered", 10.0, minus=(2.0, 0.5, 3.5)), _row("m-template", 30.0, minus=(22.0, 20.0, 24.0))]},
         {"condition": "night-night", "n_pairs": 12, "n_places": 6, "rows": [
-            _row("none-aliked", 5.0), _row("none-sift", 7.0), _row("m-steered", 4.0, minus=(-1.0, -1.5, -0.5))]}]
+            _row("none-aliked", 5.0), _row("none-sift", 7.0),
+            _row("m-steered", 4.0, minus=(-1.0, -1.5, -0.5), same=0.9)]}]
     versus = {"conditions": panels, "seeds": [0, 1], "failure_px": 70.0, "reference_width": 320.0,
               "missing": ["m-conv"]}
     report = "# Alignment report: planted\n\nVerdict: planted verdict.\n\n## Table 2: errors\n\n| a |\n|---|\n| 1 |\n"
@@ -61,8 +62,9 @@ def test_the_planted_facts_and_their_answer():
                                 "none-sift": {"mean_px": 11.0, "failure_rate": 0.0}}
     answer = answer_markdown(facts)
     assert "better on 1 of 2 (dataset, pairs) panels, worse on 1, and no difference is shown on 0" in answer
-    assert "| planted: night-day | 10 | 8.00 px / 0.0 % | 11.00 px / 0.0 % | `m-steered` 10.00 px / 0.0 % | " \
-           "+2.00 [+0.50, +3.50] |" in answer
+    assert "| planted: night-day | 10 | 8.00 px / 0.0 % | 11.00 px / 0.0 % | `m-steered` 10.00 px / 0.0 %; on 25.0 % " \
+           "of pairs the same estimate as `none-aliked` | +2.00 [+0.50, +3.50] |" in answer
+    assert night["best_landmark"]["same_as_strongest"] == 0.9 and "on 90.0 % of pairs the same estimate" in answer
     assert "training seeds 0, 1" in answer and "1 combinations of the roster not aligned" in answer
     assert "planted verdict" in answer
     page = page_markdown(facts, [_planted()])

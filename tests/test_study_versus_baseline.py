@@ -76,6 +76,10 @@ def test_the_planted_differences_come_back():
         tests = [v.test for v in c.versus["none-aliked"].values()]
         assert len(tests) == 3 and all(t.p_adjusted >= t.p_value for t in tests)
     assert day.order()[0] == "optflow-conv" and "none-aliked" not in every.versus["none-aliked"]
+    # optflow-conv gives the strongest's very estimate on every night pair and on none of the day pairs
+    assert conv_night.same_estimate == 1.0 and conv_day.same_estimate == 0.0
+    assert every.versus["none-aliked"]["optflow-conv"].same_estimate == 0.5
+    assert template.same_estimate == 0.0 and sift.same_estimate == 0.0
 
 
 def test_markdown_and_figure():

@@ -100,7 +100,7 @@ def _condition_facts(panel: Mapping, strongest: str, baseline_method: str) -> di
                 "failure_rate": _round(r["failure_rate"]), "sd_over_seeds": _round(r.get("sd_over_seeds")),
                 "minus_strongest": _interval(versus.get("difference_px")),
                 "p_holm": _round((versus.get("wilcoxon") or {}).get("p_adjusted"), 6),
-                "better_in": versus.get("better_in")}
+                "better_in": versus.get("better_in"), "same_as_strongest": _round(versus.get("same_estimate"))}
     return {"n_pairs": panel["n_pairs"], "n_places": panel["n_places"], "baselines": baselines, "best_landmark": best}
 
 
@@ -186,6 +186,13 @@ def _standing(best: Mapping | None) -> str:
     return "better" if iv["high"] < 0 else "worse" if iv["low"] > 0 else "no difference shown"
 
 
+def _same(best: Mapping, strongest: str) -> str:
+    """Where the best landmark combination mostly repeats the strongest baseline's answer, say how often: its
+    landmarks then changed little, and a tie with the baseline is no evidence for them."""
+    same = best.get("same_as_strongest")
+    return "" if same is None else f"; on {_pct(same)} of pairs the same estimate as `{strongest}`"
+
+
 def answer_markdown(facts: Mapping, *, link: bool = True) -> str:
     """The README's answer, from :func:`page_facts`' output alone; ``link``: end with a link to the page."""
     strongest, sift = facts["strongest"], facts["sift"]
@@ -200,7 +207,7 @@ def answer_markdown(facts: Mapping, *, link: bool = True) -> str:
               f"[95 % CI] px | ceiling: the world's own landmarks |", "|---|---|---|---|---|---|---|"]
     for name, cond, c in cells:
         best, ceiling = c["best_landmark"], facts["datasets"][name].get("ceiling", {}).get(cond)
-        best_cell = "none aligned" if not best else f"`{best['combination']}` {_cell(best)}"
+        best_cell = "none aligned" if not best else f"`{best['combination']}` {_cell(best)}{_same(best, strongest)}"
         ceiling_cell = "-" if not ceiling else (f"`{ceiling['combination']}` {_cell(ceiling)} "
                                                 f"({_ci(ceiling['minus_strongest'])})")
         lines.append(f"| {name}: {cond} | {c['n_pairs']} | {_cell(c['baselines'].get(strongest))} | "

@@ -40,6 +40,7 @@ from landmarks.evaluate.studies.compare import (
 from landmarks.evaluate.tables import to_markdown
 from landmarks.types.runs import Runs
 
+SAME_PX = 1e-6  # two estimates this close are one answer (the same votes), not two that agree
 SCORE_FIELDS = ("n_undecided", "n_failures", "mean_error_px", "median_error_px", "failure_rate")
 
 
@@ -74,7 +75,11 @@ class VersusSettings:
 
 @dataclass(frozen=True)
 class Versus:
-    """One combination against one reference on one condition's pairs (``test`` None for the reference itself)."""
+    """One combination against one reference on one condition's pairs (``test`` None for the reference itself).
+
+    ``same_estimate``: the share of the pairs (every seed's) on which the combination's estimate is the reference's
+    to :data:`SAME_PX`: where a landmark aligner over the reference's features found no landmarks to use, it gives
+    the reference's answer, and a tie with the reference then says nothing about the landmarks."""
 
     combination: str
     reference: str
@@ -82,9 +87,10 @@ class Versus:
     difference: Interval | None
     test: PairedTest | None
     better_in: int
+    same_estimate: float
 
     def to_dict(self) -> dict:
-        return {"ratio": _json_float(self.ratio),
+        return {"ratio": _json_float(self.ratio), "same_estimate": _json_float(self.same_estimate),
                 "difference_px": None if self.difference is None else self.difference.to_dict(),
                 "wilcoxon": None if self.test is None else {k: v for k, v in self.test.to_dict().items()
                                                             if k not in ("combination", "reference")},
@@ -168,9 +174,11 @@ def versus_baselines(runs: Runs, references: Sequence[str], settings: VersusSett
             for label, mask in masks.items():
                 mine, theirs = runs.errors(n)[:, mask].mean(axis=1), runs.errors(ref)[:, mask].mean(axis=1)
                 ref_mean = scores[ref][label].mean_error_px
+                same = np.abs(runs.estimate[n][:, mask] - runs.estimate[ref][:, mask]) <= SAME_PX
                 versus[label].setdefault(ref, {})[n] = Versus(
                     n, ref, scores[n][label].mean_error_px / ref_mean if ref_mean > 0 else float("nan"),
-                    diffs[label], tests[label][n], int(np.sum(mine < theirs)))
+                    diffs[label], tests[label][n], int(np.sum(mine < theirs)),
+                    float(same.mean()) if same.size else float("nan"))
     conditions = []
     for label, mask in masks.items():
         seed_means = {n: runs.errors(n)[:, mask].mean(axis=1) for n in names}
