@@ -8,7 +8,6 @@ pipeline:
     seeds: seeds
     training: training
     rectified: rectified
-    rectified_meta: meta.json
     masks: masks
     models: models
     detections: detections
