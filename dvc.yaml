@@ -71,7 +71,7 @@ stages:
       aligner: ${pipeline.baselines}
     cmd: python -m stages.align dataset=${item.dataset} +method=${pipeline.baseline.method} +aligner=${item.aligner}
     deps:
-      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/${pipeline.layout.code}/align/${item.aligner}.json
       # the learned baselines' weights (fetch_weights runs first; a pinned file never changes, so it re-runs nothing)
       - ${feature_weights.xfeat}
@@ -109,7 +109,7 @@ stages:
       method: ${pipeline.methods}
     cmd: python -m stages.generate_masks dataset=${item.dataset} +method=${item.method}
     deps:
-      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/${pipeline.layout.code}/generate_masks/${item.method}.json
     params:
       - methods.${item.method}
@@ -132,7 +132,7 @@ stages:
     cmd: python -m stages.pretrain
     always_changed: true
     deps:
-      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}
+      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/synthetic/${pipeline.layout.masks}
       - ${weights_file}
       - ${pipeline.results}/${pipeline.layout.code}/pretrain.json
@@ -155,7 +155,7 @@ stages:
       seed: ${pipeline.seeds}
     cmd: python -m stages.train dataset=${item.dataset} +method=${item.method} seed=${item.seed}
     deps:
-      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.masks}/${item.method}
       - ${weights_file}
       - ${pipeline.results}/${pipeline.layout.pooled}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.models}/${item.method}
@@ -193,7 +193,7 @@ stages:
       seed: ${pipeline.seeds}
     cmd: python -m stages.infer dataset=${item.dataset} +method=${item.method} seed=${item.seed}
     deps:
-      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.models}/${item.method}
       - ${pipeline.results}/${pipeline.layout.code}/infer.json
     params:
@@ -214,7 +214,7 @@ stages:
       seed: ${pipeline.seeds}
     cmd: python -m stages.align dataset=${item.dataset} +method=${item.method} +aligner=${item.aligner} seed=${item.seed}
     deps:
-      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}
+      - ${pipeline.results}/${item.dataset}/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.detections}/${item.method}
       # the detections' seconds: the per-pair figures count the query's network
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.seeds}/${item.seed}/${pipeline.layout.timing}/infer/${item.method}.json
@@ -233,7 +233,7 @@ stages:
     do:
       cmd: python -m stages.score dataset=${item}
       deps:
-        - ${pipeline.results}/${item}/${pipeline.layout.rectified}
+        - ${pipeline.results}/${item}/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
         - ${pipeline.results}/${item}/${pipeline.layout.alignment}
         - ${pipeline.results}/${item}/${pipeline.layout.timing}
         - ${pipeline.results}/${item}/${pipeline.layout.seeds}
@@ -265,7 +265,7 @@ stages:
         - ${pipeline.results}/${item}/${pipeline.layout.alignment}
         - ${pipeline.results}/${item}/${pipeline.layout.masks}
         - ${pipeline.results}/${item}/${pipeline.layout.seeds}
-        - ${pipeline.results}/${item}/${pipeline.layout.rectified}
+        - ${pipeline.results}/${item}/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
         - ${pipeline.results}/${pipeline.layout.code}/report.json
       params:
         - score
@@ -341,7 +341,7 @@ stages:
   ceiling:
     cmd: python -m stages.ceiling dataset=synthetic
     deps:
-      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}
+      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/synthetic/${pipeline.layout.alignment}/${pipeline.baseline.method}-${pipeline.baseline.aligner}.csv
       - ${pipeline.results}/synthetic/${pipeline.layout.alignment}/${pipeline.baseline.method}-sift.csv
       - ${pipeline.results}/${pipeline.layout.code}/ceiling.json
@@ -372,7 +372,7 @@ stages:
     do:
       cmd: python -m stages.versus_baseline dataset=${item}
       deps:
-        - ${pipeline.results}/${item}/${pipeline.layout.rectified}
+        - ${pipeline.results}/${item}/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
         - ${pipeline.results}/${item}/${pipeline.layout.alignment}
         - ${pipeline.results}/${item}/${pipeline.layout.seeds}
         - ${pipeline.results}/${pipeline.layout.code}/versus_baseline.json
@@ -390,7 +390,7 @@ stages:
   baseline_by_hour:
     cmd: python -m stages.baseline_by_hour dataset=synthetic
     deps:
-      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}
+      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/${pipeline.layout.code}/baseline_by_hour.json
       # the aligners it builds from conf: its own digest does not hold their code
       - ${pipeline.results}/${pipeline.layout.code}/align/sift.json
@@ -409,7 +409,7 @@ stages:
     do:
       cmd: python -m stages.detector_crossval dataset=${item}
       deps:
-        - ${pipeline.results}/${item}/${pipeline.layout.rectified}
+        - ${pipeline.results}/${item}/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
         - ${pipeline.results}/${item}/${pipeline.layout.masks}
         - ${pipeline.results}/${item}/${pipeline.layout.seeds}
         - ${pipeline.results}/${pipeline.layout.code}/detector_crossval.json
@@ -424,7 +424,7 @@ stages:
   detector_labels:
     cmd: python -m stages.detector_labels dataset=synthetic
     deps:
-      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}
+      - ${pipeline.results}/synthetic/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/synthetic/${pipeline.layout.masks}
       - ${pipeline.results}/synthetic/${pipeline.layout.seeds}
       - ${pipeline.results}/${pipeline.layout.code}/detector_labels.json

@@ -8,6 +8,7 @@ pipeline:
     seeds: seeds
     training: training
     rectified: rectified
+    rectified_meta: meta.json
     masks: masks
     models: models
     detections: detections

@@ -13,6 +13,9 @@ layout:
   seeds: seeds            # per-seed artifacts: <dataset>/seeds/<seed>/{models,training,detections,alignment}
   training: training
   rectified: rectified
+  # what the other stages depend on: its identity covers every table, image and setting of the folder, and every
+  # reader checks each image against files.json, so DVC hashes one small file instead of thousands (issue 30)
+  rectified_meta: meta.json   # landmarks.artifacts.rectified.META_JSON (tests/test_config.py checks they agree)
   masks: masks
   models: models
   detections: detections

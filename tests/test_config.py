@@ -114,6 +114,24 @@ def test_summary_depends_on_every_datasets_scores(hydra_ctx, dvc_index):
         "dvc.yaml's summary stage must depend on the scores of exactly pipeline.yaml's datasets"
 
 
+def test_stages_depend_on_the_rectified_identity_not_on_its_thousands_of_files(hydra_ctx, dvc_index):
+    """meta.json's identity covers every table, image and setting of a rectified folder (and every reader checks
+    each image against files.json), so a stage that reads the folder depends on that one file: DVC then hashes one
+    small file per stage on a no-op `dvc repro`, not the folder's thousands (issue 30). Only rectify tracks it."""
+    from landmarks.artifacts.rectified import META_JSON
+
+    cfg = compose(config_name="config")
+    assert cfg.pipeline.layout.rectified_meta == META_JSON
+    folders = {layout_of(cfg, d).rectified for d in cfg.pipeline.datasets}
+    readers = 0
+    for stage in dvc_index.stages:
+        for dep in stage.deps:
+            path = Path(dep.fs_path)
+            assert path not in folders, f"{stage.addressing} depends on the whole {path}: depend on {META_JSON}"
+            readers += path.parent in folders and path.name == META_JSON
+    assert readers >= 10
+
+
 def test_check_params_is_upstream_of_every_stage(dvc_index):
     """Every stage tracks params.yaml keys (or an output of one that does), so `dvc repro` of any target first runs
     check_params when conf/ or params.yaml changed, and stops there if they disagree."""
