@@ -121,24 +121,30 @@ stages:
       - ${pipeline.results}/${item.dataset}/${pipeline.layout.timing}/generate_masks/${item.method}.json
 
   # The pooled start (issue 19, train.start=pooled): one process for every (dataset, method, seed) of the sweep.
-  # Its real inputs, the sources' masks, cannot all be static deps: the sources (train.pooled_sources) are a list
-  # variable, and a fresh machine has only the synthetic set. So it runs on every `dvc repro` (always_changed, one
-  # process of about a second) and decides itself: with start=imagenet (the default) it writes only markers; with
-  # start=pooled it retrains a pooled model only when the digest of its sources' mask files and the settings
-  # changed. The synthetic world's rectified images and masks are deps only to run it after them. Its folder
-  # persists (DVC must not delete a pooled model before the check) and each train stage depends on its own
+  # Its real inputs, the sources' masks, cannot all be listed (the sources, train.pooled_sources, are a list variable,
+  # and a fresh machine has only the synthetic set), so it depends on what every dataset's masks are made from: the
+  # datasets', rectify and methods' settings and the code digests of rectify and generate_masks (DVC does not hash
+  # the raw recordings either: rectify's identity does). It re-runs when any of them changes and decides itself: with
+  # start=imagenet (the default) it writes only markers; with start=pooled it retrains a pooled model only when the
+  # digest of its sources' mask files and the settings changed. The synthetic world's masks order it after them. Its
+  # folder persists (DVC must not delete a pooled model before the check) and each train stage depends on its own
   # subfolder, whose hash changes only when that model is retrained.
   pretrain:
     cmd: python -m stages.pretrain
-    always_changed: true
     deps:
       - ${pipeline.results}/synthetic/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/synthetic/${pipeline.layout.masks}
       - ${weights_file}
       - ${pipeline.results}/${pipeline.layout.code}/pretrain.json
+      - ${pipeline.results}/${pipeline.layout.code}/rectify.json
+      - ${pipeline.results}/${pipeline.layout.code}/generate_masks
     params:
       - train
       - model
+      - datasets
+      - rectify
+      - methods
+      - seed
       - pipeline.datasets
       - pipeline.methods
       - pipeline.seeds
