@@ -344,25 +344,38 @@ stages:
 
   # The studies behind the results page (conf/studies/): each a pure function of the pipeline's outputs, written
   # under <dataset>/studies/. The synthetic-only ones need the world's labels or its schedule.
+  # The ceiling: each aligner of studies.ceiling.aligners handed the world's own static instances (one stage per
+  # aligner, so that a changed aligner re-runs its own row), then the figures from every row.
+  ceiling_align:
+    foreach: ${studies.ceiling.aligners}
+    do:
+      cmd: python -m stages.ceiling_align dataset=synthetic +aligner=${item}
+      deps:
+        - ${pipeline.results}/synthetic/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
+        - ${pipeline.results}/${pipeline.layout.code}/ceiling_align.json
+        - ${pipeline.results}/${pipeline.layout.code}/align/${item}.json
+        - ${feature_weights.xfeat}
+        - ${feature_weights.aliked_n16}
+      params:
+        - studies.ceiling.name
+        - studies.ceiling.min_area_fraction
+        - studies.ceiling.max_area_fraction
+        - aligners.${item}
+        - rectify.reference_width
+      outs:
+        - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.ceiling.name}/world-${item}.csv
+        - ${pipeline.results}/${pipeline.layout.timing}/${studies.ceiling.name}/synthetic/align/world-${item}.csv
+
   ceiling:
     cmd: python -m stages.ceiling dataset=synthetic
     deps:
       - ${pipeline.results}/synthetic/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/synthetic/${pipeline.layout.alignment}/${pipeline.baseline.method}-${pipeline.baseline.aligner}.csv
       - ${pipeline.results}/synthetic/${pipeline.layout.alignment}/${pipeline.baseline.method}-sift.csv
+      - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.ceiling.name}
       - ${pipeline.results}/${pipeline.layout.code}/ceiling.json
-      # the aligners it runs (its own digest holds only its imports) and the learned backend's weights
-      - ${pipeline.results}/${pipeline.layout.code}/align/steered.json
-      - ${pipeline.results}/${pipeline.layout.code}/align/steered_aliked.json
-      - ${pipeline.results}/${pipeline.layout.code}/align/sift_masked.json
-      - ${pipeline.results}/${pipeline.layout.code}/align/fused.json
-      - ${feature_weights.aliked_n16}
     params:
       - studies.ceiling
-      - aligners.steered
-      - aligners.steered_aliked
-      - aligners.sift_masked
-      - aligners.fused
       - score.failure_px
       - score.reference_width
       - score.bootstrap
@@ -370,8 +383,6 @@ stages:
     outs:
       - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.ceiling.name}.json
       - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.ceiling.name}.md
-      - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.ceiling.name}
-      - ${pipeline.results}/${pipeline.layout.timing}/${studies.ceiling.name}/synthetic
 
   versus_baseline:
     foreach: ${pipeline.datasets}

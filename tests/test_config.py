@@ -305,8 +305,8 @@ def test_stale_params_stop_dvc_runs_with_one_line(project_copy):
 def test_changing_one_aligner_reruns_only_its_stages(project_copy):
     """DVC's own params check per stage, on the lock it would record for the committed params.yaml: after an edit
     to conf/aligner/template.yaml, only that aligner's align stages change, those of the aligners composing it
-    (fused: its coarse aligner), plan_navigation (which may name any aligner) and the ceiling study (which runs
-    fused)."""
+    (fused: its coarse aligner), plan_navigation (which may name any aligner) and the ceiling study's row of
+    fused."""
     import yaml
     from dvc.repo import Repo
 
@@ -331,8 +331,8 @@ def test_changing_one_aligner_reruns_only_its_stages(project_copy):
         rerun = {s.name for s in stages if any(dep.workspace_status() for dep in s.params)}
     params = yaml.safe_load((PROJECT_ROOT / "params.yaml").read_text())
     cfg = params["pipeline"]
-    # the ceiling study runs its own aligners (fused composes template)
-    ceiling = {"ceiling"} if changed_aligners & set(params["studies"]["ceiling"]["aligners"]) else set()
+    # the ceiling study runs each of its aligners in a stage of its own (fused composes template)
+    ceiling = {f"ceiling_align@{a}" for a in changed_aligners & set(params["studies"]["ceiling"]["aligners"])}
     expected = {"plan_navigation"} | ceiling | {
         f"{stage}@{d}-{m}-{a}-{seed}"
         for stage, aligners in (("align", cfg["method_aligners"]),)

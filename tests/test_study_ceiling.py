@@ -1,5 +1,6 @@
-"""The ceiling study (``stages.ceiling``, ``landmarks.evaluate.studies.ceiling``): the oracle's detections are the
-label images' static instances, the stage writes its files, and its figures are what the alignment tables imply."""
+"""The ceiling study (``stages.ceiling_align``, ``stages.ceiling``, ``landmarks.evaluate.studies.ceiling``): the
+oracle's detections are the label images' static instances, each aligner's row is written by its own stage, and the
+figures are what the alignment tables imply."""
 
 from __future__ import annotations
 
@@ -18,6 +19,12 @@ from landmarks.evaluate.studies.ceiling import oracle_detections
 
 ALIGNER = "steered"  # SIFT's matches steered by the landmarks: fast on the tiny world
 ONE_ALIGNER = f"studies.ceiling.aligners=[{ALIGNER}]"
+
+
+def run_ceiling(results: Path, *extra: str, check: bool = True):
+    """The study as DVC runs it: ``ceiling_align`` for its one aligner, then ``ceiling``; the two runs."""
+    row = run_stage_inprocess("ceiling_align", results, ONE_ALIGNER, f"+aligner={ALIGNER}", *extra, check=check)
+    return row, run_stage_inprocess("ceiling", results, ONE_ALIGNER, *extra, check=check)
 
 
 # --- the oracle's detections ----------------------------------------------------------------------------------
@@ -99,13 +106,13 @@ def planted(tiny, tmp_path) -> tuple[Path, dict[str, np.ndarray]]:
 
 def test_the_stage_writes_the_figures_its_alignments_imply(planted):
     results, reference_errors = planted
-    run = run_stage_inprocess("ceiling", results, ONE_ALIGNER)
+    row, _ = run_ceiling(results)
     studies = results / "synthetic" / "studies"
     csv = studies / "ceiling" / f"world-{ALIGNER}.csv"
     assert csv.is_file() and (studies / "ceiling.md").is_file()
     assert (results / "timing" / "ceiling" / "synthetic" / "align" / f"world-{ALIGNER}.csv").is_file()
     assert not (results / "synthetic" / "timing" / "ceiling").exists()  # outside what score and report read
-    assert f"world-{ALIGNER}: mean error" in run.stdout
+    assert f"world-{ALIGNER}: mean error" in row.stdout
     doc = json.loads((studies / "ceiling.json").read_text())
     assert doc["references"] == ["none-aliked", "none-sift"] and doc["rectified"]
 
@@ -140,16 +147,32 @@ def test_the_stage_writes_the_figures_its_alignments_imply(planted):
 
     # the same bytes on every run
     before = {p: p.read_bytes() for p in (csv, studies / "ceiling.md", studies / "ceiling.json")}
-    run_stage_inprocess("ceiling", results, ONE_ALIGNER)
+    run_ceiling(results)
     assert {p: p.read_bytes() for p in before} == before
+
+
+def test_the_figures_need_each_row_made_with_the_aligner_settings_now(planted):
+    results, _ = planted
+    run = run_stage_inprocess("ceiling", results, ONE_ALIGNER, check=False)
+    assert run.returncode == 2 and f"world-{ALIGNER}.csv: missing" in run.error and "\n" not in run.error
+    assert "python -m stages.ceiling_align" in run.error and f"+aligner={ALIGNER}" in run.error
+    run_stage_inprocess("ceiling_align", results, ONE_ALIGNER, f"+aligner={ALIGNER}")
+    # a row made before an edit to the aligner (another settings hash) is refused, with the command that rebuilds it
+    csv = results / "synthetic" / "studies" / "ceiling" / f"world-{ALIGNER}.csv"
+    row = pd.read_csv(csv)
+    row["settings"] = "0123456789abcdef"
+    row.to_csv(csv, index=False)
+    run = run_stage_inprocess("ceiling", results, ONE_ALIGNER, check=False)
+    assert run.returncode == 2 and f"world-{ALIGNER}" in run.error and "\n" not in run.error, run.error
+    assert f"+aligner={ALIGNER}" in run.error
 
 
 def test_a_dataset_without_label_images_is_one_line(tiny, tmp_path):
     results = tmp_path / "results"
     shutil.copytree(tiny, results)
     shutil.rmtree(results / "synthetic" / "rectified" / "labels")
-    run = run_stage_inprocess("ceiling", results, ONE_ALIGNER, check=False)
-    assert run.returncode == 2 and "no label images" in run.error and "\n" not in run.error
+    for run in run_ceiling(results, check=False):
+        assert run.returncode == 2 and "no label images" in run.error and "\n" not in run.error
     assert not (results / "synthetic" / "studies").exists()
 
 

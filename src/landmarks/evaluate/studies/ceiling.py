@@ -11,19 +11,22 @@ truth and, on the same pairs, with reference alignments (the strongest baseline'
 :func:`ceiling_figures`, from :mod:`landmarks.evaluate.studies.compare`). An aligner's undecided pairs (``ok``
 False) count with the shift it returned, 0, as in the score stage.
 
-Arrays, frames and dataclasses in and out; the stage (``stages/ceiling.py``) reads and writes the files.
+Arrays, frames and dataclasses in and out; the stages read and write the files: ``stages/ceiling_align.py`` one
+aligner's table (one DVC stage per aligner, so that a changed aligner re-runs its own row), ``stages/ceiling.py``
+the figures from every row.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
 from landmarks.align.pairs import align_pairs
+from landmarks.artifacts.layout import Layout
 from landmarks.data.records import DataError
 from landmarks.data.synthetic.labels import is_static
 from landmarks.detect.world_labels import static_instances
@@ -36,6 +39,17 @@ from landmarks.types.runs import Runs
 
 #: The "method" of the oracle's combinations (``world-<aligner>``): the world's own instances, no mask method.
 ORACLE = "world"
+
+
+
+def oracle_layout(layout: Layout, study: str) -> Layout:
+    """The layout whose ``alignment_csv(ORACLE, a)`` is ``<dataset>/<studies>/<study>/world-<a>.csv`` and whose
+    ``alignment_timing_csv`` is under ``<results>/timing/<study>/<dataset>/`` (``write_alignment``'s two files;
+    seed-free, as the oracle is). The seconds stay outside the dataset's timing folder, which score and report read
+    (as navigate's do)."""
+    names, dataset = layout.names, layout.root.name
+    return replace(layout, root=layout.results_root, baseline_method=ORACLE, names={
+        **names, "alignment": f"{dataset}/{names['studies']}/{study}", "timing": f"{names['timing']}/{study}/{dataset}"})
 
 
 # --------------------------------------------------------------------------------------------------------------
