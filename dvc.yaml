@@ -421,6 +421,22 @@ stages:
       - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.baseline_by_hour.name}.json
       - ${pipeline.results}/synthetic/${pipeline.layout.studies}/${studies.baseline_by_hour.name}.md
 
+  # The detector studies read every seed's models and detections; they depend on this digest of them instead of
+  # the seeds folder, which also holds the alignments (a changed aligner leaves the digest's bytes).
+  detector_digest:
+    foreach: ${pipeline.datasets}
+    do:
+      cmd: python -m stages.detector_digest dataset=${item}
+      deps:
+        - ${pipeline.results}/${item}/${pipeline.layout.seeds}
+        - ${pipeline.results}/${pipeline.layout.code}/detector_digest.json
+      params:
+        - pipeline.methods
+        - pipeline.seeds
+      outs:
+        - ${pipeline.results}/${item}/${pipeline.layout.detector_digest}:
+            cache: false
+
   detector_crossval:
     foreach: ${pipeline.datasets}
     do:
@@ -428,7 +444,7 @@ stages:
       deps:
         - ${pipeline.results}/${item}/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
         - ${pipeline.results}/${item}/${pipeline.layout.masks}
-        - ${pipeline.results}/${item}/${pipeline.layout.seeds}
+        - ${pipeline.results}/${item}/${pipeline.layout.detector_digest}
         - ${pipeline.results}/${pipeline.layout.code}/detector_crossval.json
       params:
         - studies.detector_crossval   # holds the resolved infer.min_score / mask_threshold / precision / threads
@@ -443,7 +459,7 @@ stages:
     deps:
       - ${pipeline.results}/synthetic/${pipeline.layout.rectified}/${pipeline.layout.rectified_meta}
       - ${pipeline.results}/synthetic/${pipeline.layout.masks}
-      - ${pipeline.results}/synthetic/${pipeline.layout.seeds}
+      - ${pipeline.results}/synthetic/${pipeline.layout.detector_digest}
       - ${pipeline.results}/${pipeline.layout.code}/detector_labels.json
     params:
       - studies.detector_labels   # holds the resolved infer.max_area_fraction

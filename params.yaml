@@ -28,6 +28,7 @@ pipeline:
     studies: studies
     summary: summary.md
     method_metrics: method_metrics.json
+    detector_digest: detectors.json
     metrics: metrics.json
     gallery: gallery.png
     tables: tables

@@ -37,6 +37,7 @@ layout:
   studies: studies       # the studies' outputs: <dataset>/studies/<name>.{json,md} (and a folder of their own files)
   summary: summary.md     # across datasets, under <results>/
   method_metrics: method_metrics.json   # mask quality and detector mAP per method (DVC metrics)
+  detector_digest: detectors.json  # the sha256 of every seed's models and detections (stage detector_digest)
   metrics: metrics.json   # inside a method's masks or models folder
   gallery: gallery.png    # inside a method's masks or detections folder
   tables: tables          # inside a method's masks folder: per-fold tables (Temporal's FreMEn parameters)
