@@ -184,7 +184,7 @@ stages:
       cmd: python -m stages.collect_metrics dataset=${item}
       deps:
         - ${pipeline.results}/${item}/${pipeline.layout.masks}
-        - ${pipeline.results}/${item}/${pipeline.layout.seeds}
+        - ${pipeline.results}/${item}/${pipeline.layout.detector_digest}   # the seeds' models (not their alignments)
         - ${pipeline.results}/${pipeline.layout.code}/collect_metrics.json
       params:
         - pipeline.seeds

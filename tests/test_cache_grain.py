@@ -155,5 +155,6 @@ def test_a_new_mask_method_changes_only_its_own_chain(project):
                    | _stage_names("align", "synthetic", ["brightest"], every))
     assert every == pipeline["method_aligners"]
     # pretrain, one stage for the whole sweep, writes the new method's start marker (a second's work; the other
-    # methods' pooled folders keep their hashes, so their train stages stay cached)
-    assert changed - new == {"check_params", "code", "pretrain"}, sorted(changed - new)
+    # methods' pooled folders keep their hashes, so their train stages stay cached); detector_digest (a second)
+    # adds the new method's line, so the detector studies re-run with it
+    assert changed - new == {"check_params", "code", "pretrain", "detector_digest@synthetic"}, sorted(changed - new)

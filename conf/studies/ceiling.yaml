@@ -1,8 +1,9 @@
 # @package studies.ceiling
-# The ceiling of landmarks (stages/ceiling.py, landmarks.evaluate.studies.ceiling): every evaluation image's static
-# instances, from the synthetic world's label images, handed to these aligners as detections (`world-<aligner>`),
-# compared per pair condition with the ground truth and, on the same pairs, with the reference baselines' alignments.
-# Writes <results>/<dataset>/studies/ceiling.{json,md} and studies/ceiling/world-<aligner>.csv.
+# The ceiling of landmarks (landmarks.evaluate.studies.ceiling): every evaluation image's static instances, from the
+# synthetic world's label images, handed to these aligners as detections (`world-<aligner>`), compared per pair
+# condition with the ground truth and, on the same pairs, with the reference baselines' alignments.
+# stages/ceiling_align.py writes each aligner's <results>/<dataset>/studies/ceiling/world-<aligner>.csv (one DVC stage
+# per aligner), then stages/ceiling.py <results>/<dataset>/studies/ceiling.{json,md}.
 name: ceiling
 # the aligners the README and docs/results.md, docs/persistent.md cite
 aligners: [steered, steered_aliked, sift_masked, fused]
