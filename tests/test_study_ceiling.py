@@ -182,3 +182,9 @@ def test_a_missing_reference_alignment_names_the_command(tiny, tmp_path):
     run = run_stage_inprocess("ceiling", results, ONE_ALIGNER, check=False)
     assert run.returncode == 2 and "none-aliked.csv: missing" in run.error
     assert "python -m stages.align" in run.error and "+aligner=aliked" in run.error
+
+
+def test_a_row_without_its_aligner_is_one_line(tiny, tmp_path):
+    run = run_stage_inprocess("ceiling_align", tmp_path / "results", ONE_ALIGNER, check=False)
+    assert run.returncode == 2 and "name the aligner: +aligner=<one of studies.ceiling.aligners" in run.error
+    assert f"[{ALIGNER!r}]" in run.error and "\n" not in run.error
