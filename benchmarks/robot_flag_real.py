@@ -73,17 +73,19 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=ROOT / "docs" / "robot_flag_real.md")
     add_overrides(p)
     args = parse_args(p)
+    from omegaconf import OmegaConf
+
     from landmarks.artifacts.rectified import Rectified
     from landmarks.evaluate.settings import ScoreSettings
-    from omegaconf import OmegaConf
     from stages.cli import compose_config, layout_of
 
     with compose_config(["dataset=stromovka", *args.overrides]) as cfg:
         rect = Rectified.open(layout_of(cfg).rectified)
         failure_px = ScoreSettings.from_dict(OmegaConf.to_container(cfg.score, resolve=True)).threshold_at(
             float(rect.meta["eval_width"]))
-    lines = ["| combination | frames | support threshold (votes) | median votes: good / lost | flagged: good / lost | "
-             f"mean error px: flagged / not | > 10 px: flagged / not | failures (> {failure_px:g} px) flagged |",
+    header = ("| combination | frames | support threshold (votes) | median votes: good / lost | flagged: good / lost | "
+              f"mean error px: flagged / not | > 10 px: flagged / not | failures (> {failure_px:g} px) flagged |")
+    lines = [header,
              "|---" * 8 + "|"]
     with tempfile.TemporaryDirectory() as scratch:
         scratch = Path(scratch)

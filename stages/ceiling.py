@@ -14,7 +14,13 @@ from __future__ import annotations
 from omegaconf import DictConfig, OmegaConf
 
 from landmarks.artifacts import Combination, require
-from landmarks.artifacts.alignments import check_provenance, check_same_pairs, check_settings, load_alignments, load_runs
+from landmarks.artifacts.alignments import (
+    check_provenance,
+    check_same_pairs,
+    check_settings,
+    load_alignments,
+    load_runs,
+)
 from landmarks.artifacts.atomic import write_json_atomic, write_text_atomic
 from landmarks.artifacts.commands import dataset_args
 from landmarks.artifacts.rectified import Rectified

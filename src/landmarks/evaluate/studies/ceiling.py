@@ -41,7 +41,6 @@ from landmarks.types.runs import Runs
 ORACLE = "world"
 
 
-
 def oracle_layout(layout: Layout, study: str) -> Layout:
     """The layout whose ``alignment_csv(ORACLE, a)`` is ``<dataset>/<studies>/<study>/world-<a>.csv`` and whose
     ``alignment_timing_csv`` is under ``<results>/timing/<study>/<dataset>/`` (``write_alignment``'s two files;
