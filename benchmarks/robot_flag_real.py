@@ -67,6 +67,14 @@ def repeat(map_path: Path, recording: Path, gt: Path | None, out: Path) -> tuple
     return pd.read_csv(out / "frames.csv"), json.loads((out / "summary.json").read_text())
 
 
+def mean(values: np.ndarray) -> str:
+    return f"{values.mean():.2f}" if values.size else "-"
+
+
+def share_over_10px(values: np.ndarray) -> str:
+    return f"{np.mean(values > 10):.0%}" if values.size else "-"
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--combinations", nargs="+", default=["none-sift", "none-aliked"])
@@ -101,18 +109,12 @@ def main() -> None:
             lost, _ = repeat(map_path, scratch / "winter_lost", None, scratch / f"{combination}_lost")
             flagged, error = good["flagged"].to_numpy(bool), good["error_px"].to_numpy(float)
 
-            def mean(values: np.ndarray) -> str:
-                return f"{values.mean():.2f}" if values.size else "-"
-
-            def share(values: np.ndarray) -> str:
-                return f"{np.mean(values > 10):.0%}" if values.size else "-"
-
             failures = error > failure_px
             row = (f"| {combination} | {len(good)} | {summary['support_threshold']:.1f} | "
                    f"{good['votes'].median():.0f} / {lost['votes'].median():.0f} | "
                    f"{flagged.sum()} / {int(lost['flagged'].sum())} | "
-                   f"{mean(error[flagged])} / {mean(error[~flagged])} | {share(error[flagged])} / "
-                   f"{share(error[~flagged])} | {int((failures & flagged).sum())} of {int(failures.sum())} |")
+                   f"{mean(error[flagged])} / {mean(error[~flagged])} | {share_over_10px(error[flagged])} / "
+                   f"{share_over_10px(error[~flagged])} | {int((failures & flagged).sum())} of {int(failures.sum())} |")
             print(row, flush=True)
             lines.append(row)
     command = " ".join(["python -m benchmarks.robot_flag_real", *sys.argv[1:]])
