@@ -82,10 +82,10 @@ def repeat_bag(rect, teach_trav: int, repeat_trav: int, rate_hz: float, folder: 
     return bag, gt
 
 
-def replay(map_path: Path, bag: Path, gt: Path | None, out: Path, realtime: bool) -> dict:
+def replay(map_path: Path, bag: Path, gt: Path | None, out: Path, realtime: bool, workers: int) -> dict:
     from landmarks.robot.cli import parser, run
 
-    args = parser().parse_args([str(map_path), str(bag), "--out", str(out),
+    args = parser().parse_args([str(map_path), str(bag), "--out", str(out), "--workers", str(workers),
                                 *(["--ground-truth", str(gt)] if gt else []), *(["--realtime"] if realtime else [])])
     return run(args)
 
@@ -98,6 +98,7 @@ def main() -> None:
     p.add_argument("--teach-override", action="append", default=[], metavar="KEY=VALUE",
                    help="an override of stages.teach, e.g. model.builder.rpn_post_nms_top_n_test=50 (a lever: the "
                         "map records the detector's builder, so the repeat runs with it)")
+    p.add_argument("--workers", type=int, default=1, help="frames in flight (landmarks-repeat --workers)")
     add_overrides(p)
     args = parse_args(p)
     from landmarks.artifacts.rectified import Rectified
@@ -107,8 +108,8 @@ def main() -> None:
     with compose_config(["dataset=synthetic", *args.overrides]) as cfg:
         rect = Rectified.open(layout_of(cfg).rectified)
     lines = ["| combination | scenario | map kB / place | load s | mean error px | median | > 10 px | latency "
-             "median / p95 / max ms | flagged: good / lost | " + " | ".join(f"dropped at {r:g} Hz" for r in args.rates)
-             + " |", "|---" * (9 + len(args.rates)) + "|"]
+             "median / p95 / max ms | frames / s | flagged: good / lost | " + " | ".join(f"dropped at {r:g} Hz" for r in args.rates)
+             + " |", "|---" * (10 + len(args.rates)) + "|"]
     with tempfile.TemporaryDirectory() as scratch:
         scratch = Path(scratch)
         for combination in args.combinations:
@@ -120,18 +121,18 @@ def main() -> None:
                 load_s = time.perf_counter() - start
                 per_place = map_path.stat().st_size / len(route.places) / 1e3
                 bag, gt = repeat_bag(rect, teach_trav, repeat_trav, 1.0, scratch)
-                off = replay(map_path, bag, gt, scratch / "offline", realtime=False)
+                off = replay(map_path, bag, gt, scratch / "offline", realtime=False, workers=args.workers)
                 lost_bag, _ = repeat_bag(rect, teach_trav, repeat_trav, 1.0, scratch, lost_places=LOST_PLACES)
-                lost = replay(map_path, lost_bag, None, scratch / "lost", realtime=False)
+                lost = replay(map_path, lost_bag, None, scratch / "lost", realtime=False, workers=args.workers)
                 dropped = []
                 for rate in args.rates:
                     bag_r, gt_r = repeat_bag(rect, teach_trav, repeat_trav, rate, scratch)
-                    rt = replay(map_path, bag_r, gt_r, scratch / f"rt{rate:g}", realtime=True)
+                    rt = replay(map_path, bag_r, gt_r, scratch / f"rt{rate:g}", realtime=True, workers=args.workers)
                     dropped.append(f"{rt['dropped']} / {rt['frames']}")
                 lat = " / ".join(f"{off[k] * 1e3:.0f}" for k in ("latency_median_s", "latency_p95_s", "latency_max_s"))
                 row = (f"| {combination} | {name} ({teach_trav} -> {repeat_trav}) | {per_place:.0f} | {load_s:.2f} | "
                        f"{off['mean_error_px']:.2f} | {off['median_error_px']:.2f} | {off['share_over_10px']:.1%} | "
-                       f"{lat} | {off['flagged']} / {lost['flagged']} of {off['frames']} | " + " | ".join(dropped) + " |")
+                       f"{lat} | {off['frames_per_s']:.1f} | {off['flagged']} / {lost['flagged']} of {off['frames']} | " + " | ".join(dropped) + " |")
                 print(row, flush=True)
                 lines.append(row)
     command = " ".join(["python -m benchmarks.robot_repeat", *sys.argv[1:]])

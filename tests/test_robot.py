@@ -46,12 +46,13 @@ def taught(tiny, tmp_path_factory):
 
 
 @pytest.mark.slow  # the tiny world's alignment and teach for two combinations, and the repeats
-@pytest.mark.parametrize("combination", ["none-sift", "optflow-steered"])
-def test_repeat_on_a_recording_gives_the_align_stages_shifts(taught, tmp_path, combination, capsys):
+@pytest.mark.parametrize("combination, workers", [("none-sift", 1), ("optflow-steered", 1), ("optflow-steered", 2)])
+def test_repeat_on_a_recording_gives_the_align_stages_shifts(taught, tmp_path, combination, workers, capsys):
+    """With two frames in flight (two copies of the map, its detector included), every frame the same."""
     results, maps, bag, rect = taught
     out = tmp_path / "out"
     repeat_main([str(maps[combination]), str(bag), "--out", str(out), "--ground-truth",
-                 str(results / "ground_truth.csv")])
+                 str(results / "ground_truth.csv"), "--workers", str(workers)])
     printed = capsys.readouterr().out
     assert "frames aligned (0 dropped)" in printed and "mean error" in printed
     frames = pd.read_csv(out / "frames.csv")
@@ -65,6 +66,7 @@ def test_repeat_on_a_recording_gives_the_align_stages_shifts(taught, tmp_path, c
         assert f.shift_px == pytest.approx(want.estimate_px, abs=1e-6) and f.votes == want.votes
         assert f.error_px == pytest.approx(want.error_px, abs=1e-6)
     summary = json.loads((out / "summary.json").read_text())
+    assert summary["workers"] == workers and summary["frames_per_s"] > 0
     assert summary["mean_error_px"] == pytest.approx(aligned.error_px.mean(), abs=1e-6)
     from rosbags.highlevel import AnyReader
 

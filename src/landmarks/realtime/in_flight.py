@@ -23,6 +23,7 @@ from typing import TypeVar
 
 import cv2
 import numpy as np
+import torch
 
 from landmarks.align.base import Aligner, Alignment, repeat
 from landmarks.align.matching import blas_libraries
@@ -82,17 +83,20 @@ def _run(one: Callable[[Frame], tuple[Alignment, FrameTiming]], frames: Sequence
 
 @contextmanager
 def one_thread_per_frame() -> Iterator[None]:
-    """OpenCV and BLAS on one thread each inside the block, restored after: the cores go to the frames in flight.
+    """PyTorch, OpenCV and BLAS on one thread each inside the block, restored after: the cores go to the frames in
+    flight.
 
-    Both settings are the process's, so this belongs around a whole run, not inside one frame's work (a frame's
+    The settings are the process's, so this belongs around a whole run, not inside one frame's work (a frame's
     own BLAS limit, ``match_in_band``'s, then restores 1, not the count from before the run)."""
-    opencv_threads = cv2.getNumThreads()
+    opencv_threads, torch_threads = cv2.getNumThreads(), torch.get_num_threads()
     cv2.setNumThreads(1)
+    torch.set_num_threads(1)
     try:
         with blas_libraries().limit(limits=1, user_api="blas"):
             yield
     finally:
         cv2.setNumThreads(opencv_threads)
+        torch.set_num_threads(torch_threads)
 
 
 def repeat_in_flight(aligner: Aligner, taught: Mapping[Hashable, object], frames: Sequence[tuple[Hashable, np.ndarray]],

@@ -5,6 +5,7 @@ folders format (``<traversal>/<place>.png``). Writes into DIR: ``frames.csv`` (o
 place, shift, votes, latency, aligned or dropped, ground truth and error, flagged), ``summary.json`` and, for a bag,
 ``correction.bag`` (ROS 1) or ``correction/`` (ROS 2) with the correction topic (``landmarks.robot.outputs``).
 ``--realtime`` drops the frames this CPU cannot keep up with, as the robot would; the default aligns every frame.
+``--workers N`` keeps N frames in flight (one core each): more frames a second, each with the latency of one core.
 No Hydra, DVC or paths from config: the map file holds everything (``python -m stages.teach`` writes it).
 """
 
@@ -13,16 +14,26 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from contextlib import nullcontext
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 from landmarks.artifacts.atomic import write_json_atomic
 from landmarks.data.records import DataError
-from landmarks.navigation.replay import replay, self_support, summary, support_threshold
+from landmarks.navigation.replay import neighbour_support, place_thresholds, pooled, replay, summary, support_threshold
 from landmarks.navigation.route_map import RouteMap
+from landmarks.realtime.in_flight import one_thread_per_frame
 from landmarks.robot.outputs import write_correction_bag, write_frames_csv
 from landmarks.robot.recording import Preparation, bag_frames, folder_frames
+
+
+def positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
 
 
 def parser() -> argparse.ArgumentParser:
@@ -32,6 +43,9 @@ def parser() -> argparse.ArgumentParser:
                    "image folder")
     p.add_argument("--out", type=Path, required=True, help="the folder for frames.csv, summary.json, the bag")
     p.add_argument("--realtime", action="store_true", help="drop the frames the aligner cannot keep up with")
+    p.add_argument("--workers", type=positive_int, default=1, help="frames in flight: this many aligners, each with its own "
+                   "copy of the map (read once more each) and one thread (PyTorch, OpenCV, BLAS); 1: one aligner on "
+                   "every core")
     p.add_argument("--image-topic", default="/camera/image_raw")
     p.add_argument("--odometry-topic", default="/odom")
     p.add_argument("--camera-info-topic", default=None, help="undistort with the bag's CameraInfo")
@@ -42,6 +56,9 @@ def parser() -> argparse.ArgumentParser:
                    "subtracted; default: none, shifts relative to the map already)")
     p.add_argument("--alpha", type=float, default=0.05, help="flag a frame whose support is below this quantile "
                    "of the map's self-support (0: no flags)")
+    p.add_argument("--calibration", choices=("pooled", "per-place"), default="pooled", help="the flag's threshold: "
+                   "the alpha quantile of the map's self-support pooled over its places, or one per place "
+                   "(landmarks.navigation.replay.place_thresholds)")
     p.add_argument("--correction-topic", default="/landmarks/correction")
     return p
 
@@ -71,14 +88,22 @@ def run(args: argparse.Namespace) -> dict:
                                      args.map_traversal), args.recording[0].name
     threshold = None
     if args.alpha > 0:
-        threshold = support_threshold(self_support(route), args.alpha)
-    with tqdm(total=len(frames), unit="frame", desc=f"repeat {name}") as bar:
-        results = replay(route, frames, realtime=args.realtime, threshold=threshold, progress=bar.update)
+        support = neighbour_support(route)
+        threshold = (place_thresholds(support, args.alpha) if args.calibration == "per-place"
+                     else support_threshold(pooled(support), args.alpha))
+    replicas = [RouteMap.load(args.map) for _ in range(args.workers - 1)]
+    with tqdm(total=len(frames), unit="frame", desc=f"repeat {name}") as bar, \
+            (one_thread_per_frame() if replicas else nullcontext()):
+        results = replay(route, frames, realtime=args.realtime, threshold=threshold, progress=bar.update,
+                         replicas=replicas)
     out = args.out
     write_frames_csv(out / "frames.csv", results)
     stats = {"map": str(args.map), "recording": [str(p) for p in args.recording], "traversal": name,
-             "mode": "realtime" if args.realtime else "offline", "support_threshold": threshold,
-             "alpha": args.alpha, "combination": prov.get("combination"), **summary(results)}
+             "mode": "realtime" if args.realtime else "offline", "workers": args.workers,
+             "calibration": args.calibration,
+             "support_threshold": (float(np.median(list(threshold.values()))) if isinstance(threshold, dict)
+                                   else threshold),
+             "alpha": args.alpha, "combination": prov.get("combination"), **summary(results, args.workers)}
     if all(bags):
         ros2 = (args.recording[0] / "metadata.yaml").is_file()
         bag = out / ("correction" if ros2 else "correction.bag")
