@@ -8,7 +8,8 @@ configuration (``dataset=stromovka`` with the ``key=value`` overrides) puts it. 
 1. teaches the summer traversal (0) as a route map with ``python -m stages.teach``;
 2. writes the winter traversal (1) as an image folder of the folders format, one frame per place in path order,
    and its ground truth against the summer map (the dataset's own shifts, in the folder images' pixels);
-3. repeats it with ``landmarks-repeat`` (offline): the flag sees only the votes, the ground truth scores the frames
+3. repeats it with ``landmarks-repeat`` (offline), once per flag calibration (``--calibration``: the pooled or the
+   per-place threshold): the flag sees only the votes, the ground truth scores the frames
    afterwards, so the table says whether the flagged frames are the bad ones;
 4. repeats it once more as a robot that lost its place (each frame shown at the place ``LOST_PLACES`` further on).
 
@@ -33,6 +34,7 @@ from benchmarks import add_overrides, parse_args
 ROOT = Path(__file__).resolve().parent.parent
 TEACH, REPEAT = 0, 1  # stromovka's traversals: summer, winter
 LOST_PLACES = 15
+CALIBRATIONS = ("pooled", "per-place")  # landmarks-repeat --calibration
 
 
 def write_recording(rect, folder: Path, lost_places: int = 0) -> Path | None:
@@ -59,10 +61,10 @@ def write_recording(rect, folder: Path, lost_places: int = 0) -> Path | None:
     return path
 
 
-def repeat(map_path: Path, recording: Path, gt: Path | None, out: Path) -> tuple[pd.DataFrame, dict]:
-    """``landmarks-repeat`` offline: its frames.csv and summary.json."""
+def repeat(map_path: Path, recording: Path, gt: Path | None, out: Path, calibration: str) -> tuple[pd.DataFrame, dict]:
+    """``landmarks-repeat`` offline with the flag's ``calibration``: its frames.csv and summary.json."""
     cmd = [sys.executable, "-m", "landmarks.robot.cli", str(map_path), str(recording), "--out", str(out),
-           *(["--ground-truth", str(gt)] if gt else [])]
+           "--calibration", calibration, *(["--ground-truth", str(gt)] if gt else [])]
     subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True)
     return pd.read_csv(out / "frames.csv"), json.loads((out / "summary.json").read_text())
 
@@ -91,10 +93,10 @@ def main() -> None:
         rect = Rectified.open(layout_of(cfg).rectified)
         failure_px = ScoreSettings.from_dict(OmegaConf.to_container(cfg.score, resolve=True)).threshold_at(
             float(rect.meta["eval_width"]))
-    header = ("| combination | frames | support threshold (votes) | median votes: good / lost | flagged: good / lost | "
+    header = ("| combination | calibration | frames | support threshold (votes; per place: the median) | median votes: good / lost | flagged: good / lost | "
               f"mean error px: flagged / not | > 10 px: flagged / not | failures (> {failure_px:g} px) flagged |")
     lines = [header,
-             "|---" * 8 + "|"]
+             "|---" * 9 + "|"]
     with tempfile.TemporaryDirectory() as scratch:
         scratch = Path(scratch)
         gt = write_recording(rect, scratch)
@@ -105,18 +107,20 @@ def main() -> None:
             subprocess.run([sys.executable, "-m", "stages.teach", "dataset=stromovka", f"+method={method}",
                             f"+aligner={aligner}", f"teach.traversal={TEACH}", f"teach.out={map_path}",
                             *args.overrides], cwd=ROOT, check=True, capture_output=True, text=True)
-            good, summary = repeat(map_path, scratch / "winter", gt, scratch / f"{combination}_good")
-            lost, _ = repeat(map_path, scratch / "winter_lost", None, scratch / f"{combination}_lost")
-            flagged, error = good["flagged"].to_numpy(bool), good["error_px"].to_numpy(float)
+            for calibration in CALIBRATIONS:
+                good, summary = repeat(map_path, scratch / "winter", gt, scratch / f"{combination}_good", calibration)
+                lost, _ = repeat(map_path, scratch / "winter_lost", None, scratch / f"{combination}_lost", calibration)
+                flagged, error = good["flagged"].to_numpy(bool), good["error_px"].to_numpy(float)
 
-            failures = error > failure_px
-            row = (f"| {combination} | {len(good)} | {summary['support_threshold']:.1f} | "
-                   f"{good['votes'].median():.0f} / {lost['votes'].median():.0f} | "
-                   f"{flagged.sum()} / {int(lost['flagged'].sum())} | "
-                   f"{mean(error[flagged])} / {mean(error[~flagged])} | {share_over_10px(error[flagged])} / "
-                   f"{share_over_10px(error[~flagged])} | {int((failures & flagged).sum())} of {int(failures.sum())} |")
-            print(row, flush=True)
-            lines.append(row)
+                failures = error > failure_px
+                row = (f"| {combination} | {calibration} | {len(good)} | {summary['support_threshold']:.1f} | "
+                       f"{good['votes'].median():.0f} / {lost['votes'].median():.0f} | "
+                       f"{flagged.sum()} / {int(lost['flagged'].sum())} | "
+                       f"{mean(error[flagged])} / {mean(error[~flagged])} | {share_over_10px(error[flagged])} / "
+                       f"{share_over_10px(error[~flagged])} | {int((failures & flagged).sum())} of "
+                       f"{int(failures.sum())} |")
+                print(row, flush=True)
+                lines.append(row)
     command = " ".join(["python -m benchmarks.robot_flag_real", *sys.argv[1:]])
     args.out.write_text(f"Generated by `{command}` on stromovka (docs/robot.md says how); do not edit.\n\n"
                         + "\n".join(lines) + "\n")
