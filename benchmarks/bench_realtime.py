@@ -1,20 +1,21 @@
-"""Real time on a CPU: a landmark aligner end to end (network on the query image + matching) against the SIFT
-baseline, in the same run, on a dataset's evaluation pairs, with the map images' detections computed once at
-teach time (``landmarks.realtime.RouteMap``), as a robot would.
+"""Real time on a CPU: a landmark aligner end to end (network on the query image + matching) against the
+baselines (SIFT, the strongest of conf's ``pipeline.baseline``, and XFeat), in the same run, on a dataset's
+evaluation pairs, with the map images' detections computed once at teach time (``landmarks.realtime.RouteMap``),
+as a robot would.
 
     python -m benchmarks.bench_realtime [--method autodidact32] [--pairs 60] [--profiles 0,3] [key=value ...]
     (e.g. dataset=stromovka; the configuration is composed with these overrides as a stage composes it)
 
 Needs the pipeline's rectified images and the method's trained detector (`dvc repro`, or the stages). For each
 speed profile (the levers, cumulative from the pipeline's own settings) it prints and writes, per aligner: seconds
-per frame (network, matching, total), pairs per second, the ratio to SIFT's seconds per pair measured in the same
-run, and the alignment accuracy on the same pairs (mean absolute error, failure rate), so that a lever is kept
-only where accuracy holds. Results go to ``results/benchmarks.json`` (key ``realtime``), written atomically.
-Then, with ``--in-flight`` (a PROFILES index, default ``IN_FLIGHT_PROFILE``), the same frames with ``--workers`` frames in flight, each
-worker with its own single-threaded detector (``landmarks.realtime.align_in_flight``), and SIFT the same way
-(``repeat_in_flight``, one OpenCV thread per frame):
-throughput (pairs per second) and each frame's latency. Run it on an otherwise idle machine: the figures are
-wall-clock times.
+per frame (network, matching, total), pairs per second, the ratios to SIFT's and to the strongest baseline's
+seconds per pair measured in the same run, and the alignment accuracy on the same pairs (mean absolute error,
+failure rate), so that a lever is kept only where accuracy holds. Results go to ``results/benchmarks.json`` (key
+``realtime``), written atomically. Then, with ``--in-flight`` (a PROFILES index, default ``IN_FLIGHT_PROFILE``),
+the same frames with ``--workers`` frames in flight, each worker with its own single-threaded detector
+(``landmarks.realtime.align_in_flight``), and the baselines the same way (``repeat_in_flight``, one thread per
+frame): throughput (pairs per second) and each frame's latency. Run it on an otherwise idle machine: the figures
+are wall-clock times.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import dataclasses
 import json
 import os
 import statistics
+import sys
 import time
 from functools import partial
 from pathlib import Path
@@ -33,6 +35,8 @@ import torch
 from hydra.utils import instantiate
 
 from benchmarks import add_overrides, parse_args
+from landmarks.align.base import repeat
+from landmarks.align.base import teach as teach_side
 from landmarks.artifacts.atomic import write_json_atomic
 from landmarks.artifacts.rectified import Rectified
 from landmarks.detect.detector import DetectorSpec, load_detector
@@ -76,12 +80,16 @@ def main() -> None:
     parser.add_argument("--in-flight", type=int, default=IN_FLIGHT_PROFILE,
                         help="PROFILES index run with --workers frames in flight, 1 thread each (-1: skip)")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--markdown", type=Path, default=None, help="also write the tables as a generated page")
     add_overrides(parser)
     args = parse_args(parser)
 
     with compose_config(args.overrides) as cfg:
+        # the baselines compared: SIFT, the strongest (conf's, chosen on the tune places) and XFeat, the fastest
+        strongest = str(cfg.pipeline.baseline.aligner)
+        baselines = list(dict.fromkeys(["sift", strongest, "xfeat"]))
         aligner_cfgs = {name: component(cfg, "aligner", name)
-                        for name in [*cfg.pipeline.aligners, *cfg.pipeline.extra_aligners, "sift"]}
+                        for name in [*cfg.pipeline.aligners, *cfg.pipeline.extra_aligners, *baselines]}
     dataset = cfg.dataset.name
     layout = layout_of(cfg)
     rect = Rectified.open(layout.rectified)
@@ -102,27 +110,20 @@ def main() -> None:
           f"evaluation size {images[pairs[0].map_id].shape[1]}x{images[pairs[0].map_id].shape[0]}, "
           f"torch {torch.__version__}, {os.cpu_count()} CPUs")
 
-    # SIFT baseline, same run: whole pairs (as the align stage) and with the map features from teach time
+    # the baselines, same run: whole pairs (as the align stage) and with the map side from teach time (a robot's)
     torch.set_num_threads(2)
-    sift = aligners.pop("sift")
-    sift_times, sift_est = [], []
-    for p in pairs:
-        start = time.perf_counter()
-        sift_est.append(sift(images[p.map_id], images[p.query_id], None, None).shift_px)
-        sift_times.append(time.perf_counter() - start)
-    map_features = {k: sift.teach(v) for k, v in maps.items()}
-
-    def sift_frame(p):  # a robot's SIFT frame: the map's features are from teach time
-        start = time.perf_counter()
-        return sift.repeat(map_features[p.map_id], images[p.query_id]), time.perf_counter() - start
-
-    sift_s = statistics.mean(seconds for _, seconds in map(sift_frame, pairs))
+    baseline_aligners = {name: aligners.pop(name) for name in baselines}
+    taught = {name: {k: teach_side(a, v, None) for k, v in maps.items()} for name, a in baseline_aligners.items()}
     report = {"dataset": dataset, "method": args.method, "pairs": len(pairs), "cpus": os.cpu_count(),
-              "sift": {"s_per_pair": statistics.mean(sift_times), "s_per_pair_map_precomputed": sift_s,
-                       "pairs_per_s_map_precomputed": 1 / sift_s, **accuracy(sift_est, gts, threshold)},
-              "profiles": []}
-    print(f"SIFT: {statistics.mean(sift_times) * 1e3:.0f} ms/pair, {sift_s * 1e3:.0f} ms with map features from "
-          f"teach time ({1 / sift_s:.1f} pairs/s); mean error {report['sift']['mean_error_px']:.2f} px")
+              "strongest_baseline": strongest, "profiles": [],
+              "baselines": {name: baseline_speed(a, taught[name], pairs, images, gts, threshold)
+                            for name, a in baseline_aligners.items()}}
+    for name, b in report["baselines"].items():
+        print(f"{name}: {b['s_per_pair'] * 1e3:.0f} ms/pair, {b['s_per_pair_map_precomputed'] * 1e3:.0f} ms with the "
+              f"map side from teach time ({b['pairs_per_s_map_precomputed']:.1f} pairs/s); mean error "
+              f"{b['mean_error_px']:.2f} px")
+    sift_s = report["baselines"]["sift"]["s_per_pair_map_precomputed"]
+    strongest_s = report["baselines"][strongest]["s_per_pair_map_precomputed"]
 
     infer = cfg.infer
     profiles = [dataclasses.replace(PROFILES[0], precision=str(infer.precision)), *PROFILES[1:]]
@@ -151,29 +152,84 @@ def main() -> None:
                 est.append(result.shift_px)
             total = row["detect_s"] + statistics.mean(match_s)
             row["aligners"][name] = {"match_s": statistics.mean(match_s), "total_s": total, "pairs_per_s": 1 / total,
-                                     "ratio_to_sift": total / sift_s, **accuracy(est, gts, threshold)}
+                                     "ratio_to_sift": total / sift_s, "ratio_to_strongest": total / strongest_s,
+                                     **accuracy(est, gts, threshold)}
         report["profiles"].append(row)
         print(f"\n{profile.name}: network {row['detect_s'] * 1e3:.0f} ms/frame "
               f"({row['detections_per_image']:.1f} detections), teach {teach_s * 1e3:.0f} ms/map image")
-        print(f"  {'aligner':<12} {'match ms':>8} {'total ms':>8} {'pairs/s':>7} {'/SIFT':>6} {'mean px':>8} {'fail':>6}")
+        print(f"  {'aligner':<12} {'match ms':>8} {'total ms':>8} {'pairs/s':>7} {'/SIFT':>6} {'/' + strongest:>8} "
+              f"{'mean px':>8} {'fail':>6}")
         for name, a in row["aligners"].items():
             print(f"  {name:<12} {a['match_s'] * 1e3:8.1f} {a['total_s'] * 1e3:8.1f} {a['pairs_per_s']:7.1f} "
-                  f"{a['ratio_to_sift']:6.2f} {a['mean_error_px']:8.2f} {a['failure_rate']:6.3f}")
+                  f"{a['ratio_to_sift']:6.2f} {a['ratio_to_strongest']:8.2f} {a['mean_error_px']:8.2f} "
+                  f"{a['failure_rate']:6.3f}")
 
     if args.in_flight >= 0:
-        report["in_flight"] = in_flight(args, profiles[args.in_flight], model, infer, sift, map_features, maps,
-                                        pairs, images, aligners, gts, threshold)
+        report["in_flight"] = in_flight(args, profiles[args.in_flight], model, infer, baseline_aligners, taught,
+                                        maps, pairs, images, aligners, gts, threshold, strongest)
 
     out = Path(args.out) if args.out else layout.root.parent / "benchmarks.json"
     existing = json.loads(out.read_text()) if out.is_file() else {}
     write_json_atomic(out, {**existing, "realtime": report})
+    if args.markdown:
+        command = " ".join(["python -m benchmarks.bench_realtime", *sys.argv[1:]])
+        args.markdown.write_text(f"Generated by `{command}` (docs/benchmarks.md says how); do not edit.\n\n"
+                                 + markdown(report) + "\n")
     print(f"\n-> {out}")
 
 
-def in_flight(args, profile, model, infer, sift, map_features, maps, pairs, images, aligners, gts, threshold) -> dict:
+def markdown(report: dict) -> str:
+    """The report's tables: the baselines, each profile's aligners, and the frames in flight."""
+    strongest = report["strongest_baseline"]
+    lines = [(f"{report['dataset']}, {report['pairs']} pairs, the {report['method']} detector, {report['cpus']} CPUs; "
+              f"the strongest baseline: {strongest}."), "",
+             "| baseline | ms / pair | ms / pair, map side from teach time | pairs / s | mean px | failures |",
+             "|---|---|---|---|---|---|"]
+    lines += [f"| {name} | {b['s_per_pair'] * 1e3:.1f} | {b['s_per_pair_map_precomputed'] * 1e3:.1f} | "
+              f"{b['pairs_per_s_map_precomputed']:.1f} | {b['mean_error_px']:.2f} | {b['failure_rate']:.1%} |"
+              for name, b in report["baselines"].items()]
+    for row in report["profiles"]:
+        lines += ["", (f"Profile: {row['profile']}; network {row['detect_s'] * 1e3:.0f} ms a frame "
+                       f"({row['detections_per_image']:.1f} detections)."), "",
+                  f"| aligner | match ms | total ms | pairs / s | / SIFT | / {strongest} | mean px | failures |",
+                  "|---|---|---|---|---|---|---|---|"]
+        lines += [f"| {name} | {a['match_s'] * 1e3:.1f} | {a['total_s'] * 1e3:.1f} | {a['pairs_per_s']:.1f} | "
+                  f"{a['ratio_to_sift']:.2f} | {a['ratio_to_strongest']:.2f} | {a['mean_error_px']:.2f} | "
+                  f"{a['failure_rate']:.1%} |" for name, a in row["aligners"].items()]
+    if "in_flight" in report:
+        row = report["in_flight"]
+        lines += ["", f"{row['workers']} frames in flight ({row['profile']}); the baselines the same way: " + ", ".join(
+            f"{name} {b['pairs_per_s']:.1f} pairs / s" for name, b in row["baselines"].items()) + ".", "",
+                  (f"| aligner | pairs / s | SIFT's pairs / s over its | {strongest}'s over its | latency ms | mean px "
+                   "| failures |"), "|---|---|---|---|---|---|---|"]
+        lines += [f"| {name} | {a['pairs_per_s']:.1f} | {a['ratio_to_sift']:.2f} | {a['ratio_to_strongest']:.2f} | "
+                  f"{a['latency_s'] * 1e3:.0f} | {a['mean_error_px']:.2f} | {a['failure_rate']:.1%} |"
+                  for name, a in row["aligners"].items()]
+    return "\n".join(lines)
+
+
+def baseline_speed(aligner, taught: dict, pairs, images, gts, threshold) -> dict:
+    """A baseline's seconds per pair, whole (both sides extracted) and with ``taught``, the map side from teach
+    time; its accuracy on the pairs (the teach-time estimates: the same as the whole pair's)."""
+    whole = []
+    for p in pairs:
+        start = time.perf_counter()
+        aligner(images[p.map_id], images[p.query_id], None, None)
+        whole.append(time.perf_counter() - start)
+    frame_s, est = [], []
+    for p in pairs:
+        start = time.perf_counter()
+        est.append(repeat(aligner, taught[p.map_id], images[p.query_id], None).shift_px)
+        frame_s.append(time.perf_counter() - start)
+    per_frame = statistics.mean(frame_s)
+    return {"s_per_pair": statistics.mean(whole), "s_per_pair_map_precomputed": per_frame,
+            "pairs_per_s_map_precomputed": 1 / per_frame, **accuracy(est, gts, threshold)}
+
+
+def in_flight(args, profile, model, infer, baseline_aligners, taught, maps, pairs, images, aligners, gts,
+              threshold, strongest: str) -> dict:
     """Throughput with ``args.workers`` frames in flight, each worker with its own single-threaded detector;
-    SIFT measured the same way (map features from teach time, one OpenCV and BLAS thread per frame), for the
-    ratio."""
+    the baselines measured the same way (map side from teach time, one thread per frame), for the ratios."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     single = dataclasses.replace(profile, name=f"{profile.name}, 1 thread", threads=1)
@@ -184,20 +240,23 @@ def in_flight(args, profile, model, infer, sift, map_features, maps, pairs, imag
     teach = RouteMap.record(maps, detectors[0])
     frames = [(p.map_id, images[p.query_id]) for p in pairs]
 
-    sift_run = repeat_in_flight(sift, map_features, frames, args.workers)
-    sift_pps = sift_run.frames_per_s
-    row = {"profile": single.name, "workers": args.workers,
-           "sift": {"pairs_per_s": sift_pps, "latency_s": sift_run.latency_s}, "aligners": {}}
-    print(f"\n{args.workers} frames in flight ({single.name}); SIFT {sift_pps:.1f} pairs/s the same way")
-    print(f"  {'aligner':<12} {'pairs/s':>7} {'/SIFT':>6} {'latency ms':>10} {'mean px':>8} {'fail':>6}")
+    row = {"profile": single.name, "workers": args.workers, "baselines": {}, "aligners": {}}
+    for name, aligner in baseline_aligners.items():
+        run = repeat_in_flight(aligner, taught[name], frames, args.workers)
+        row["baselines"][name] = {"pairs_per_s": run.frames_per_s, "latency_s": run.latency_s}
+    sift_pps, strongest_pps = (row["baselines"][b]["pairs_per_s"] for b in ("sift", strongest))
+    print(f"\n{args.workers} frames in flight ({single.name}); " + ", ".join(
+        f"{name} {b['pairs_per_s']:.1f} pairs/s" for name, b in row["baselines"].items()) + " the same way")
+    print(f"  {'aligner':<12} {'pairs/s':>7} {'/SIFT':>6} {'/' + strongest:>8} {'latency ms':>10} {'mean px':>8} "
+          f"{'fail':>6}")
     for name, aligner in aligners.items():
         run = align_in_flight(teach, frames, detectors, aligner)
         row["aligners"][name] = {"pairs_per_s": run.frames_per_s, "ratio_to_sift": sift_pps / run.frames_per_s,
-                                 "latency_s": run.latency_s,
+                                 "ratio_to_strongest": strongest_pps / run.frames_per_s, "latency_s": run.latency_s,
                                  **accuracy([r.shift_px for r, _ in run.results], gts, threshold)}
         a = row["aligners"][name]
-        print(f"  {name:<12} {a['pairs_per_s']:7.1f} {a['ratio_to_sift']:6.2f} {a['latency_s'] * 1e3:10.0f} "
-              f"{a['mean_error_px']:8.2f} {a['failure_rate']:6.3f}")
+        print(f"  {name:<12} {a['pairs_per_s']:7.1f} {a['ratio_to_sift']:6.2f} {a['ratio_to_strongest']:8.2f} "
+              f"{a['latency_s'] * 1e3:10.0f} {a['mean_error_px']:8.2f} {a['failure_rate']:6.3f}")
     torch.set_num_threads(threads)
     return row
 
