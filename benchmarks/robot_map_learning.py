@@ -7,7 +7,7 @@ Saturday 22:00, night) it teaches the map with ``python -m stages.teach``, then 
 other training traversals (spread evenly in time; the evaluation traversals never), each one repeat run of the
 whole path (``landmarks.navigation.map_learning.learn_from_repeats``: keep the map features those runs re-found in
 at least ``min_refound`` of them and under ``min_conditions`` conditions, the persistent method's settings in
-conf/method/persistent.yaml, its ``inlier_px`` scaled to the map images' width). It aligns every frame of the 8
+conf/method/persistent.yaml, its ``inlier_px``, given at 640 wide, scaled to the map images' width). It aligns every frame of the 8
 held-out traversals (480 frames) with the full map and with each learned one, and scores them against the world's
 ground truth: mean and median error, failures, on the frames of the teach run's own condition and of the other.
 
@@ -64,6 +64,7 @@ def main() -> None:
     from landmarks.align.base import repeat
     from landmarks.artifacts.rectified import Rectified
     from landmarks.evaluate.settings import ScoreSettings
+    from landmarks.masks.base import scale_length
     from landmarks.navigation.map_learning import LearningRule, learn_from_repeats
     from landmarks.navigation.route_map import RouteMap
     from stages.cli import compose_config, layout_of
@@ -73,7 +74,7 @@ def main() -> None:
         eval_width = float(rect.meta["eval_width"])
         failure_px = ScoreSettings.from_dict(OmegaConf.to_container(cfg.score, resolve=True)).threshold_at(eval_width)
         impl = cfg.method.impl
-        rule = LearningRule(inlier_px=float(impl.inlier_px) * eval_width / float(impl.feature_width),
+        rule = LearningRule(inlier_px=scale_length(float(impl.inlier_px), int(eval_width)),
                             min_votes=int(impl.min_pair_votes),
                             min_refound=float(impl.min_refound if args.min_refound is None else args.min_refound),
                             min_conditions=int(impl.min_conditions if args.min_conditions is None

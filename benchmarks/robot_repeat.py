@@ -6,7 +6,7 @@ Needs the default study's synthetic results (rectify, and for a landmark combina
 ``dvc repro`` or the stages by hand), found where the configuration (``dataset=synthetic`` composed with the
 ``key=value`` overrides as a stage composes it, e.g. ``pipeline.results=...``) puts them; ``stages.teach`` gets the
 same overrides. For each combination and scenario (teach Sunday 10:00, repeat Sunday 22:00;
-teach Saturday 22:00, repeat Monday 04:00, the world's held-out night before dawn), it
+teach Saturday 22:00, repeat Monday 04:30 at dawn: see ``SCENARIOS``), it
 
 1. teaches the map with ``python -m stages.teach`` (the map file's size per place, its load time);
 2. writes the repeat traversal's images as a bag with the project's bag writer (``landmarks.data.rosbag.write_bag``),
@@ -36,9 +36,11 @@ import numpy as np
 from benchmarks import add_overrides, parse_args
 
 ROOT = Path(__file__).resolve().parent.parent
-# (name, teach traversal, repeat traversal): the synthetic schedule's traversals (conf/dataset/synthetic.yaml:
-# Saturday 04:00 plus 2 h each); the repeats are in the held-out last 8.
-SCENARIOS = (("day to night", 15, 21), ("night to dawn", 9, 24))
+# (name, teach traversal, repeat traversal, seconds later than that traversal's own time): the synthetic schedule's
+# traversals (conf/dataset/synthetic.yaml: Saturday 04:00 plus 2 h each); the repeats are in the held-out last 8.
+# The world's schedule has no 04:30 traversal, so the dawn repeat is traversal 24 (Monday 04:00, held out) rendered half an hour later at the
+# same poses, with the same ground truth: conf/navigate.yaml's dawn (04:30, the sun at -2.3 deg).
+SCENARIOS = (("day to night", 15, 21, 0.0), ("night to dawn", 9, 24, 1800.0))
 # A robot that lost its place: every frame compared with the place this many places (metres) further on.
 LOST_PLACES = 15
 
@@ -52,10 +54,25 @@ def teach(combination: str, traversal: int, out: Path, overrides: list[str]) -> 
     return time.perf_counter() - start
 
 
-def repeat_bag(rect, teach_trav: int, repeat_trav: int, rate_hz: float, folder: Path,
-               lost_places: int = 0) -> tuple[Path, Path]:
-    """The repeat traversal as a bag at ``rate_hz`` and its ground truth against the taught traversal;
-    ``lost_places``: the odometry off by that many places (around the closed route), a robot that lost its place."""
+def repeat_images(rect, dataset, repeat_trav: int, later_s: float) -> list[np.ndarray]:
+    """The repeat traversal's images in place order (working resolution, as rectified): the rectified ones, or with
+    ``later_s`` each pose rendered that many seconds later (the synthetic world's rectification is the identity)."""
+    from landmarks.data.synthetic.camera import Pose
+    from landmarks.data.synthetic.renderer import noise_seed_for, render
+
+    records = sorted((r for r in rect.records if r.traversal == repeat_trav), key=lambda r: r.place)
+    if not later_s:
+        return [rect.image(r.image_id) for r in records]
+    meta = dataset.meta
+    return [render(meta["world"], Pose(*meta["poses"][r.image_id]), r.time + later_s, meta["camera"],
+                   noise_seed_for(meta["seed"], r.image_id))[0] for r in records]
+
+
+def repeat_bag(rect, images: list[np.ndarray], teach_trav: int, repeat_trav: int, rate_hz: float, folder: Path,
+               lost_places: int = 0, later_s: float = 0.0) -> tuple[Path, Path]:
+    """The repeat traversal's ``images`` (place order) as a bag at ``rate_hz`` and its ground truth against the
+    taught traversal; ``lost_places``: the odometry off by that many places (around the closed route), a robot that
+    lost its place; ``later_s``: the images' offset from the traversal's time (the bag's name, cached per scenario)."""
     from landmarks.data.rosbag import write_bag
 
     records = sorted((r for r in rect.records if r.traversal == repeat_trav), key=lambda r: r.place)
@@ -64,9 +81,9 @@ def repeat_bag(rect, teach_trav: int, repeat_trav: int, rate_hz: float, folder: 
     n = len(records)
     # lost: the same frames in the order of the places lost_places further on, so the odometry lies about them
     order = [(k + lost_places) % n for k in range(n)]
-    bag = folder / f"repeat_{repeat_trav}_{rate_hz:g}hz_{lost_places}.bag"
+    bag = folder / f"repeat_{repeat_trav}_{later_s:g}s_{rate_hz:g}hz_{lost_places}.bag"
     if not bag.exists():  # the same traversal, rate and offset: the same bag (for every combination)
-        write_bag(bag, [(t, rect.image(records[j].image_id)) for t, j in zip(stamps, order)],
+        write_bag(bag, [(t, images[j]) for t, j in zip(stamps, order)],
                   [(t, k * spacing, 0.0, 0.0) for k, t in enumerate(stamps)])
     if lost_places:
         return bag, None
@@ -101,36 +118,43 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=1, help="frames in flight (landmarks-repeat --workers)")
     add_overrides(p)
     args = parse_args(p)
+    from hydra.utils import instantiate
+
     from landmarks.artifacts.rectified import Rectified
     from landmarks.navigation.route_map import RouteMap
     from stages.cli import compose_config, layout_of
 
     with compose_config(["dataset=synthetic", *args.overrides]) as cfg:
         rect = Rectified.open(layout_of(cfg).rectified)
+        dataset = instantiate(cfg.dataset.loader, _convert_="all")  # the world, to render the dawn repeat
     lines = ["| combination | scenario | map kB / place | load s | mean error px | median | > 10 px | latency "
              "median / p95 / max ms | frames / s | flagged: good / lost | " + " | ".join(f"dropped at {r:g} Hz" for r in args.rates)
              + " |", "|---" * (10 + len(args.rates)) + "|"]
     with tempfile.TemporaryDirectory() as scratch:
         scratch = Path(scratch)
         for combination in args.combinations:
-            for name, teach_trav, repeat_trav in SCENARIOS:
+            for name, teach_trav, repeat_trav, later_s in SCENARIOS:
+                images = repeat_images(rect, dataset, repeat_trav, later_s)
+                at = time.strftime("%H:%M", time.gmtime(min(r.time for r in rect.records
+                                                            if r.traversal == repeat_trav) + later_s))
                 map_path = scratch / f"{combination}_{teach_trav}.routemap"
                 teach(combination, teach_trav, map_path, [*args.overrides, *args.teach_override])
                 start = time.perf_counter()
                 route = RouteMap.load(map_path)
                 load_s = time.perf_counter() - start
                 per_place = map_path.stat().st_size / len(route.places) / 1e3
-                bag, gt = repeat_bag(rect, teach_trav, repeat_trav, 1.0, scratch)
+                bag, gt = repeat_bag(rect, images, teach_trav, repeat_trav, 1.0, scratch, later_s=later_s)
                 off = replay(map_path, bag, gt, scratch / "offline", realtime=False, workers=args.workers)
-                lost_bag, _ = repeat_bag(rect, teach_trav, repeat_trav, 1.0, scratch, lost_places=LOST_PLACES)
+                lost_bag, _ = repeat_bag(rect, images, teach_trav, repeat_trav, 1.0, scratch,
+                                         lost_places=LOST_PLACES, later_s=later_s)
                 lost = replay(map_path, lost_bag, None, scratch / "lost", realtime=False, workers=args.workers)
                 dropped = []
                 for rate in args.rates:
-                    bag_r, gt_r = repeat_bag(rect, teach_trav, repeat_trav, rate, scratch)
+                    bag_r, gt_r = repeat_bag(rect, images, teach_trav, repeat_trav, rate, scratch, later_s=later_s)
                     rt = replay(map_path, bag_r, gt_r, scratch / f"rt{rate:g}", realtime=True, workers=args.workers)
                     dropped.append(f"{rt['dropped']} / {rt['frames']}")
                 lat = " / ".join(f"{off[k] * 1e3:.0f}" for k in ("latency_median_s", "latency_p95_s", "latency_max_s"))
-                row = (f"| {combination} | {name} ({teach_trav} -> {repeat_trav}) | {per_place:.0f} | {load_s:.2f} | "
+                row = (f"| {combination} | {name} ({teach_trav} -> {repeat_trav} at {at}) | {per_place:.0f} | {load_s:.2f} | "
                        f"{off['mean_error_px']:.2f} | {off['median_error_px']:.2f} | {off['share_over_10px']:.1%} | "
                        f"{lat} | {off['frames_per_s']:.1f} | {off['flagged']} / {lost['flagged']} of {off['frames']} | " + " | ".join(dropped) + " |")
                 print(row, flush=True)
