@@ -93,8 +93,9 @@ def main() -> None:
         rect = Rectified.open(layout_of(cfg).rectified)
         failure_px = ScoreSettings.from_dict(OmegaConf.to_container(cfg.score, resolve=True)).threshold_at(
             float(rect.meta["eval_width"]))
-    header = ("| combination | calibration | frames | support threshold (votes; per place: the median) | median votes: good / lost | flagged: good / lost | "
-              f"mean error px: flagged / not | > 10 px: flagged / not | failures (> {failure_px:g} px) flagged |")
+    header = ("| combination | calibration | frames | support threshold (votes; per place: the median) | "
+              "median votes: good / lost | flagged: good / lost | mean error px: flagged / not | "
+              f"> 10 px: flagged / not | failures (> {failure_px:g} px) flagged |")
     lines = [header,
              "|---" * 9 + "|"]
     with tempfile.TemporaryDirectory() as scratch:

@@ -7,9 +7,10 @@ Saturday 22:00, night) it teaches the map with ``python -m stages.teach``, then 
 other training traversals (spread evenly in time; the evaluation traversals never), each one repeat run of the
 whole path (``landmarks.navigation.map_learning.learn_from_repeats``: keep the map features those runs re-found in
 at least ``min_refound`` of them and under ``min_conditions`` conditions, the persistent method's settings in
-conf/method/persistent.yaml, its ``inlier_px``, given at 640 wide, scaled to the map images' width). It aligns every frame of the 8
-held-out traversals (480 frames) with the full map and with each learned one, and scores them against the world's
-ground truth: mean and median error, failures, on the frames of the teach run's own condition and of the other.
+conf/method/persistent.yaml, its ``inlier_px``, given at 640 wide, scaled to the map images' width). It aligns
+every frame of the 8 held-out traversals (480 frames) with the full map and with each learned one, and scores them
+against the world's ground truth: mean and median error, failures, on the frames of the teach run's own condition
+and of the other.
 
 Prints one markdown table and writes it to ``docs/robot_map_learning.md`` (generated: do not edit).
 """

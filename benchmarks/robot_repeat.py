@@ -38,8 +38,9 @@ from benchmarks import add_overrides, parse_args
 ROOT = Path(__file__).resolve().parent.parent
 # (name, teach traversal, repeat traversal, seconds later than that traversal's own time): the synthetic schedule's
 # traversals (conf/dataset/synthetic.yaml: Saturday 04:00 plus 2 h each); the repeats are in the held-out last 8.
-# The world's schedule has no 04:30 traversal, so the dawn repeat is traversal 24 (Monday 04:00, held out) rendered half an hour later at the
-# same poses, with the same ground truth: conf/navigate.yaml's dawn (04:30, the sun at -2.3 deg).
+# The world's schedule has no 04:30 traversal, so the dawn repeat is traversal 24 (Monday 04:00, held out) rendered
+# half an hour later at the same poses, with the same ground truth: conf/navigate.yaml's dawn (04:30, the sun at
+# -2.3 deg).
 SCENARIOS = (("day to night", 15, 21, 0.0), ("night to dawn", 9, 24, 1800.0))
 # A robot that lost its place: every frame compared with the place this many places (metres) further on.
 LOST_PLACES = 15
@@ -127,9 +128,10 @@ def main() -> None:
     with compose_config(["dataset=synthetic", *args.overrides]) as cfg:
         rect = Rectified.open(layout_of(cfg).rectified)
         dataset = instantiate(cfg.dataset.loader, _convert_="all")  # the world, to render the dawn repeat
-    lines = ["| combination | scenario | map kB / place | load s | mean error px | median | > 10 px | latency "
-             "median / p95 / max ms | frames / s | flagged: good / lost | " + " | ".join(f"dropped at {r:g} Hz" for r in args.rates)
-             + " |", "|---" * (10 + len(args.rates)) + "|"]
+    dropped_columns = " | ".join(f"dropped at {r:g} Hz" for r in args.rates)
+    header = ("| combination | scenario | map kB / place | load s | mean error px | median | > 10 px | latency "
+              f"median / p95 / max ms | frames / s | flagged: good / lost | {dropped_columns} |")
+    lines = [header, "|---" * (10 + len(args.rates)) + "|"]
     with tempfile.TemporaryDirectory() as scratch:
         scratch = Path(scratch)
         for combination in args.combinations:
@@ -154,9 +156,10 @@ def main() -> None:
                     rt = replay(map_path, bag_r, gt_r, scratch / f"rt{rate:g}", realtime=True, workers=args.workers)
                     dropped.append(f"{rt['dropped']} / {rt['frames']}")
                 lat = " / ".join(f"{off[k] * 1e3:.0f}" for k in ("latency_median_s", "latency_p95_s", "latency_max_s"))
-                row = (f"| {combination} | {name} ({teach_trav} -> {repeat_trav} at {at}) | {per_place:.0f} | {load_s:.2f} | "
-                       f"{off['mean_error_px']:.2f} | {off['median_error_px']:.2f} | {off['share_over_10px']:.1%} | "
-                       f"{lat} | {off['frames_per_s']:.1f} | {off['flagged']} / {lost['flagged']} of {off['frames']} | " + " | ".join(dropped) + " |")
+                row = (f"| {combination} | {name} ({teach_trav} -> {repeat_trav} at {at}) | {per_place:.0f} | "
+                       f"{load_s:.2f} | {off['mean_error_px']:.2f} | {off['median_error_px']:.2f} | "
+                       f"{off['share_over_10px']:.1%} | {lat} | {off['frames_per_s']:.1f} | "
+                       f"{off['flagged']} / {lost['flagged']} of {off['frames']} | " + " | ".join(dropped) + " |")
                 print(row, flush=True)
                 lines.append(row)
     command = " ".join(["python -m benchmarks.robot_repeat", *sys.argv[1:]])

@@ -43,9 +43,9 @@ def parser() -> argparse.ArgumentParser:
                    "image folder")
     p.add_argument("--out", type=Path, required=True, help="the folder for frames.csv, summary.json, the bag")
     p.add_argument("--realtime", action="store_true", help="drop the frames the aligner cannot keep up with")
-    p.add_argument("--workers", type=positive_int, default=1, help="frames in flight: this many aligners, each with its own "
-                   "copy of the map (read once more each) and one thread (PyTorch, OpenCV, BLAS); 1: one aligner on "
-                   "every core")
+    p.add_argument("--workers", type=positive_int, default=1, help="frames in flight: this many aligners, each with "
+                   "its own copy of the map (read once more each) and one thread (PyTorch, OpenCV, BLAS); 1: one "
+                   "aligner on every core")
     p.add_argument("--image-topic", default="/camera/image_raw")
     p.add_argument("--odometry-topic", default="/odom")
     p.add_argument("--camera-info-topic", default=None, help="undistort with the bag's CameraInfo")
