@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import queue
+import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -120,7 +121,8 @@ def replay(route: RouteMap, frames: Iterable[RecordedFrame], *, realtime: bool =
         aligned first, all aligners busy at once (threads; the caller gives each its share of the cores, e.g.
         ``realtime.one_thread_per_frame``), so each frame's compute time is measured under the contention of a
         full pipeline; the schedule (which frames a real-time robot drops, each one's latency) is then laid over
-        those times. With no replicas, a frame is aligned when the schedule reaches it, alone on the machine.
+        those times; frames are read from the recording one at a time. With no replicas, a frame is aligned when
+        the schedule reaches it, alone on the machine.
     """
     frames = sorted(frames, key=lambda f: f.time)
     if not frames:
@@ -128,10 +130,14 @@ def replay(route: RouteMap, frames: Iterable[RecordedFrame], *, realtime: bool =
     start = frames[0].time
     results: list[FrameResult | None] = [None] * len(frames)
 
+    read_lock = threading.Lock()  # a recording's reader (one bag file handle) need not be thread-safe
+
     def align(i: int, on: RouteMap) -> tuple[object, float]:
         frame = frames[i]
         t = clock()
-        out = on.repeat(frame.image(), frame.distance_m)
+        with read_lock:
+            image = frame.image()
+        out = on.repeat(image, frame.distance_m)
         compute = clock() - t
         if progress is not None:
             progress(1)
