@@ -82,8 +82,15 @@ def test_the_command_line_prints_the_line_and_leaves_no_lock(tmp_path):
 @pytest.mark.slow  # a stage's start and a few seconds of its work: CI, not the fast lane
 def test_ctrl_c_is_one_line_and_exit_code_130(tmp_path):
     cmd = [sys.executable, "-m", "stages.rectify", f"pipeline.results={tmp_path / 'results'}", "n_jobs=1"]
-    proc = subprocess.Popen(cmd, cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    # A child inherits an ignored SIGINT, and Python then leaves it ignored: a library an earlier test ran in this
+    # worker may have left SIGINT so (DVC's stage runner does when the handler before it was SIG_DFL). Ctrl-C in a
+    # terminal reaches a stage with the default handler, so that is what the stage starts with here.
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen(cmd, cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    finally:
+        signal.signal(signal.SIGINT, before)
     started = time.monotonic()
     seen = ""
     while "rectify synthetic" not in seen and time.monotonic() - started < 120:  # the images are being written
