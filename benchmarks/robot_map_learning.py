@@ -101,11 +101,12 @@ def main() -> None:
                 frames = [(t, r.place, rect.eval_image(r.image_id)) for t in held_out for r in rect.records
                           if r.traversal == t and r.place in key_of_place]
                 others = [t for t in training if t != teach_trav]
+                views = {t: run_views(rect, t, key_of_place) for t in others}  # read once for every run count
                 maps = [("none (as taught)", route, 1.0)]
                 for k in args.runs:
                     chosen = [others[i] for i in np.unique(np.linspace(0, len(others) - 1, min(k, len(others)))
                                                            .round().astype(int))]
-                    learned = learn_from_repeats(route, [run_views(rect, t, key_of_place) for t in chosen],
+                    learned = learn_from_repeats(route, [views[t] for t in chosen],
                                                  [condition[t] for t in chosen], condition[teach_trav], rule)
                     maps.append((f"{len(chosen)} ({', '.join(sorted({str(condition[t]) for t in chosen}))})",
                                  learned.route, learned.kept_fraction))

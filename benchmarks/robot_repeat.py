@@ -132,13 +132,16 @@ def main() -> None:
     header = ("| combination | scenario | map kB / place | load s | mean error px | median | > 10 px | latency "
               f"median / p95 / max ms | frames / s | flagged: good / lost | {dropped_columns} |")
     lines = [header, "|---" * (10 + len(args.rates)) + "|"]
+    # each scenario's repeat images (the dawn one rendered) and clock time, once for every combination
+    repeats = {(trav, later_s) for _, _, trav, later_s in SCENARIOS}
+    images_of = {rep: repeat_images(rect, dataset, *rep) for rep in repeats}
+    at_of = {(trav, later_s): time.strftime("%H:%M", time.gmtime(
+        min(r.time for r in rect.records if r.traversal == trav) + later_s)) for trav, later_s in repeats}
     with tempfile.TemporaryDirectory() as scratch:
         scratch = Path(scratch)
         for combination in args.combinations:
             for name, teach_trav, repeat_trav, later_s in SCENARIOS:
-                images = repeat_images(rect, dataset, repeat_trav, later_s)
-                at = time.strftime("%H:%M", time.gmtime(min(r.time for r in rect.records
-                                                            if r.traversal == repeat_trav) + later_s))
+                images, at = images_of[(repeat_trav, later_s)], at_of[(repeat_trav, later_s)]
                 map_path = scratch / f"{combination}_{teach_trav}.routemap"
                 teach(combination, teach_trav, map_path, [*args.overrides, *args.teach_override])
                 start = time.perf_counter()
