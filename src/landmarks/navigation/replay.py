@@ -17,16 +17,15 @@ over the map or per place (:func:`place_thresholds`).
 from __future__ import annotations
 
 import math
-import queue
 import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from landmarks.align.base import repeat as repeat_taught
+from landmarks.navigation.borrowing import map_borrowing
 from landmarks.navigation.route_map import RouteMap
 
 
@@ -143,7 +142,7 @@ def replay(route: RouteMap, frames: Iterable[RecordedFrame], *, realtime: bool =
             progress(1)
         return out, compute
 
-    aligned = _align_all(align, len(frames), [route, *replicas]) if replicas else None
+    aligned = map_borrowing(align, range(len(frames)), [route, *replicas]) if replicas else None
 
     def process(i: int, begin: float) -> float:
         out, compute = aligned[i] if aligned is not None else align(i, route)
@@ -178,25 +177,6 @@ def replay(route: RouteMap, frames: Iterable[RecordedFrame], *, realtime: bool =
         first = min(range(len(free_at)), key=free_at.__getitem__)
         process(waiting, free_at[first])
     return [r for r in results if r is not None]
-
-
-def _align_all(align: Callable[[int, RouteMap], tuple[object, float]], n: int,
-               routes: Sequence[RouteMap]) -> list[tuple[object, float]]:
-    """``align(i, route)`` for every frame i, ``len(routes)`` at a time, each route used by one frame at a time
-    (a route's detector need not be thread-safe); results in frame order."""
-    free: queue.Queue = queue.Queue()
-    for r in routes:
-        free.put(r)
-
-    def one(i: int) -> tuple[object, float]:
-        on = free.get()
-        try:
-            return align(i, on)
-        finally:
-            free.put(on)
-
-    with ThreadPoolExecutor(max_workers=len(routes)) as pool:
-        return list(pool.map(one, range(n)))
 
 
 def _dropped(frames: Sequence[RecordedFrame], i: int) -> FrameResult:

@@ -13,7 +13,6 @@ calls, so Python threads suffice.
 
 from __future__ import annotations
 
-import queue
 import time
 from collections.abc import Callable, Hashable, Iterator, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -27,6 +26,7 @@ import torch
 
 from landmarks.align.base import Aligner, Alignment, repeat
 from landmarks.align.matching import blas_libraries
+from landmarks.navigation.borrowing import map_borrowing
 from landmarks.navigation.route_map import Detector, FrameTiming, RouteMap
 
 Frame = TypeVar("Frame")
@@ -59,18 +59,10 @@ def align_in_flight(teach: RouteMap, frames: Sequence[tuple[str, np.ndarray]], d
     """
     if not detectors:
         raise ValueError("align_in_flight: at least one detector is needed")
-    free: queue.Queue = queue.Queue()
-    for detector in detectors:
-        free.put(detector)
-
-    def one(frame: tuple[str, np.ndarray]) -> tuple[Alignment, FrameTiming]:
-        detector = free.get()
-        try:
-            return teach.align(frame[0], frame[1], detector, aligner)
-        finally:
-            free.put(detector)
-
-    return _run(one, frames, len(detectors))
+    start = time.perf_counter()
+    results = map_borrowing(lambda frame, detector: teach.align(frame[0], frame[1], detector, aligner), frames,
+                            detectors)
+    return InFlightRun(results, time.perf_counter() - start)
 
 
 def _run(one: Callable[[Frame], tuple[Alignment, FrameTiming]], frames: Sequence[Frame], workers: int) -> InFlightRun:
