@@ -24,6 +24,7 @@ pipeline:
     report_html: report.html
     navigation: navigation
     navigation_plan: navigation_plan.json
+    navigation_drives: navigation_drives
     code: code
     studies: studies
     summary: summary.md

@@ -33,6 +33,9 @@ layout:
   report_html: report.html
   navigation: navigation  # the navigate stage's folder
   navigation_plan: navigation_plan.json  # what navigate drives (plan_navigation: combinations, latencies, their inputs)
+  # navigate's per-drive cache, one file per combination and digest of its inputs (not a DVC output: DVC would
+  # remove it before each run); any of it can be deleted, and is then driven again
+  navigation_drives: navigation_drives
   code: code              # the code stage's digests: <results>/code/<stage>[/<plug-in>].json
   studies: studies       # the studies' outputs: <dataset>/studies/<name>.{json,md} (and a folder of their own files)
   summary: summary.md     # across datasets, under <results>/

@@ -5,6 +5,11 @@ with any ``navigate.combinations=[perfect,none,none-sift]``) runs ``landmarks.na
 cost model) in the dataset's own world with the plan's combinations and latencies, and writes
 ``pipeline.layout.navigation`` (summary.json, trajectories.csv and .png, convergence.png, table.md, report.md and
 .html; the header names detector precision, device, commit and configuration hash).
+
+Each combination's drive is kept in ``pipeline.layout.navigation_drives`` under the digest of its inputs
+(``drive_inputs``): a run after one aligner's change drives only the combinations that use it and reads the others
+back (``landmarks.navigation.drive_cache``), with the same outputs as driving them all. Drives with measured
+latencies depend on the machine's load and are always driven.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_csv
 from landmarks.artifacts.code_digest import sha256_file
 from landmarks.navigation import OdometryError, RepeatSettings
 from landmarks.navigation.combinations import detector_methods
+from landmarks.navigation.drive_cache import DriveCache, drive_key
 from landmarks.navigation.experiment import REFERENCES, Condition, NavigationSettings, navigate, parse_time
 from landmarks.navigation.report import navigation_report, provenance
 from stages.cli import StageError, build_component, component, git_revision, layout_of, params_hash, stage_main
@@ -79,6 +85,24 @@ def check_plan(cfg: DictConfig, layout: Layout, plan: dict, configured: dict) ->
                          "`python -m stages.plan_navigation` (with the same overrides) first")
 
 
+def drive_inputs(cfg: DictConfig, layout: Layout, plan: dict, name: str) -> dict:
+    """Everything ``name``'s drive depends on: the stage's own parameters (dvc.yaml's) but the other combinations'
+    latencies, the plan's record of its aligner and detector, the precision this CPU runs the detector in, and the
+    navigation code's digest."""
+    from landmarks.detect.precision import resolve_precision
+
+    navigate = {k: v for k, v in OmegaConf.to_container(cfg.navigate, resolve=True).items()
+                if k not in ("combinations", "latencies")}
+    code = layout.results_root / cfg.pipeline.layout.code / "navigate.json"
+    return {"name": name, "latency_s": plan["latency_s"][name], "drive": plan["drives"].get(name),
+            "navigate": navigate, "world": OmegaConf.to_container(cfg.dataset.loader, resolve=True),
+            "infer": OmegaConf.to_container(cfg.infer, resolve=True),
+            "model": OmegaConf.to_container(cfg.model, resolve=True),
+            "rectify": [int(cfg.rectify.pyramid_levels), int(cfg.rectify.reference_width)], "seed": int(cfg.seed),
+            "precision": resolve_precision(str(cfg.infer.precision), "cpu"),
+            "code": json.loads(require(code, "python -m stages.code").read_text())["sha256"]}
+
+
 def run(cfg: DictConfig) -> None:
     started, layout = time.perf_counter(), layout_of(cfg)
     settings, configured = settings_of(cfg), OmegaConf.to_container(cfg.navigate, resolve=True)
@@ -86,12 +110,23 @@ def run(cfg: DictConfig) -> None:
     names, latency = list(plan["combinations"]), plan["latency_s"]
     baseline = cfg.pipeline.baseline.method
     check_plan(cfg, layout, plan, configured)
-    aligners = {name: aligner_of(cfg, name) for name in names if name not in REFERENCES}
+    cache = DriveCache(layout.navigation_drives)
+    keys = {name: drive_key(drive_inputs(cfg, layout, plan, name)) for name in names if latency[name] is not None}
+    done = {name: drive for name, key in keys.items() if (drive := cache.load(name, key)) is not None}
+    aligners = {name: aligner_of(cfg, name) for name in names if name not in REFERENCES and name not in done}
     detectors = {m: detector_of(cfg, layout, m) for m in detector_methods(aligners, baseline)}
     dataset = instantiate(cfg.dataset.loader)  # its own world and camera; after every cheap check
     if "world" not in dataset.meta or "camera" not in dataset.meta:
         raise StageError(f"dataset {cfg.dataset.name!r} is not simulated: navigate needs dataset=synthetic")
-    result = navigate(dataset.meta["world"], dataset.meta["camera"], settings, names, aligners, detectors, latency)
+    if done:
+        print(f"navigate: {', '.join(done)} read back from {cache.root} (their inputs are unchanged)")
+
+    def keep(drive):
+        if drive.name in keys:
+            cache.save(drive, keys[drive.name])
+
+    result = navigate(dataset.meta["world"], dataset.meta["camera"], settings, names, aligners, detectors, latency,
+                      done=done, on_drive=keep)
     report = navigation_report(result, configured, latency,
                                provenance(str(cfg.infer.precision), git_revision(), params_hash(cfg)),
                                cfg.dataset.name)

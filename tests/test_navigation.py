@@ -527,6 +527,40 @@ def test_stage_writes_its_outputs_and_its_report(hydra_cfg, tmp_path):
     assert page.count("data:image/png;base64,") == 2  # both figures embedded
 
 
+def test_unchanged_drives_are_read_back_and_give_the_same_outputs(hydra_cfg, tmp_path, capsys):
+    """navigate's per-drive cache: a second run drives nothing and writes the same trajectories; after one
+    combination's latency changes only that one is driven again; a damaged cache file is a miss, not an error."""
+    from stages.cli import layout_of
+    from stages.navigate import run as run_stage
+    from stages.plan_navigation import run as plan
+
+    base = [f"pipeline.results={tmp_path}", "dataset.loader.width=160", "dataset.loader.height=80",
+            "navigate.path.length_m=4", "navigate.combinations=[perfect,none,none-sift]",
+            "navigate.repeat.camera_hz=1.0", "navigate.conditions=[{name:day,time:'2022-04-30T14:00:00Z',laps:1}]"]
+    _code_digests(tmp_path)
+
+    def drive(*overrides) -> tuple[str, bytes]:
+        cfg = hydra_cfg([*base, *overrides])
+        plan(cfg)
+        capsys.readouterr()
+        run_stage(cfg)
+        return capsys.readouterr().out, (layout_of(cfg).navigation / "trajectories.csv").read_bytes()
+
+    first_out, first = drive()
+    assert "read back" not in first_out
+    cache = layout_of(hydra_cfg(base)).navigation_drives
+    assert sorted(p.name.split("-")[0] for p in cache.iterdir()) == ["none", "none", "perfect"]
+    again_out, again = drive()
+    assert "perfect, none, none-sift read back" in again_out and again == first
+
+    slower_out, slower = drive("navigate.latencies.sift=0.5")
+    assert "perfect, none read back" in slower_out and slower != first  # none-sift driven again, later corrections
+    for stored in cache.glob("none-sift-*.pkl"):
+        stored.write_bytes(b"not a drive")
+    damaged_out, damaged = drive()
+    assert "perfect, none read back" in damaged_out and damaged == first
+
+
 def test_fixed_latencies_per_combination_from_the_config():
     from omegaconf import OmegaConf
 

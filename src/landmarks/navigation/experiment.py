@@ -202,25 +202,43 @@ def teach_groups(conditions: Sequence[Condition], default_teach: float) -> list[
     return list(groups.items())
 
 
+@dataclass
+class Drive:
+    """One combination's share of a navigation run: its run under every driven condition, in their order (runs,
+    steps and tracks keyed by condition; per_lap for multi-lap conditions). A drive depends only on the world, the
+    settings, its own sensor and its latency, so a drive of an unchanged combination can be kept from an earlier
+    run (the navigate stage's per-drive cache)."""
+
+    name: str
+    n_map_images: int
+    runs: dict[str, dict]
+    steps: dict[str, pd.DataFrame]
+    tracks: dict[str, tuple[np.ndarray, np.ndarray]]
+    per_lap: dict[str, list]
+
+
 def navigate(world: World, camera: Camera, settings: NavigationSettings, names: Sequence[str],
              aligners: Mapping[str, Callable], detectors: Mapping[str, Detector],
-             latency: Mapping[str, float | None]) -> NavigationRun:
+             latency: Mapping[str, float | None], done: Mapping[str, Drive] | None = None,
+             on_drive: Callable[[Drive], None] | None = None) -> NavigationRun:
     """Teach ``world``'s route with ``camera``, then drive every combination of ``names`` under every condition
     (each repeating its own teach run: the settings' ``teach_time`` unless the condition names another).
 
-    aligners: ``<method>-<aligner>`` -> aligner, for every name but the references; detectors: mask method ->
-    detector, for the aligners that use detections; latency: name -> seconds, or None (each measurement's own)."""
-    s = settings
+    aligners: ``<method>-<aligner>`` -> aligner, for every name but the references and those in ``done``;
+    detectors: mask method -> detector, for the aligners that use detections; latency: name -> seconds, or None
+    (each measurement's own). done: drives kept from an earlier run of the same inputs (not driven again; the
+    result is the same as driving them); on_drive: called with each new drive once it is complete."""
+    s, done = settings, dict(done or {})
     path = TaughtPath.from_route(world.route, s.path_start_m, s.path_length_m)
     conditions = driven_conditions(s.conditions, path.closed)
     small = eval_camera(camera, s.pyramid_levels)
-    sensors = build_sensors(names, aligners, detectors, small.px_per_rad, s.perfect_depth_m)
-    runs, frames, tracks, per_lap, n_maps = [], [], {}, {}, 0
+    todo = [name for name in names if name not in done]
+    sensors = build_sensors(todo, aligners, detectors, small.px_per_rad, s.perfect_depth_m)
+    drives = {name: Drive(name, 0, {}, {}, {}, {}) for name in todo}
     total_m = sum(c.laps * path.length for c in conditions) * len(sensors)
-    with tqdm(total=total_m, unit="m", desc="navigate", leave=False) as bar:
-        for teach_time, group in teach_groups(conditions, s.teach_time):
+    with tqdm(total=total_m, unit="m", desc="navigate", leave=False, disable=not sensors) as bar:
+        for teach_time, group in teach_groups(conditions, s.teach_time) if sensors else ():
             taught = teach_sensors(s, world, camera, path, sensors, teach_time)
-            n_maps = len(taught.maps)
             for cond in group:
                 odometry = replace(s.odometry, seed=zlib.crc32(f"{s.seed}/{cond.name}/odometry".encode()))
                 render_fn = make_render(world, camera, s.pyramid_levels, s.direct_render, s.seed, cond.name)
@@ -232,10 +250,31 @@ def navigate(world: World, camera: Camera, settings: NavigationSettings, names: 
                     bar.update(max(0.0, cond.laps * path.length - traj.s_odo[-1]))  # a lost run's remaining metres
                     metrics = run_metrics(traj, path, s.corridor_m).to_dict()
                     run_name = f"{cond.name}/{name}"
-                    runs.append({"run": run_name, "combination": name, "condition": cond.name, "laps": cond.laps,
-                                 "start_time": cond.time, "teach_time": taught.start_time, "metrics": metrics})
-                    frames.append(step_frame(run_name, name, cond.name, traj, path))
-                    tracks.setdefault(cond.name, {})[name] = (traj.x, traj.y)
+                    drive = drives[name]
+                    drive.n_map_images = len(taught.maps)
+                    drive.runs[cond.name] = {"run": run_name, "combination": name, "condition": cond.name,
+                                             "laps": cond.laps, "start_time": cond.time,
+                                             "teach_time": taught.start_time, "metrics": metrics}
+                    drive.steps[cond.name] = step_frame(run_name, name, cond.name, traj, path)
+                    drive.tracks[cond.name] = (traj.x, traj.y)
                     if cond.laps > 1:
-                        per_lap.setdefault(cond.name, {})[name] = metrics["lateral_rms_per_lap"]
-    return NavigationRun(path, small, n_maps, runs, pd.concat(frames, ignore_index=True), tracks, per_lap)
+                        drive.per_lap[cond.name] = metrics["lateral_rms_per_lap"]
+                    if on_drive is not None and len(drive.runs) == len(conditions):
+                        on_drive(drive)
+    order = [cond.name for _, group in teach_groups(conditions, s.teach_time) for cond in group]
+    return combine(path, small, order, [{**done, **drives}[name] for name in names])
+
+
+def combine(path: TaughtPath, camera: Camera, order: Sequence[str], drives: Sequence[Drive]) -> NavigationRun:
+    """The navigation run of these drives in the order the experiment drives them: condition by condition (``order``:
+    their names, teach by teach), and within a condition the drives in order."""
+    runs, frames, tracks, per_lap = [], [], {}, {}
+    for cond in order:
+        for drive in drives:
+            runs.append(drive.runs[cond])
+            frames.append(drive.steps[cond])
+            tracks.setdefault(cond, {})[drive.name] = drive.tracks[cond]
+            if cond in drive.per_lap:
+                per_lap.setdefault(cond, {})[drive.name] = drive.per_lap[cond]
+    n_maps = max((drive.n_map_images for drive in drives), default=0)
+    return NavigationRun(path, camera, n_maps, runs, pd.concat(frames, ignore_index=True), tracks, per_lap)
