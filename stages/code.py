@@ -15,10 +15,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from landmarks.artifacts.atomic import write_json_atomic
 from landmarks.artifacts.code_digest import ImportGraph, digest_files, target_modules
+from landmarks.artifacts.project_sources import PACKAGES, search_path
 from stages.cli import PROJECT_ROOT, layout_of, stage_main
 
-SEARCH_PATH = (PROJECT_ROOT / "src", PROJECT_ROOT)
-PACKAGES = ("landmarks", "stages")
+SEARCH_PATH = search_path(PROJECT_ROOT)
 # Stages that run one plug-in each: the params.yaml key whose entries are the plug-ins. (navigate runs the
 # aligners that plan_navigation names; the plan holds their digests, so navigate's own digest leaves them out.)
 PLUGIN_STAGES = {"align": "aligners", "generate_masks": "methods"}

@@ -22,13 +22,23 @@ from omegaconf import DictConfig, OmegaConf
 
 from landmarks.artifacts import Layout, require
 from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_csv_atomic, write_json_atomic
-from landmarks.artifacts.code_digest import sha256_file
+from landmarks.artifacts.code_digest import sha256_file, target_modules
+from landmarks.artifacts.project_sources import source_digest
 from landmarks.navigation import OdometryError, RepeatSettings
 from landmarks.navigation.combinations import detector_methods
-from landmarks.navigation.drive_cache import DriveCache, drive_key
+from landmarks.navigation.drive_cache import DriveCache, drive_key, library_versions
 from landmarks.navigation.experiment import REFERENCES, Condition, NavigationSettings, navigate, parse_time
 from landmarks.navigation.report import navigation_report, provenance
-from stages.cli import StageError, build_component, component, git_revision, layout_of, params_hash, stage_main
+from stages.cli import (
+    PROJECT_ROOT,
+    StageError,
+    build_component,
+    component,
+    git_revision,
+    layout_of,
+    params_hash,
+    stage_main,
+)
 from stages.detector_glue import live_detector_of
 
 
@@ -85,22 +95,22 @@ def check_plan(cfg: DictConfig, layout: Layout, plan: dict, configured: dict) ->
                          "`python -m stages.plan_navigation` (with the same overrides) first")
 
 
-def drive_inputs(cfg: DictConfig, layout: Layout, plan: dict, name: str) -> dict:
+def drive_inputs(cfg: DictConfig, plan: dict, name: str) -> dict:
     """Everything ``name``'s drive depends on: the stage's own parameters (dvc.yaml's) but the other combinations'
-    latencies, the plan's record of its aligner and detector, the precision this CPU runs the detector in, and the
-    navigation code's digest."""
+    latencies; the plan's record of its aligner and detector; the precision this CPU runs the detector in; the
+    digest of the code it runs, computed now from the sources (a run by hand after an edit must not read back what
+    the old code drove); and the versions of the libraries its numbers come from."""
     from landmarks.detect.precision import resolve_precision
 
-    navigate = {k: v for k, v in OmegaConf.to_container(cfg.navigate, resolve=True).items()
-                if k not in ("combinations", "latencies")}
-    code = layout.results_root / cfg.pipeline.layout.code / "navigate.json"
-    return {"name": name, "latency_s": plan["latency_s"][name], "drive": plan["drives"].get(name),
-            "navigate": navigate, "world": OmegaConf.to_container(cfg.dataset.loader, resolve=True),
-            "infer": OmegaConf.to_container(cfg.infer, resolve=True),
-            "model": OmegaConf.to_container(cfg.model, resolve=True),
+    plain = {key: OmegaConf.to_container(cfg[key], resolve=True) for key in ("navigate", "dataset", "infer", "model")}
+    navigate = {k: v for k, v in plain["navigate"].items() if k not in ("combinations", "latencies")}
+    drive = plan["drives"].get(name)
+    modules = {"stages.navigate"} | target_modules([plain["dataset"], plain["model"], (drive or {}).get("aligner")])
+    return {"name": name, "latency_s": plan["latency_s"][name], "drive": drive, "navigate": navigate,
+            "world": plain["dataset"]["loader"], "infer": plain["infer"], "model": plain["model"],
             "rectify": [int(cfg.rectify.pyramid_levels), int(cfg.rectify.reference_width)], "seed": int(cfg.seed),
             "precision": resolve_precision(str(cfg.infer.precision), "cpu"),
-            "code": json.loads(require(code, "python -m stages.code").read_text())["sha256"]}
+            "code": source_digest(modules, PROJECT_ROOT), "libraries": library_versions()}
 
 
 def run(cfg: DictConfig) -> None:
@@ -111,7 +121,7 @@ def run(cfg: DictConfig) -> None:
     baseline = cfg.pipeline.baseline.method
     check_plan(cfg, layout, plan, configured)
     cache = DriveCache(layout.navigation_drives)
-    keys = {name: drive_key(drive_inputs(cfg, layout, plan, name)) for name in names if latency[name] is not None}
+    keys = {name: drive_key(drive_inputs(cfg, plan, name)) for name in names if latency[name] is not None}
     done = {name: drive for name, key in keys.items() if (drive := cache.load(name, key)) is not None}
     aligners = {name: aligner_of(cfg, name) for name in names if name not in REFERENCES and name not in done}
     detectors = {m: detector_of(cfg, layout, m) for m in detector_methods(aligners, baseline)}
@@ -123,7 +133,10 @@ def run(cfg: DictConfig) -> None:
 
     def keep(drive):
         if drive.name in keys:
-            cache.save(drive, keys[drive.name])
+            try:
+                cache.save(drive, keys[drive.name])
+            except OSError as exc:  # a full disk or a read-only folder costs the cache, not the run
+                print(f"navigate: {cache.path(drive.name, keys[drive.name])}: not kept ({exc.strerror or exc})")
 
     result = navigate(dataset.meta["world"], dataset.meta["camera"], settings, names, aligners, detectors, latency,
                       done=done, on_drive=keep)

@@ -11,6 +11,7 @@ that share the folder write the same drive under one key.
 from __future__ import annotations
 
 import hashlib
+import importlib.metadata
 import json
 import pickle
 from collections.abc import Mapping
@@ -19,6 +20,23 @@ from pathlib import Path
 
 from landmarks.artifacts.atomic import write_bytes_atomic
 from landmarks.navigation.experiment import Drive
+
+
+# The libraries a drive's numbers come from: another version may move a trajectory (rendering, SIFT, the network)
+LIBRARIES = ("numpy", "pandas", "scipy", "torch", "torchvision", "kornia", "pycocotools")
+
+
+def library_versions() -> dict[str, str | None]:
+    """The installed version of each of ``LIBRARIES`` (None where absent) and OpenCV's own."""
+    import cv2
+
+    versions: dict[str, str | None] = {"opencv": cv2.__version__}
+    for name in LIBRARIES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
 
 
 def drive_key(inputs: Mapping) -> str:
@@ -39,8 +57,9 @@ class DriveCache:
         """The drive stored for ``name`` under ``key``, or None (absent, unreadable, or of another key)."""
         try:
             stored = pickle.loads(self.path(name, key).read_bytes())
-        # absent, truncated, or pickled from classes that have changed since: a miss, never an error
-        except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError, TypeError, ValueError):
+        # absent, truncated, or pickled from classes that have changed since: unpickling raises almost anything
+        # then (KeyError, NotImplementedError, RecursionError, ...), and every one is a miss, never an error
+        except Exception:  # noqa: BLE001
             return None
         if not isinstance(stored, dict) or stored.get("key") != key or not isinstance(stored.get("drive"), Drive):
             return None
