@@ -23,10 +23,11 @@ from omegaconf import DictConfig, OmegaConf
 from landmarks.artifacts import Layout, require
 from landmarks.artifacts.atomic import atomic_dir, write_bytes_atomic, write_csv_atomic, write_json_atomic
 from landmarks.artifacts.code_digest import sha256_file, target_modules
-from landmarks.artifacts.project_sources import source_digest
+from landmarks.artifacts.project_sources import source_digests
+from landmarks.artifacts.settings import settings_hash
 from landmarks.navigation import OdometryError, RepeatSettings
 from landmarks.navigation.combinations import detector_methods
-from landmarks.navigation.drive_cache import DriveCache, drive_key, library_versions
+from landmarks.navigation.drive_cache import DriveCache, library_versions
 from landmarks.navigation.experiment import REFERENCES, Condition, NavigationSettings, navigate, parse_time
 from landmarks.navigation.report import navigation_report, provenance
 from stages.cli import (
@@ -95,22 +96,24 @@ def check_plan(cfg: DictConfig, layout: Layout, plan: dict, configured: dict) ->
                          "`python -m stages.plan_navigation` (with the same overrides) first")
 
 
-def drive_inputs(cfg: DictConfig, plan: dict, name: str) -> dict:
-    """Everything ``name``'s drive depends on: the stage's own parameters (dvc.yaml's) but the other combinations'
-    latencies; the plan's record of its aligner and detector; the precision this CPU runs the detector in; the
-    digest of the code it runs, computed now from the sources (a run by hand after an edit must not read back what
-    the old code drove); and the versions of the libraries its numbers come from."""
+def drive_inputs(cfg: DictConfig, plan: dict, names: list[str]) -> dict[str, dict]:
+    """Everything each of ``names``'s drives depends on: the stage's own parameters (dvc.yaml's) but the other
+    combinations' latencies; the plan's record of its aligner and detector; the precision this CPU runs the detector
+    in; the digest of the code it runs, computed now from the sources (a run by hand after an edit must not read
+    back what the old code drove); and the versions of the libraries its numbers come from."""
     from landmarks.detect.precision import resolve_precision
 
     plain = {key: OmegaConf.to_container(cfg[key], resolve=True) for key in ("navigate", "dataset", "infer", "model")}
-    navigate = {k: v for k, v in plain["navigate"].items() if k not in ("combinations", "latencies")}
-    drive = plan["drives"].get(name)
-    modules = {"stages.navigate"} | target_modules([plain["dataset"], plain["model"], (drive or {}).get("aligner")])
-    return {"name": name, "latency_s": plan["latency_s"][name], "drive": drive, "navigate": navigate,
-            "world": plain["dataset"]["loader"], "infer": plain["infer"], "model": plain["model"],
-            "rectify": [int(cfg.rectify.pyramid_levels), int(cfg.rectify.reference_width)], "seed": int(cfg.seed),
-            "precision": resolve_precision(str(cfg.infer.precision), "cpu"),
-            "code": source_digest(modules, PROJECT_ROOT), "libraries": library_versions()}
+    shared = {"navigate": {k: v for k, v in plain["navigate"].items() if k not in ("combinations", "latencies")},
+              "world": plain["dataset"]["loader"], "infer": plain["infer"], "model": plain["model"],
+              "rectify": [int(cfg.rectify.pyramid_levels), int(cfg.rectify.reference_width)], "seed": int(cfg.seed),
+              "precision": resolve_precision(str(cfg.infer.precision), "cpu"), "libraries": library_versions()}
+    drives = {name: plan["drives"].get(name) for name in names}
+    stage = {"stages.navigate"} | target_modules([plain["dataset"], plain["model"]])
+    code = source_digests({name: stage | target_modules((drive or {}).get("aligner")) for name, drive in drives.items()},
+                          PROJECT_ROOT)
+    return {name: {**shared, "name": name, "latency_s": plan["latency_s"][name], "drive": drives[name],
+                   "code": code[name]} for name in names}
 
 
 def run(cfg: DictConfig) -> None:
@@ -121,7 +124,8 @@ def run(cfg: DictConfig) -> None:
     baseline = cfg.pipeline.baseline.method
     check_plan(cfg, layout, plan, configured)
     cache = DriveCache(layout.navigation_drives)
-    keys = {name: drive_key(drive_inputs(cfg, plan, name)) for name in names if latency[name] is not None}
+    keyed = [name for name in names if latency[name] is not None]
+    keys = {name: settings_hash(inputs) for name, inputs in drive_inputs(cfg, plan, keyed).items()}
     done = {name: drive for name, key in keys.items() if (drive := cache.load(name, key)) is not None}
     aligners = {name: aligner_of(cfg, name) for name in names if name not in REFERENCES and name not in done}
     detectors = {m: detector_of(cfg, layout, m) for m in detector_methods(aligners, baseline)}

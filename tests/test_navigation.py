@@ -562,9 +562,9 @@ def test_unchanged_drives_are_read_back_and_give_the_same_outputs(hydra_cfg, tmp
 
 
 def test_a_drive_key_follows_the_sources_it_runs(tmp_path):
-    """navigate keys its drives by the code they run, read now (``source_digest``): an edit to an imported module
+    """navigate keys its drives by the code they run, read now (``source_digests``): an edit to an imported module
     changes the key, an edit to a module nothing imports does not."""
-    from landmarks.artifacts.project_sources import source_digest
+    from landmarks.artifacts.project_sources import source_digests
 
     (tmp_path / "src" / "landmarks").mkdir(parents=True)
     (tmp_path / "stages").mkdir()
@@ -573,11 +573,11 @@ def test_a_drive_key_follows_the_sources_it_runs(tmp_path):
     (tmp_path / "src" / "landmarks" / "other.py").write_text("X = 1\n")
     (tmp_path / "stages" / "__init__.py").write_text("")
     (tmp_path / "stages" / "navigate.py").write_text("def run():\n    from landmarks.sensor import GAIN\n")
-    before = source_digest(["stages.navigate"], tmp_path)
+    before = source_digests({"navigate": ["stages.navigate"]}, tmp_path)
     (tmp_path / "src" / "landmarks" / "other.py").write_text("X = 2\n")
-    assert source_digest(["stages.navigate"], tmp_path) == before
+    assert source_digests({"navigate": ["stages.navigate"]}, tmp_path) == before
     (tmp_path / "src" / "landmarks" / "sensor.py").write_text("GAIN = 0.6\n")
-    assert source_digest(["stages.navigate"], tmp_path) != before
+    assert source_digests({"navigate": ["stages.navigate"]}, tmp_path) != before
 
 
 def test_fixed_latencies_per_combination_from_the_config():

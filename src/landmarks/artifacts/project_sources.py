@@ -6,7 +6,7 @@ computes one the same way at run time, so a run by hand after a code edit never 
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from landmarks.artifacts.code_digest import ImportGraph, digest_files
@@ -20,7 +20,9 @@ def search_path(root: Path) -> tuple[Path, Path]:
     return root / "src", root
 
 
-def source_digest(modules: Iterable[str], root: Path) -> str:
-    """The sha256 of the project files that importing ``modules`` runs, transitively (``ImportGraph.closure``),
-    by their paths under ``root`` and their bytes."""
-    return digest_files(ImportGraph(search_path(root), PACKAGES).closure(sorted(set(modules))), root)
+def source_digests(modules: Mapping[str, Iterable[str]], root: Path) -> dict[str, str]:
+    """For each name, the sha256 of the project files that importing its ``modules`` runs, transitively
+    (``ImportGraph.closure``, one graph for all: each file is parsed once), by their paths under ``root`` and their
+    bytes."""
+    graph = ImportGraph(search_path(root), PACKAGES)
+    return {name: digest_files(graph.closure(sorted(set(mods))), root) for name, mods in modules.items()}

@@ -3,24 +3,21 @@
 A navigation run is one drive per combination, each a function of the world, the settings, its own sensor and its
 latency alone (``experiment.Drive``). When one aligner's setting changes, only the drives of the combinations that
 use it have new inputs; the others are read back from here instead of driven again. The caller names the inputs
-(``drive_key``), so this module knows nothing of the configuration. A file that cannot be read, or that holds
-another key, is a miss: the drive is driven again and the file replaced. Files are written atomically, and two runs
+and hashes them (``landmarks.artifacts.settings.settings_hash``), so this module knows nothing of the
+configuration. A file that cannot be read, or that holds another key, is a miss: the drive is driven again and the
+file replaced. Files are written atomically, and two runs
 that share the folder write the same drive under one key.
 """
 
 from __future__ import annotations
 
-import hashlib
 import importlib.metadata
-import json
 import pickle
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 from landmarks.artifacts.atomic import write_bytes_atomic
 from landmarks.navigation.experiment import Drive
-
 
 # The libraries a drive's numbers come from: another version may move a trajectory (rendering, SIFT, the network)
 LIBRARIES = ("numpy", "pandas", "scipy", "torch", "torchvision", "kornia", "pycocotools")
@@ -39,19 +36,14 @@ def library_versions() -> dict[str, str | None]:
     return versions
 
 
-def drive_key(inputs: Mapping) -> str:
-    """The sha256 of ``inputs`` (JSON-able: settings, digests, latency) as canonical JSON."""
-    return hashlib.sha256(json.dumps(inputs, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
-
-
 @dataclass(frozen=True)
 class DriveCache:
-    """Drives under ``root``, one file per combination and key: ``<name>-<key[:16]>.pkl``."""
+    """Drives under ``root``, one file per combination and key: ``<name>-<key>.pkl``."""
 
     root: Path
 
     def path(self, name: str, key: str) -> Path:
-        return self.root / f"{name}-{key[:16]}.pkl"
+        return self.root / f"{name}-{key}.pkl"
 
     def load(self, name: str, key: str) -> Drive | None:
         """The drive stored for ``name`` under ``key``, or None (absent, unreadable, or of another key)."""
